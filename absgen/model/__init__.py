@@ -1,0 +1,28 @@
+"""The robot model: file format, validation and the immutable dataclasses later stages read.
+
+``load_model(path)`` / ``parse_model(text)`` turn a YAML model file into a :class:`Model` or raise
+one :class:`ModelError` listing every mistake; ``schema()`` is the file format as JSON Schema;
+``chain_model(n)`` / ``chain_yaml(n)`` make n-link pendulum swing-ups. See docs/model-format.md.
+"""
+
+from .chain import chain_model, chain_yaml
+from .errors import ModelError, ModelProblem
+from .loader import load_model, parse_model, schema
+from .types import FORMULATIONS, WORLD, Body, Joint, Model, State, Task
+
+__all__ = [
+    "FORMULATIONS",
+    "WORLD",
+    "Body",
+    "Joint",
+    "Model",
+    "ModelError",
+    "ModelProblem",
+    "State",
+    "Task",
+    "chain_model",
+    "chain_yaml",
+    "load_model",
+    "parse_model",
+    "schema",
+]

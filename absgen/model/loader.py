@@ -1,0 +1,632 @@
+"""Read a model file into a validated :class:`~absgen.model.types.Model`.
+
+Three passes, all of which report *every* problem they find rather than stopping at the first:
+
+1. YAML syntax (ruamel.yaml, round-trip mode so each key keeps its line number);
+2. structure and value ranges, against ``schema.json`` with jsonschema (the same schema an
+   editor uses for completion, so the two can never disagree);
+3. semantic checks the schema cannot express: joint parents and children exist, the bodies form
+   a tree rooted at the world, joint ranges are ordered, and the task states have one entry per
+   joint.
+
+Problems are found as ``(field path, message)`` pairs on plain Python data; only at the end are
+they given file lines (by walking the ruamel tree along the path) and raised together as one
+:class:`~absgen.model.errors.ModelError`. Only a model that passed every check is built.
+"""
+
+from __future__ import annotations
+
+import copy
+import functools
+import heapq
+import json
+import keyword
+import math
+import re
+from collections.abc import Iterable, Iterator, Mapping
+from pathlib import Path
+from typing import Any, Callable
+
+import jsonschema
+from ruamel.yaml import YAML
+from ruamel.yaml.comments import CommentedMap, CommentedSeq
+from ruamel.yaml.error import YAMLError
+
+from .errors import ModelError, ModelProblem
+from .types import WORLD, Body, Joint, Model, State, Task, Vec3
+
+FieldPath = tuple[Any, ...]
+"""Keys and list indices from the document root to a field, e.g. ``("task", "final", "q", 2)``."""
+
+Issue = tuple[FieldPath, str]
+"""A problem before it has a file and line: where it is and what is wrong."""
+
+DEFAULT_GRAVITY = 9.81
+DEFAULT_EFFORT_WEIGHT = 1.0
+DEFAULT_JOINT_TYPE = "revolute"
+ORIGIN: Vec3 = (0.0, 0.0, 0.0)
+
+SCHEMA_PATH = Path(__file__).with_name("schema.json")
+
+C_KEYWORDS = frozenset(
+    "auto break case char const continue default do double else enum extern float for goto if "
+    "inline int long register restrict return short signed sizeof static struct switch typedef "
+    "union unsigned void volatile while _Alignas _Alignof _Atomic _Bool _Complex _Generic "
+    "_Imaginary _Noreturn _Static_assert _Thread_local alignas alignof bool constexpr false "
+    "nullptr static_assert thread_local true typeof typeof_unqual _BitInt _Decimal32 _Decimal64 "
+    "_Decimal128".split()
+)
+RESERVED_NAMES = C_KEYWORDS | frozenset(keyword.kwlist)
+
+INFINITY_ALLOWED = frozenset({"range", "torque_limit"})
+"""Fields where .inf / -.inf is meaningful (no limit); everywhere else numbers must be finite."""
+
+UNSUPPORTED_VALUES: dict[tuple[str, Any], str] = {
+    ("dimension", 3): "dimension 3 is not supported yet (allowed: 2)",
+}
+"""Values the format plans to accept, with a friendlier message than 'unknown value'."""
+
+
+# --------------------------------------------------------------------------------------------
+# Public API
+
+
+def schema() -> dict[str, Any]:
+    """The JSON Schema (draft 2020-12) of the model file format, as a fresh dict."""
+    return copy.deepcopy(_schema())
+
+
+def load_model(path: str | Path) -> Model:
+    """Read, validate and build the model in ``path``; raises ModelError listing every mistake."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) else "it is not UTF-8 text"
+        problem = ModelProblem(str(path), None, "", f"cannot read model file: {reason}")
+        raise ModelError([problem]) from None
+    return parse_model(text, source=str(path))
+
+
+def parse_model(text: str, source: str = "<string>") -> Model:
+    """Validate and build a model from YAML ``text``; ``source`` names it in error messages."""
+    tree = _read_yaml(text, source)
+    data = _plain(tree)
+    issues = [*_schema_issues(data), *_semantic_issues(data)]
+    if issues:
+        raise ModelError(_locate(issues, tree, source))
+    return _build_model(data, source)
+
+
+# --------------------------------------------------------------------------------------------
+# Pass 1: YAML
+
+
+def _read_yaml(text: str, source: str) -> Any:
+    """Parse ``text`` keeping line numbers; a syntax error becomes a one-problem ModelError."""
+    try:
+        return YAML(typ="rt").load(text)
+    except YAMLError as exc:
+        raise ModelError([_yaml_problem(exc, source)]) from None
+
+
+def _yaml_problem(exc: YAMLError, source: str) -> ModelProblem:
+    """Turn ruamel's syntax error (problem + optional context, with marks) into a ModelProblem."""
+    mark = getattr(exc, "problem_mark", None)
+    message = f"invalid YAML: {getattr(exc, 'problem', None) or exc}"
+    context, context_mark = getattr(exc, "context", None), getattr(exc, "context_mark", None)
+    if context and context_mark is not None:
+        message += f" ({context} at line {context_mark.line + 1})"
+    return ModelProblem(source, mark.line + 1 if mark is not None else None, "", message)
+
+
+def _plain(node: Any) -> Any:
+    """The ruamel tree as plain dict/list/str/int/float/bool: what jsonschema and the builder expect
+    (ruamel's scalar subclasses would otherwise leak into the Model)."""
+    if isinstance(node, Mapping):
+        return {key: _plain(value) for key, value in node.items()}
+    if isinstance(node, list):
+        return [_plain(value) for value in node]
+    for kind in (bool, int, float, str):
+        if isinstance(node, kind):
+            return kind(node)
+    return node
+
+
+# --------------------------------------------------------------------------------------------
+# Pass 2: schema
+
+
+@functools.cache
+def _schema() -> dict[str, Any]:
+    """The parsed schema.json, read once (callers get copies through ``schema()``)."""
+    return json.loads(SCHEMA_PATH.read_text(encoding="utf-8"))
+
+
+@functools.cache
+def _validator() -> jsonschema.Draft202012Validator:
+    """One validator for the schema, built once."""
+    return jsonschema.Draft202012Validator(_schema())
+
+
+def _schema_issues(data: Any) -> Iterator[Issue]:
+    """Every schema violation in ``data``, each explained in terms of the model format.
+
+    A value of the wrong type also fails its enum/pattern checks; only the type error is kept.
+    """
+    errors = list(_validator().iter_errors(data))
+    mistyped = {tuple(e.absolute_path) for e in errors if e.validator == "type"}
+    for error in errors:
+        if error.validator == "type" or tuple(error.absolute_path) not in mistyped:
+            yield from _explain(error)
+
+
+def _explain(error: jsonschema.ValidationError) -> Iterator[Issue]:
+    """One or more issues for a jsonschema error, located at the field (or key) at fault."""
+    path = tuple(error.absolute_path)
+    if "propertyNames" in error.absolute_schema_path:
+        # The instance is the offending key itself; point at that key.
+        yield path + (error.instance,), _value_message(error, path)
+    elif error.validator == "additionalProperties":
+        allowed = ", ".join(error.schema.get("properties", {}))
+        for key in error.instance:
+            if key not in error.schema.get("properties", {}):
+                yield path + (key,), f"unknown field {key!r} (allowed: {allowed})"
+    elif error.validator == "required":
+        required = ", ".join(error.validator_value)
+        for key in error.validator_value:
+            if key not in error.instance:
+                yield path + (key,), f"missing required field {key!r} (required: {required})"
+    else:
+        yield path, _value_message(error, path)
+
+
+def _value_message(error: jsonschema.ValidationError, path: FieldPath) -> str:
+    """'expected ..., got ...' for a value-level schema error; jsonschema's text as a fallback."""
+    explain = _VALUE_MESSAGES.get(str(error.validator))
+    return explain(error, path) if explain else error.message
+
+
+def _type_message(error: jsonschema.ValidationError, path: FieldPath) -> str:
+    """'expected a number, got 'abc''."""
+    return f"expected {_type_word(error.schema)}, got {_show(error.instance)}"
+
+
+def _bound_message(error: jsonschema.ValidationError, path: FieldPath) -> str:
+    """'expected a number > 0, got -1.0' (minimum is >=, exclusiveMinimum is >)."""
+    op = ">" if error.validator == "exclusiveMinimum" else ">="
+    expected = f"{_type_word(error.schema)} {op} {error.validator_value}"
+    return f"expected {expected}, got {_show(error.instance)}"
+
+
+def _enum_message(error: jsonschema.ValidationError, path: FieldPath) -> str:
+    """'unknown value 'polar' (allowed: ...)', or the message for a planned, unsupported value."""
+    field = _dotted(path)
+    planned = next((text for (name, value), text in UNSUPPORTED_VALUES.items()
+                    if name == field and value == error.instance), None)
+    allowed = ", ".join(str(v) for v in error.validator_value)
+    return planned or f"unknown value {_show(error.instance)} (allowed: {allowed})"
+
+
+def _length_message(error: jsonschema.ValidationError, path: FieldPath) -> str:
+    """'expected 2 values [x, z], got 3'; the bracketed shape comes from the schema's title."""
+    low, high = error.schema.get("minItems"), error.schema.get("maxItems")
+    if low == high:
+        wanted = _count(low, "value")
+    elif error.validator == "minItems":
+        wanted = f"at least {_count(low, 'value')}"
+    else:
+        wanted = f"at most {_count(high, 'value')}"
+    shape = re.search(r"\[.*\]", error.schema.get("title", ""))  # e.g. "Point [x, z]"
+    return f"expected {wanted}{' ' + shape.group() if shape else ''}, got {len(error.instance)}"
+
+
+def _pattern_message(error: jsonschema.ValidationError, path: FieldPath) -> str:
+    """The schema's ``patternErrorMessage`` (also shown by VS Code), plus the offending text."""
+    default = f"expected text matching {error.validator_value}"
+    expected = error.schema.get("patternErrorMessage", default)
+    return f"{expected}, got {_show(error.instance)}"
+
+
+def _entries_message(error: jsonschema.ValidationError, path: FieldPath) -> str:
+    """An empty bodies: or joints: mapping."""
+    return f"expected at least {error.validator_value} entry, got none"
+
+
+_VALUE_MESSAGES: dict[str, Callable[[jsonschema.ValidationError, FieldPath], str]] = {
+    "type": _type_message,
+    "minimum": _bound_message,
+    "exclusiveMinimum": _bound_message,
+    "enum": _enum_message,
+    "minItems": _length_message,
+    "maxItems": _length_message,
+    "pattern": _pattern_message,
+    "minProperties": _entries_message,
+}
+
+_TYPE_WORDS = {
+    "number": "a number",
+    "integer": "an integer",
+    "string": "a string",
+    "boolean": "true or false",
+    "array": "a list",
+    "object": "a mapping",
+}
+
+
+def _type_word(schema_part: Mapping[str, Any]) -> str:
+    """'a number', 'an integer', ... for the schema's declared type."""
+    return _TYPE_WORDS.get(str(schema_part.get("type")), "a value")
+
+
+def _show(value: Any) -> str:
+    """A value as the user would recognise it from their YAML file."""
+    if value is None:
+        return "nothing (null)"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, dict):
+        return "a mapping"
+    if isinstance(value, float) and not math.isfinite(value):
+        return ".nan" if math.isnan(value) else (".inf" if value > 0 else "-.inf")
+    return repr(value)
+
+
+# --------------------------------------------------------------------------------------------
+# Pass 3: semantic checks (defensive: the data may also have schema errors)
+
+
+def _semantic_issues(data: Any) -> Iterator[Issue]:
+    """Mistakes the schema cannot see; each check skips values of the wrong type."""
+    if not isinstance(data, dict):
+        return
+    for check in (_name_issues, _link_issues, _parent_count_issues, _cycle_issues,
+                  _range_issues, _state_length_issues, _state_range_issues):
+        yield from check(data)
+    yield from _non_finite_issues(data, ())
+
+
+def _name_issues(data: dict[str, Any]) -> Iterator[Issue]:
+    """Reserved names: the model name becomes a C prefix and a Python module (no keywords), and
+    no body may be called 'world'."""
+    name = data.get("name")
+    if isinstance(name, str) and name in RESERVED_NAMES:
+        yield ("name",), (
+            f"{name!r} is a C or Python keyword (expected another identifier, e.g. '{name}_model')"
+        )
+    if WORLD in _body_names(data):
+        yield ("bodies", WORLD), (
+            f"the name {WORLD!r} is reserved for the fixed frame (expected another body name)"
+        )
+
+
+def _link_issues(data: dict[str, Any]) -> Iterator[Issue]:
+    """Every joint's parent is a body or the world, and its child is a body."""
+    bodies = [b for b in _body_names(data) if b != WORLD]
+    for name, spec in _joint_specs(data).items():
+        parent, child = spec.get("parent"), spec.get("child")
+        if isinstance(parent, str) and parent != WORLD and parent not in bodies:
+            allowed = _allowed([WORLD, *bodies])
+            yield ("joints", name, "parent"), f"unknown body {parent!r} ({allowed})"
+        if child == WORLD:
+            yield ("joints", name, "child"), f"the world cannot be a child ({_allowed(bodies)})"
+        elif isinstance(child, str) and child not in bodies:
+            yield ("joints", name, "child"), f"unknown body {child!r} ({_allowed(bodies)})"
+
+
+def _parent_count_issues(data: dict[str, Any]) -> Iterator[Issue]:
+    """Each body is the child of exactly one joint."""
+    owners: dict[str, list[str]] = {}
+    for name, spec in _joint_specs(data).items():
+        if isinstance(spec.get("child"), str):
+            owners.setdefault(spec["child"], []).append(name)
+    for body in _body_names(data):
+        joints = owners.get(body, [])
+        if body != WORLD and not joints:
+            yield ("bodies", body), (
+                f"body {body!r} is not attached: no joint has it as child (expected exactly one)"
+            )
+        for extra in joints[1:]:
+            yield ("joints", extra, "child"), (
+                f"body {body!r} is already the child of joint {joints[0]!r} "
+                "(each body must be the child of exactly one joint)"
+            )
+
+
+def _cycle_issues(data: dict[str, Any]) -> Iterator[Issue]:
+    """The bodies form a tree rooted at the world: no chain of parents may loop."""
+    parent_of = _parent_map(data)
+    seen: set[frozenset[str]] = set()
+    for body in parent_of:
+        cycle = _cycle_through(body, parent_of)
+        if cycle and frozenset(cycle) not in seen:
+            seen.add(frozenset(cycle))
+            joints = [parent_of[b][0] for b in cycle]
+            loop = " -> ".join([*cycle, cycle[0]])
+            yield ("joints", joints[0]), (
+                f"joints {', '.join(joints)} form a cycle: {loop} (parent -> child); "
+                f"expected the bodies to form a tree rooted at {WORLD}"
+            )
+
+
+def _parent_map(data: dict[str, Any]) -> dict[str, tuple[str, str]]:
+    """child body -> (its first joint, that joint's parent), in file order; malformed joints and
+    joints whose child is the world (reported elsewhere) are left out."""
+    parent_of: dict[str, tuple[str, str]] = {}
+    for name, spec in _joint_specs(data).items():
+        parent, child = spec.get("parent"), spec.get("child")
+        if isinstance(parent, str) and isinstance(child, str) and child not in (WORLD, *parent_of):
+            parent_of[child] = (name, parent)
+    return parent_of
+
+
+def _cycle_through(body: str, parent_of: Mapping[str, tuple[str, str]]) -> list[str] | None:
+    """The loop reached by following parents up from ``body``, parent before child; None if none."""
+    chain: list[str] = []
+    current = body
+    while current in parent_of and current not in chain:
+        chain.append(current)
+        current = parent_of[current][1]
+    if current not in chain:
+        return None
+    loop = chain[chain.index(current):][::-1]
+    rank = list(parent_of)  # start the loop at the body whose joint comes first in the file
+    first = min(range(len(loop)), key=lambda i: rank.index(loop[i]))
+    return loop[first:] + loop[:first]
+
+
+def _range_issues(data: dict[str, Any]) -> Iterator[Issue]:
+    """Joint ranges are written [lower, upper] with lower < upper."""
+    for name, spec in _joint_specs(data).items():
+        bounds = spec.get("range")
+        if _numbers(bounds, 2) and not bounds[0] < bounds[1]:
+            yield ("joints", name, "range"), (
+                f"expected [lower, upper] with lower < upper, got {bounds}"
+            )
+
+
+def _state_length_issues(data: dict[str, Any]) -> Iterator[Issue]:
+    """task.initial/final q and v have one entry per joint."""
+    order = _joint_order(data) or list(_joint_specs(data))
+    if not order:
+        return
+    for which, key, values in _state_vectors(data):
+        if isinstance(values, list) and len(values) != len(order):
+            yield ("task", which, key), (
+                f"expected {_count(len(order), 'value')} (one per joint: {', '.join(order)}), "
+                f"got {len(values)}"
+            )
+
+
+def _state_range_issues(data: dict[str, Any]) -> Iterator[Issue]:
+    """Boundary joint angles lie inside their joint's range (else the problem is infeasible)."""
+    order, joints = _joint_order(data), _joint_specs(data)
+    if not order:
+        return
+    for which, key, values in _state_vectors(data):
+        if key != "q" or not _numbers(values, len(order)):
+            continue
+        for i, (name, angle) in enumerate(zip(order, values)):
+            bounds = joints[name].get("range")
+            ordered = _numbers(bounds, 2) and bounds[0] < bounds[1]
+            if ordered and not bounds[0] <= angle <= bounds[1]:
+                yield ("task", which, "q", i), (
+                    f"{angle} is outside the range of joint {name!r} "
+                    f"(allowed: {bounds[0]} to {bounds[1]})"
+                )
+
+
+def _non_finite_issues(node: Any, path: FieldPath) -> Iterator[Issue]:
+    """No .nan anywhere (it passes every schema bound) and .inf only where it means 'no limit'."""
+    if isinstance(node, float) and not math.isfinite(node):
+        fields = {key for key in path if isinstance(key, str)}
+        if math.isnan(node) or not INFINITY_ALLOWED & fields:
+            yield path, f"expected a finite number, got {_show(node)}"
+    elif isinstance(node, dict):
+        for key, value in node.items():
+            yield from _non_finite_issues(value, path + (key,))
+    elif isinstance(node, list):
+        for i, value in enumerate(node):
+            yield from _non_finite_issues(value, path + (i,))
+
+
+# Small accessors that tolerate malformed data -----------------------------------------------
+
+
+def _body_names(data: dict[str, Any]) -> list[str]:
+    """Body names in file order ([] if bodies is not a mapping)."""
+    bodies = data.get("bodies")
+    return [b for b in bodies if isinstance(b, str)] if isinstance(bodies, dict) else []
+
+
+def _joint_specs(data: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """Joint name -> spec for the joints that are mappings, in file order."""
+    joints = data.get("joints")
+    if not isinstance(joints, dict):
+        return {}
+    return {name: spec for name, spec in joints.items() if isinstance(spec, dict)}
+
+
+def _state_vectors(data: dict[str, Any]) -> Iterator[tuple[str, str, Any]]:
+    """(initial|final, q|v, value) for each state vector present in the task."""
+    task = data.get("task")
+    for which in ("initial", "final"):
+        state = task.get(which) if isinstance(task, dict) else None
+        if isinstance(state, dict):
+            for key in ("q", "v"):
+                if key in state:
+                    yield which, key, state[key]
+
+
+def _joint_order(data: dict[str, Any]) -> list[str] | None:
+    """Joint names in topological order, or None if some joint is malformed or not reachable
+    from the world (then no order of q values is meaningful)."""
+    joints = _joint_specs(data)
+    if not isinstance(data.get("joints"), dict) or len(joints) != len(data["joints"]):
+        return None
+    order = _topological_order(joints)
+    return order if len(order) == len(joints) else None
+
+
+def _numbers(value: Any, count: int) -> bool:
+    """True if ``value`` is a list of exactly ``count`` real numbers (booleans excluded)."""
+    return (isinstance(value, list) and len(value) == count
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value))
+
+
+def _count(n: int, noun: str) -> str:
+    """'1 value', '4 values'."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
+def _allowed(names: Iterable[str]) -> str:
+    """'allowed: a, b' for an unknown-body message."""
+    names = list(names)
+    return f"allowed: {', '.join(names)}" if names else "no bodies are defined"
+
+
+# --------------------------------------------------------------------------------------------
+# Locating issues in the file
+
+
+def _locate(issues: Iterable[Issue], tree: Any, source: str) -> list[ModelProblem]:
+    """ModelProblems with file lines, duplicates dropped, in file order (document-wide first)."""
+    problems = [ModelProblem(source, _line_of(tree, path), _dotted(path), message)
+                for path, message in dict.fromkeys(issues)]
+    return sorted(problems, key=lambda p: -1 if p.line is None else p.line)
+
+
+def _line_of(tree: Any, path: FieldPath) -> int | None:
+    """1-based line of the deepest key or item along ``path`` that exists in the ruamel tree."""
+    line, node = None, tree
+    for key in path:
+        position = _position(node, key)
+        if position is None:
+            break
+        line, node = position + 1, node[key]
+    return line
+
+
+def _position(node: Any, key: Any) -> int | None:
+    """0-based line of ``key`` in a mapping or of item ``key`` in a sequence; None if unknown."""
+    try:
+        if isinstance(node, CommentedMap) and key in node:
+            return int(node.lc.key(key)[0])
+        if isinstance(node, CommentedSeq) and isinstance(key, int) and 0 <= key < len(node):
+            return int(node.lc.item(key)[0])
+    except (KeyError, AttributeError, TypeError):  # e.g. keys merged in with '<<:' have no position
+        pass
+    return None
+
+
+def _dotted(path: FieldPath) -> str:
+    """``("task", "initial", "q", 2)`` -> ``"task.initial.q[2]"``."""
+    text = ""
+    for key in path:
+        text += f"[{key}]" if isinstance(key, int) and not isinstance(key, bool) else f".{key}"
+    return text.lstrip(".")
+
+
+# --------------------------------------------------------------------------------------------
+# Building the Model (data has passed every check)
+
+
+def _topological_order(joints: Mapping[str, Mapping[str, Any]]) -> list[str]:
+    """Joint names with each parent body's joint before its children's, otherwise in file order.
+
+    A stable Kahn sort: of the joints whose parent is already placed, always take the one
+    listed first in the file, so a file that is already parent-first keeps its order. Joints
+    not reachable from the world are left out.
+    """
+    names = list(joints)
+    hanging: dict[str, list[int]] = {}
+    for i, spec in enumerate(joints.values()):
+        if isinstance(spec.get("parent"), str):
+            hanging.setdefault(spec["parent"], []).append(i)
+    ready = hanging.pop(WORLD, [])
+    heapq.heapify(ready)
+    order: list[str] = []
+    while ready:
+        name = names[heapq.heappop(ready)]
+        order.append(name)
+        child = joints[name].get("child")
+        for i in hanging.pop(child, []) if isinstance(child, str) else []:
+            heapq.heappush(ready, i)
+    return order
+
+
+def _build_model(data: dict[str, Any], source: str) -> Model:
+    """The Model, joints in topological order and body i being the child of joint i."""
+    task = data["task"]
+    bodies = {name: _build_body(name, spec) for name, spec in data["bodies"].items()}
+    joints = tuple(
+        _build_joint(name, data["joints"][name], bodies, task.get("torque_limit"))
+        for name in _topological_order(data["joints"])
+    )
+    return Model(
+        name=data["name"],
+        dimension=int(data["dimension"]),
+        formulation=data["formulation"],
+        gravity=float(data.get("gravity", DEFAULT_GRAVITY)),
+        bodies=tuple(bodies[joint.child] for joint in joints),
+        joints=joints,
+        task=_build_task(task, len(joints)),
+        source=source,
+    )
+
+
+def _build_body(name: str, spec: Mapping[str, Any]) -> Body:
+    """A Body with the documented defaults: COM mid-link, inertia of a uniform thin rod."""
+    mass, length = float(spec["mass"]), float(spec["length"])
+    com = _point(spec["com"]) if "com" in spec else (0.0, 0.0, -length / 2)
+    inertia = float(spec.get("inertia", mass * length**2 / 12))
+    return Body(name=name, mass=mass, length=length, com=com, inertia=(inertia, inertia, 0.0))
+
+
+def _build_joint(name: str, spec: Mapping[str, Any], bodies: Mapping[str, Body],
+                 default_limit: float | None) -> Joint:
+    """A Joint with the documented defaults (attached at the parent's tip, actuated)."""
+    parent = spec["parent"]
+    actuated = bool(spec.get("actuated", True))
+    limit = spec.get("torque_limit", default_limit) if actuated else None
+    if "parent_point" in spec:
+        parent_point = _point(spec["parent_point"])
+    else:
+        parent_point = ORIGIN if parent == WORLD else bodies[parent].tip
+    bounds = spec.get("range")
+    return Joint(
+        name=name,
+        type=spec.get("type", DEFAULT_JOINT_TYPE),
+        parent=parent,
+        child=spec["child"],
+        parent_point=parent_point,
+        child_point=_point(spec["child_point"]) if "child_point" in spec else ORIGIN,
+        actuated=actuated,
+        torque_limit=None if limit is None or math.isinf(limit) else float(limit),
+        range=None if bounds is None else (float(bounds[0]), float(bounds[1])),
+    )
+
+
+def _build_task(spec: Mapping[str, Any], n_joints: int) -> Task:
+    """The Task; the objective's effort weight defaults to 1."""
+    objective = spec.get("objective", {})
+    return Task(
+        nodes=int(spec["nodes"]),
+        time_step=float(spec["time_step"]),
+        initial=_build_state(spec["initial"], n_joints),
+        final=_build_state(spec["final"], n_joints),
+        effort_weight=float(objective.get("effort", DEFAULT_EFFORT_WEIGHT)),
+    )
+
+
+def _build_state(spec: Mapping[str, Any], n_joints: int) -> State:
+    """A State; rates default to zero (at rest)."""
+    return State(
+        q=tuple(float(x) for x in spec["q"]),
+        v=tuple(float(x) for x in spec.get("v", [0.0] * n_joints)),
+    )
+
+
+def _point(values: list[float]) -> Vec3:
+    """A planar point [x, z] in the stored 3D form (x, 0, z)."""
+    x, z = values
+    return (float(x), 0.0, float(z))

@@ -1,0 +1,23 @@
+# Mistake: a model name that is not a C identifier.
+name: my-robot
+dimension: 2
+formulation: relative
+bodies:
+  thigh:
+    mass: 1.0
+    length: 0.5
+  shank:
+    mass: 1.0
+    length: 0.5
+joints:
+  hip:
+    parent: world
+    child: thigh
+  knee:
+    parent: thigh
+    child: shank
+task:
+  nodes: 20
+  time_step: 0.05
+  initial: {q: [0, 0]}
+  final: {q: [3.14159, 0]}

@@ -1,0 +1,24 @@
+# Mistake: a final angle outside its joint's range.
+name: leg
+dimension: 2
+formulation: relative
+bodies:
+  thigh:
+    mass: 1.0
+    length: 0.5
+  shank:
+    mass: 1.0
+    length: 0.5
+joints:
+  hip:
+    parent: world
+    child: thigh
+    range: [-1.0, 1.0]
+  knee:
+    parent: thigh
+    child: shank
+task:
+  nodes: 20
+  time_step: 0.05
+  initial: {q: [0, 0]}
+  final: {q: [3.14159, 0]}

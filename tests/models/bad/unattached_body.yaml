@@ -1,0 +1,20 @@
+# Mistake: a body that no joint attaches.
+name: leg
+dimension: 2
+formulation: relative
+bodies:
+  thigh:
+    mass: 1.0
+    length: 0.5
+  shank:
+    mass: 1.0
+    length: 0.5
+joints:
+  hip:
+    parent: world
+    child: thigh
+task:
+  nodes: 20
+  time_step: 0.05
+  initial: {q: [0]}
+  final: {q: [3.14159]}

@@ -1,0 +1,26 @@
+# Mistake: a joint whose child is the world.
+name: leg
+dimension: 2
+formulation: relative
+bodies:
+  thigh:
+    mass: 1.0
+    length: 0.5
+  shank:
+    mass: 1.0
+    length: 0.5
+joints:
+  hip:
+    parent: world
+    child: thigh
+  ankle:
+    parent: thigh
+    child: shank
+  knee:
+    parent: shank
+    child: world
+task:
+  nodes: 20
+  time_step: 0.05
+  initial: {q: [0, 0, 0]}
+  final: {q: [3.14159, 0, 0]}
