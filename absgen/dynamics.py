@@ -27,6 +27,8 @@ class Dynamics:
     M: nq × nq mass matrix. Cv: nq × 1 Coriolis and centrifugal term C(q, q̇) q̇. G: nq × 1
     gravity term. B: nq × nu actuator map (joint torque u acts +u on the child, −u on the parent).
     phi: nc × 1 joint constraints φ(q) = 0 and Jc = ∂φ/∂q (nc × nq); Tc: nc × 1 constraint torques.
+    inverse: M q̈ + C q̇ + G as one expression, built without forming M (see ``_inverse_dynamics``);
+    equal to the explicit sum but several times smaller to differentiate and compile.
     """
 
     coords: Coordinates
@@ -43,6 +45,7 @@ class Dynamics:
     Jc: ca.SX
     kinetic: ca.SX
     potential: ca.SX
+    inverse: ca.SX
 
     @property
     def nq(self) -> int:
@@ -62,7 +65,7 @@ class Dynamics:
 
     def residual(self) -> ca.SX:
         """M q̈ + C q̇ + G − B u − J_cᵀ T_c, which the dynamics constraint drives to zero."""
-        return self.M @ self.a + self.Cv + self.G - self.B @ self.u - self.Jc.T @ self.Tc
+        return self.inverse - self.B @ self.u - self.Jc.T @ self.Tc
 
     def functions(self) -> dict[str, ca.Function]:
         """Named CasADi Functions for inspection and tests (inputs and outputs are named)."""
@@ -109,7 +112,26 @@ def derive(model: Model, formulation: str) -> Dynamics:
     return Dynamics(
         coords=coords, q=q, v=v, a=a, u=u, Tc=Tc, M=M, Cv=Cv, G=G, B=B,
         phi=phi, Jc=ca.SX(0, nq), kinetic=kinetic, potential=potential,
+        inverse=_inverse_dynamics(coords, v, a) + G,
     )
+
+
+def _inverse_dynamics(coords: Coordinates, v: ca.SX, a: ca.SX) -> ca.SX:
+    """M q̈ + C q̇ by Lagrange's equation applied to T written with body velocities.
+
+    With p = ∂T/∂q̇: d/dt p − ∂T/∂q = (∂p/∂q) q̇ + (∂p/∂q̇) q̈ − ∂T/∂q. Writing T from the
+    body velocities (forward-mode products J v) instead of ½ q̇ᵀ M q̇ keeps the expression
+    graph linear in the number of bodies, which is what the per-node kernels differentiate.
+    """
+    q = coords.q
+    T = ca.SX(0)
+    for body in coords.model.bodies:
+        frame = coords.frames[body.name]
+        v_com = ca.jtimes(frame.point(body.com), q, v)
+        omega = ca.jtimes(frame.angle, q, v)
+        T += 0.5 * body.mass * ca.sumsqr(v_com) + 0.5 * body.inertia[1] * omega**2
+    p = ca.gradient(T, v)
+    return ca.jtimes(p, q, v) + ca.jtimes(p, v, a) - ca.gradient(T, q)
 
 
 def _mass_matrix(coords: Coordinates) -> ca.SX:

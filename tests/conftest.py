@@ -1,0 +1,56 @@
+"""Shared fixtures: compiled solvers are built once per test session into a temporary folder.
+
+Building takes seconds, so every test that needs a compiled pendulum asks for ``built`` and
+gets the same folder. ``--update-golden`` rewrites the golden files instead of comparing.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable
+
+import pytest
+
+from absgen.build import BuildReport, build
+from absgen.model import Model, chain_model
+
+REPO = Path(__file__).resolve().parent.parent
+EXAMPLES = REPO / "examples"
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption("--update-golden", action="store_true",
+                     help="rewrite tests/golden/ from the current generator instead of comparing")
+
+
+@pytest.fixture(scope="session")
+def update_golden(request: pytest.FixtureRequest) -> bool:
+    return bool(request.config.getoption("--update-golden"))
+
+
+@pytest.fixture(scope="session")
+def build_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("generated")
+
+
+@pytest.fixture(scope="session")
+def built(build_root: Path) -> Callable[..., BuildReport]:
+    """``built(n, formulation, nodes=None)``: the compiled n-link chain, built once per session.
+
+    The folder is ``<tmp>/pendulum{n}_{formulation}[_N{nodes}]`` and its C prefix the same name.
+    """
+    cache: dict[tuple[int, str, int | None], BuildReport] = {}
+
+    def get(n: int, formulation: str, nodes: int | None = None) -> BuildReport:
+        key = (n, formulation, nodes)
+        if key not in cache:
+            name = f"pendulum{n}_{formulation}" + (f"_N{nodes}" if nodes else "")
+            cache[key] = build(chain(n), formulation=formulation, out=build_root, nodes=nodes, name=name)
+        return cache[key]
+
+    return get
+
+
+def chain(n: int) -> Model:
+    """The benchmark chain: n links of 1 kg, 0.5 m, torque limit 25 N·m, 40 nodes of 0.05 s."""
+    return chain_model(n, torque_limit=25.0)
