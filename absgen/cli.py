@@ -270,5 +270,17 @@ def schema() -> None:
     out.print_json(json.dumps(model_schema()))
 
 
+def _register_compare() -> None:
+    """`absgen compare` lives with the analysis stage; it imports matplotlib only when run."""
+    try:
+        from absgen.analysis.command import compare
+    except ImportError:  # the analysis stage is optional while it is being built
+        return
+    main.add_command(compare)
+
+
+_register_compare()
+
+
 if __name__ == "__main__":
     main()

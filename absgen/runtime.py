@@ -13,7 +13,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Iterable, Mapping
 
 import numpy as np
 
@@ -62,6 +62,7 @@ class Result:
     solve_time: float
     eval_time: float
     evaluations: dict[str, int] = field(default_factory=dict)
+    seed: int | None = None
 
     @property
     def success(self) -> bool:
@@ -98,6 +99,7 @@ class Result:
         """Write this result to ``path`` (a .npz file) so ``Result.load`` gives it back."""
         meta = {k: getattr(self, k) for k in _SCALARS}
         meta["evaluations"] = self.evaluations
+        meta["seed"] = self.seed
         np.savez(path, x=self.x, g=self.g, lam_g=self.lam_g, lam_x=self.lam_x, params=self.params,
                  meta=json.dumps(meta), layout=json.dumps(self.layout))
 
@@ -189,6 +191,34 @@ class Solver:
         nodes[:, _slice(lay, "q")] = q
         nodes[:, _slice(lay, "v")] = (q[-1] - q[0]) / duration
         return nodes.ravel()
+
+    def random_guess(self, seed: int, params: Mapping[str, Any] | None = None,
+                     spread: float = 0.5) -> np.ndarray:
+        """A seeded random start: the straight-line guess with joint angles perturbed by
+        N(0, spread²) rad at interior nodes, rates and accelerations differentiated from them
+        (backward differences, as the collocation does), torques zero. Same seed, same guess."""
+        lay = self.layout
+        N, h = lay["N"], self.param_vector(params)[_find(lay["params"], "h", "parameter")["offset"]]
+        to_q = np.array(lay["joint_to_q"], dtype=float).reshape(lay["nq"], -1)
+        nodes = self.initial_guess(params).reshape(N, lay["nz"])
+        noise = np.random.default_rng(seed).normal(0.0, spread, size=(N, to_q.shape[1]))
+        noise[[0, -1]] = 0.0
+        q = nodes[:, _slice(lay, "q")] + noise @ to_q.T
+        v = np.vstack([nodes[:1, _slice(lay, "v")], np.diff(q, axis=0) / h])
+        a = np.vstack([np.zeros((1, q.shape[1])), np.diff(v, axis=0) / h])
+        nodes[:, _slice(lay, "q")], nodes[:, _slice(lay, "v")], nodes[:, _slice(lay, "a")] = q, v, a
+        return nodes.ravel()
+
+    def solve_many(self, seeds: Iterable[int], params: Mapping[str, Any] | None = None,
+                   options: Mapping[str, Any] | None = None) -> list[Result]:
+        """Solve from ``random_guess(seed)`` for every seed; results sorted best first
+        (successful before failed, then by objective). Each result records its seed."""
+        results = []
+        for seed in seeds:
+            res = self.solve(params=params, guess=self.random_guess(seed, params), options=options)
+            res.seed = int(seed)
+            results.append(res)
+        return sorted(results, key=lambda r: (not r.success, r.objective))
 
     def solve(self, params: Mapping[str, Any] | None = None, guess: Any = None,
               options: Mapping[str, Any] | None = None, warm_start: bool | None = None) -> Result:
