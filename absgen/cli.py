@@ -18,8 +18,8 @@ from rich.table import Table
 from absgen import __version__
 
 FORMULATION_CHOICES = ("absolute", "relative", "both")
-err = Console(stderr=True, highlight=False)
-out = Console(highlight=False)
+err = Console(stderr=True, highlight=False, soft_wrap=True)
+out = Console(highlight=False, soft_wrap=True)
 
 
 class UsageProblem(click.ClickException):
