@@ -256,10 +256,7 @@ def _print_results(results: list[tuple[Any, Any]]) -> None:
 
 
 def _final_joint_angles(solver: Any, res: Any) -> str:
-    import numpy as np
-
-    to_q = np.array(solver.layout["joint_to_q"])
-    return ", ".join(f"{v:.3f}" for v in np.linalg.solve(to_q, res["q"][-1]))
+    return ", ".join(f"{v:.3f}" for v in res.joint_angles[-1])
 
 
 @main.command()

@@ -84,6 +84,12 @@ class Result:
         nodes = self.x.reshape(self.layout["N"], self.layout["nz"])
         return nodes[:, block["offset"]:block["offset"] + block["size"]]
 
+    @property
+    def joint_angles(self) -> np.ndarray:
+        """Joint angles (N × nj), whatever the formulation: q mapped back through joint_to_q."""
+        to_q = np.array(self.layout["joint_to_q"], dtype=float).reshape(self.layout["nq"], -1)
+        return np.linalg.solve(to_q, self["q"].T).T
+
     def constraint(self, name: str) -> np.ndarray:
         """Values of constraint block ``name``, one row per instance (count × rows)."""
         block = _find(self.layout["constraints"], name, "constraint block")
