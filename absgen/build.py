@@ -13,6 +13,7 @@ import contextlib
 import importlib.util
 import io
 import json
+import os
 import shutil
 import sys
 import tempfile
@@ -99,8 +100,9 @@ def is_up_to_date(target: Path, digest: str) -> bool:
 
 
 def _build_into(target: Path, files: dict[str, bytes], digest: str, problem: Problem) -> None:
+    created_parent = not target.parent.exists()
     target.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".building", dir=target.parent))
+    stage = _staging_folder(target)
     try:
         for fname, data in files.items():
             (stage / fname).write_bytes(data)
@@ -111,7 +113,18 @@ def _build_into(target: Path, files: dict[str, bytes], digest: str, problem: Pro
         _replace(target, stage)
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
+        if created_parent and not any(target.parent.iterdir()):
+            target.parent.rmdir()
         raise
+
+
+def _staging_folder(target: Path) -> Path:
+    """A new hidden folder beside ``target``, with the permissions a plain mkdir would give."""
+    stage = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".building", dir=target.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    stage.chmod(0o777 & ~umask)
+    return stage
 
 
 def compile_module(folder: Path) -> Path:

@@ -180,6 +180,7 @@ def render_context(problem: Problem, functions: dict[str, dict[str, ca.Function]
         "layout": layout,
         "blocks": blocks,
         "param_default": [v for b in layout["params"] for v in b["default"]],
+        "max_arity": max(b["arity"] for b in blocks),
         "kinematics": f"{problem.name}_body_points",
         "n_points": 2 * len(problem.model.bodies),
         "kernels_header": f"{problem.name}_kernels.h",

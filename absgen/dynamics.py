@@ -29,6 +29,7 @@ class Dynamics:
     phi: nc × 1 joint constraints φ(q) = 0 and Jc = ∂φ/∂q (nc × nq); Tc: nc × 1 constraint torques.
     inverse: M q̈ + C q̇ + G as one expression, built without forming M (see ``_inverse_dynamics``);
     equal to the explicit sum but several times smaller to differentiate and compile.
+    Cv is built body by body (``_coriolis``) so that its structural sparsity is its true one.
     """
 
     coords: Coordinates
@@ -103,8 +104,7 @@ def derive(model: Model, formulation: str) -> Dynamics:
     M = _mass_matrix(coords)
     kinetic = 0.5 * v.T @ M @ v
     potential = _potential(coords)
-    # Lagrange: d/dt(∂T/∂q̇) − ∂T/∂q = M q̈ + (∂(M q̇)/∂q) q̇ − ∂T/∂q, so C q̇ is the last two terms.
-    Cv = ca.jtimes(M @ v, q, v) - ca.gradient(kinetic, q)
+    Cv = _coriolis(coords, v)
     G = ca.gradient(potential, q)
     B = _actuation(coords)
     Tc = ca.SX.sym("Tc", 0)
@@ -116,22 +116,40 @@ def derive(model: Model, formulation: str) -> Dynamics:
     )
 
 
-def _inverse_dynamics(coords: Coordinates, v: ca.SX, a: ca.SX) -> ca.SX:
-    """M q̈ + C q̇ by Lagrange's equation applied to T written with body velocities.
+def _body_jacobians(coords: Coordinates, v: ca.SX) -> list[tuple[float, ca.SX, ca.SX]]:
+    """Per body and per inertia (mass m at the COM, rotational inertia I_yy): (weight, J, J̇ q̇).
 
-    With p = ∂T/∂q̇: d/dt p − ∂T/∂q = (∂p/∂q) q̇ + (∂p/∂q̇) q̈ − ∂T/∂q. Writing T from the
-    body velocities (forward-mode products J v) instead of ½ q̇ᵀ M q̇ keeps the expression
-    graph linear in the number of bodies, which is what the per-node kernels differentiate.
+    J is the Jacobian of the COM's (x, z) or of the body angle with respect to q, and J̇ q̇ its
+    velocity-product term, the forward derivative of J q̇ along q̇.
     """
     q = coords.q
-    T = ca.SX(0)
+    terms = []
     for body in coords.model.bodies:
         frame = coords.frames[body.name]
-        v_com = ca.jtimes(frame.point(body.com), q, v)
-        omega = ca.jtimes(frame.angle, q, v)
-        T += 0.5 * body.mass * ca.sumsqr(v_com) + 0.5 * body.inertia[1] * omega**2
-    p = ca.gradient(T, v)
-    return ca.jtimes(p, q, v) + ca.jtimes(p, v, a) - ca.gradient(T, q)
+        for weight, quantity in ((body.mass, frame.point(body.com)[[0, 2]]), (body.inertia[1], frame.angle)):
+            J = ca.jacobian(quantity, q)
+            terms.append((weight, J, ca.jtimes(J @ v, q, v)))
+    return terms
+
+
+def _coriolis(coords: Coordinates, v: ca.SX) -> ca.SX:
+    """C q̇ = Σ_b m_b J_bᵀ J̇_b q̇ + I_b J_ωᵀ J̇_ω q̇ (the Newton–Euler form of Lagrange's equation).
+
+    Summing body terms, instead of differentiating ½ q̇ᵀ M q̇, never creates velocity products
+    that cancel only numerically: in absolute coordinates each J̇ q̇ holds squares q̇_i² alone,
+    so the expression's sparsity is its true sparsity (seed Fig. 3.2).
+    """
+    return sum((w * (J.T @ Jdv) for w, J, Jdv in _body_jacobians(coords, v)), ca.SX.zeros(coords.nq))
+
+
+def _inverse_dynamics(coords: Coordinates, v: ca.SX, a: ca.SX) -> ca.SX:
+    """M q̈ + C q̇ = Σ_b m_b J_bᵀ (J_b q̈ + J̇_b q̇) + I_b J_ωᵀ (J_ω q̈ + J̇_ω q̇), without forming M.
+
+    Equal to the explicit sum, but its graph grows with the number of bodies times the chain
+    depth rather than with the entries of M, which is what the per-node kernels differentiate.
+    """
+    terms = _body_jacobians(coords, v)
+    return sum((w * (J.T @ (J @ a + Jdv)) for w, J, Jdv in terms), ca.SX.zeros(coords.nq))
 
 
 def _mass_matrix(coords: Coordinates) -> ca.SX:

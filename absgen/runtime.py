@@ -102,12 +102,13 @@ class Result:
                 f"{1e3 * self.solve_time:.1f} ms, max violation {self.constr_viol:.1e}")
 
     def save(self, path: str | Path) -> None:
-        """Write this result to ``path`` (a .npz file) so ``Result.load`` gives it back."""
+        """Write this result to ``path`` (numpy .npz format, whatever the suffix) for ``Result.load``."""
         meta = {k: getattr(self, k) for k in _SCALARS}
         meta["evaluations"] = self.evaluations
         meta["seed"] = self.seed
-        np.savez(path, x=self.x, g=self.g, lam_g=self.lam_g, lam_x=self.lam_x, params=self.params,
-                 meta=json.dumps(meta), layout=json.dumps(self.layout))
+        with open(path, "wb") as f:  # a file object: numpy would append ".npz" to a bare name
+            np.savez(f, x=self.x, g=self.g, lam_g=self.lam_g, lam_x=self.lam_x, params=self.params,
+                     meta=json.dumps(meta), layout=json.dumps(self.layout))
 
     @classmethod
     def load(cls, path: str | Path) -> "Result":
@@ -121,6 +122,11 @@ class Result:
 
 _SCALARS = ("status", "status_name", "iterations", "objective", "constr_viol", "dual_inf",
             "solve_time", "eval_time")
+
+
+def _is_result(obj: Any) -> bool:
+    """True for a Result of any absgen runtime copy (each generated folder carries its own)."""
+    return all(hasattr(obj, attr) for attr in ("x", "lam_g", "lam_x", "layout", "status_name"))
 
 
 def _find(blocks: list[dict[str, Any]], name: str, what: str) -> dict[str, Any]:
@@ -253,6 +259,35 @@ class Solver:
             raise RuntimeError("evaluation of the NLP functions failed")
         return float(f[0]), g
 
+    def jacobian(self, x: np.ndarray, params: Mapping[str, Any] | None = None
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The constraint Jacobian at ``x`` as the triplets Ipopt receives: (rows, cols, values)."""
+        rows, cols = self._structure("jacobian_structure", self.layout["nnz_jac"])
+        values = np.zeros(self.layout["nnz_jac"])
+        self._fn["set_params"](self._handle, self._in(self.param_vector(params), self.layout["n_p"], "params"))
+        if self._fn["eval_jacobian"](self._handle, self._in(x, self.layout["n_x"], "x"), self._out(values)):
+            raise RuntimeError("evaluation of the constraint Jacobian failed")
+        return rows, cols, values
+
+    def hessian(self, x: np.ndarray, lam_g: np.ndarray, sigma: float = 1.0,
+                params: Mapping[str, Any] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Lower triangle of σ∇²f + Σ λ_i ∇²g_i at ``x`` as Ipopt receives it: (rows, cols, values).
+        Entries may repeat (neighbouring blocks); they add up."""
+        rows, cols = self._structure("hessian_structure", self.layout["nnz_hess"])
+        values = np.zeros(self.layout["nnz_hess"])
+        self._fn["set_params"](self._handle, self._in(self.param_vector(params), self.layout["n_p"], "params"))
+        rc = self._fn["eval_hessian"](self._handle, self._in(x, self.layout["n_x"], "x"), float(sigma),
+                                      self._in(lam_g, self.layout["n_g"], "lam_g"), self._out(values))
+        if rc:
+            raise RuntimeError("evaluation of the Lagrangian Hessian failed")
+        return rows, cols, values
+
+    def _structure(self, which: str, nnz: int) -> tuple[np.ndarray, np.ndarray]:
+        rows, cols = np.zeros(nnz, dtype=np.intc), np.zeros(nnz, dtype=np.intc)
+        self._fn[which](self._handle, self._ffi.from_buffer("int[]", rows, require_writable=True),
+                        self._ffi.from_buffer("int[]", cols, require_writable=True))
+        return rows.astype(int), cols.astype(int)
+
     def kinematics(self, q: np.ndarray) -> np.ndarray:
         """World (x, z) of every body's origin and tip for each row of ``q``: (rows × 2·nb × 2)."""
         q = np.atleast_2d(np.asarray(q, dtype=float))
@@ -269,7 +304,7 @@ class Solver:
 
     def _start(self, guess: Any, params: Mapping[str, Any] | None, warm_start: bool | None
                ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
-        if isinstance(guess, Result):
+        if _is_result(guess):
             if warm_start is False:
                 return guess.x, None, None
             return guess.x, guess.lam_g, guess.lam_x
@@ -278,7 +313,12 @@ class Solver:
         if isinstance(guess, Mapping):
             nodes = self.initial_guess(params).reshape(self.layout["N"], self.layout["nz"])
             for name, value in guess.items():
-                nodes[:, _slice(self.layout, name)] = np.asarray(value, dtype=float)
+                block = nodes[:, _slice(self.layout, name)]
+                arr = np.asarray(value, dtype=float)
+                if arr.shape != block.shape and not (arr.ndim == 1 and arr.shape[0] == block.shape[1]):
+                    raise ValueError(f"guess[{name!r}]: expected shape {block.shape} (nodes x size) "
+                                     f"or ({block.shape[1]},), got {arr.shape}")
+                nodes[:, _slice(self.layout, name)] = arr
             return nodes.ravel(), None, None
         return np.asarray(guess, dtype=float), None, None
 
@@ -334,7 +374,8 @@ def _slice(layout: dict[str, Any], name: str) -> slice:
 
 _C_FUNCTIONS = ("create", "free", "set_params", "set_bounds", "set_option_str", "set_option_int",
                 "set_option_num", "clear_options", "solve", "get_solution", "get_stats",
-                "status_string", "eval", "kinematics")
+                "status_string", "eval", "kinematics", "jacobian_structure", "hessian_structure",
+                "eval_jacobian", "eval_hessian")
 
 
 def load(path: str | Path) -> Solver:

@@ -1,0 +1,69 @@
+# CMakeLists.txt: every generated solver in one CMake project, plus the C examples and tests.
+#
+#   absgen build examples/pendulum4.yaml          # -> generated/pendulum4/
+#   cmake -S . -B build                           # add -DPython3_EXECUTABLE=<venv>/bin/python
+#   cmake --build build -j
+#   ctest --test-dir build --output-on-failure
+#
+# Each folder <dir>/<name>/ of ABSGEN_GENERATED_DIR that holds a CMakeLists.txt is added with
+# add_subdirectory() and defines the targets <name> (shared) and <name>_static. How Ipopt is
+# found (IPOPT_DIR, pkg-config, or the casadi Python wheel) is decided by those per-model
+# files, once for all models: see docs/c-api.md. Folders are collected when CMake configures;
+# a model generated later is picked up by the next `cmake --build` (CONFIGURE_DEPENDS).
+cmake_minimum_required(VERSION 3.16)
+project(absgen_c LANGUAGES C)
+
+set(ABSGEN_GENERATED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/generated" CACHE PATH
+    "Folder holding the generated solvers (one sub-folder per model, as written by absgen build)")
+option(ABSGEN_WERROR "Treat compiler warnings in generated and example C as errors (GCC/Clang)" ON)
+
+get_property(_multi_config GLOBAL PROPERTY GENERATOR_IS_MULTI_CONFIG)
+if(NOT _multi_config AND NOT CMAKE_BUILD_TYPE)
+  # Optimised by default: an unoptimised build solves pendulum4 about half as fast.
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type (Release, Debug, RelWithDebInfo, MinSizeRel)" FORCE)
+  message(STATUS "absgen: CMAKE_BUILD_TYPE not set, using Release")
+endif()
+
+enable_testing()
+
+# -Wall -Wextra (and -Werror unless ABSGEN_WERROR is OFF) on one of our targets.
+function(absgen_warnings target)
+  if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+    target_compile_options(${target} PRIVATE -Wall -Wextra)
+    if(ABSGEN_WERROR)
+      target_compile_options(${target} PRIVATE -Werror)
+    endif()
+  endif()
+endfunction()
+
+get_filename_component(_generated "${ABSGEN_GENERATED_DIR}" ABSOLUTE BASE_DIR "${CMAKE_CURRENT_SOURCE_DIR}")
+file(GLOB _model_lists LIST_DIRECTORIES false CONFIGURE_DEPENDS "${_generated}/*/CMakeLists.txt")
+list(SORT _model_lists)
+
+set(ABSGEN_MODELS "")
+foreach(_list IN LISTS _model_lists)
+  get_filename_component(_dir "${_list}" DIRECTORY)
+  get_filename_component(_name "${_dir}" NAME)
+  # absgen build writes into hidden staging folders (.<name>.*.building) before renaming them
+  if(_name MATCHES "^\\.")
+    continue()
+  endif()
+  add_subdirectory("${_dir}" "${CMAKE_CURRENT_BINARY_DIR}/generated/${_name}")
+  foreach(_target ${_name} ${_name}_static)
+    if(TARGET ${_target})
+      absgen_warnings(${_target})
+    endif()
+  endforeach()
+  list(APPEND ABSGEN_MODELS "${_name}")
+endforeach()
+
+if(ABSGEN_MODELS)
+  string(REPLACE ";" ", " _models "${ABSGEN_MODELS}")
+  message(STATUS "absgen: models in ${_generated}: ${_models}")
+else()
+  message(WARNING "absgen: no generated models found in ${_generated} (no <name>/CMakeLists.txt). "
+                  "Run `absgen build examples/pendulum4.yaml` first, or point -DABSGEN_GENERATED_DIR "
+                  "at the folder absgen build wrote to.")
+endif()
+
+add_subdirectory(examples/c)
