@@ -24,7 +24,7 @@ from absgen.model import (
 
 ROOT = Path(__file__).resolve().parents[1]
 BAD = ROOT / "tests" / "models" / "bad"
-EXAMPLES = sorted((ROOT / "examples").glob("*.yaml"))
+EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.yaml") if p.name != "bad.yaml")  # bad.yaml: a demo of errors
 
 # file stem -> (expected line, substring of the problem incl. its field path, number of problems)
 BAD_CASES: dict[str, tuple[int | None, str, int]] = {
@@ -51,6 +51,24 @@ BAD_CASES: dict[str, tuple[int | None, str, int]] = {
     "duplicate_key": (12, "invalid YAML: found duplicate key \"mass\"", 1),
     "world_as_child": (21, "joints.knee.child: the world cannot be a child (allowed: thigh, shank)", 1),
     "final_q_outside_range": (24, "task.final.q[0]: 3.14159 is outside the range of joint 'hip'", 1),
+    # floating base, contacts and the richer task
+    "floating_not_at_world": (12, "joints.base.parent: a floating joint must have parent 'world'", 1),
+    "actuated_floating": (10, "joints.base.actuated: a floating joint is never actuated", 1),
+    "two_floating": (14, "joints.lid.type: a second floating joint (the first is 'base')", 1),
+    "floating_torque_limit": (10, "joints.base.torque_limit: 'torque_limit' is not allowed on a floating joint", 1),
+    "floating_parent_point": (10, "joints.base.parent_point: 'parent_point' is not allowed on a floating joint", 1),
+    "floating_not_root": (14, "joints.pivot.parent: the floating joint 'base' must be the only joint on the world", 1),
+    "max_speed_without_torque_limit": (11, "joints.hip.max_speed: max_speed needs a finite torque_limit", 1),
+    "contact_unknown_body": (14, "contacts.foot.body: unknown body 'shin' (allowed: body, thigh, shank)", 1),
+    "negative_friction": (14, "contacts.foot.friction: expected a number >= 0, got -0.5", 1),
+    "distance_without_floating": (14, "task.distance: needs a floating base", 1),
+    "distance_unreachable": (18, "task.distance: the fixed final base.x (1) is less than 2.0 beyond", 1),
+    "bad_time_scaling": (18, "task.time_scaling: expected [lower, upper] with 0 < lower <= 1 <= upper, got [1.2, 0.8]", 1),
+    "unknown_boundary_word": (19, "task.final.v: unknown word 'stop' (allowed: rest, free, or a list", 1),
+    "boundary_entry_typo": (18, "task.initial.q[3]: unknown word 'fre' (allowed: a number or free)", 1),
+    "rest_for_q": (18, "task.initial.q: unknown word 'rest' (allowed: free, or a list", 1),
+    "floating_state_length": (18, "task.initial.q: expected 5 values (one per coordinate: base.x, base.z, base.pitch, hip, knee), got 3", 1),
+    "final_q_missing": (19, "task.final.q: missing required field 'q' (required unless task.distance is given)", 1),
 }
 
 MINIMAL = """\
@@ -68,6 +86,29 @@ task:
   time_step: 0.1
   initial: {q: [0, 0]}
   final: {q: [1, 2], v: [3, 4]}
+"""
+
+HOPPER = """\
+name: hopper
+dimension: 2
+formulation: relative
+bodies:
+  body: {mass: 5.0, length: 0.3}
+  thigh: {mass: 0.6, length: 0.25}
+  shank: {mass: 0.4, length: 0.25}
+joints:
+  base: {type: floating, parent: world, child: body}
+  hip: {parent: body, child: thigh, parent_point: [0, 0], range: [-1.6, 1.6]}
+  knee: {parent: thigh, child: shank}
+contacts:
+  foot: {body: shank}
+task:
+  nodes: 10
+  time_step: 0.1
+  torque_limit: 20
+  distance: 1.0
+  initial: {q: [0, 0.5, 0, 0.4, -0.8]}
+  final: {v: free}
 """
 
 SEVERAL_MISTAKES = """\
@@ -189,7 +230,13 @@ def test_torque_limits() -> None:
 def test_examples_load(path: Path) -> None:
     model = load_model(path)
     assert model.source == str(path) and model.name == path.stem
-    assert len(model.task.initial.q) == model.n_joints
+    assert len(model.task.initial.q) == len(model.task.final.v) == model.n_coordinates
+
+
+def test_bad_example_reports_its_mistakes() -> None:
+    with pytest.raises(ModelError) as info:
+        load_model(ROOT / "examples" / "bad.yaml")
+    assert len(info.value.problems) == 6
 
 
 def test_pendulum4_example_is_chain_model_4() -> None:
@@ -197,6 +244,157 @@ def test_pendulum4_example_is_chain_model_4() -> None:
     assert example == chain_model(4, torque_limit=25)
     assert example.formulation == "absolute" and example.task.nodes == 40
     assert all(j.torque_limit == 25.0 for j in example.joints)
+
+
+# --------------------------------------------------------------------------------------------
+# Floating base, contacts and the richer task
+
+
+def test_fixed_base_models_have_one_coordinate_per_joint() -> None:
+    model = parse_model(MINIMAL)
+    assert model.n_coordinates == model.n_joints == 2
+    assert model.coordinate_names == ("hip", "knee")
+    assert [j.dofs for j in model.joints] == [1, 1]
+    assert model.floating_base is None and model.contacts == ()
+    assert model.total_mass == pytest.approx(3.5)
+    assert all(j.max_speed is None for j in model.joints)
+    task = model.task
+    assert (task.distance, task.time_scaling, task.time_weight, task.penalty_weight) == (None, None, 0.0, 1000.0)
+    assert (task.contact_penalties, task.ground_height) == ((1.0, 0.1, 0.1), 0.0)
+
+
+def test_floating_base_defaults() -> None:
+    model = parse_model(HOPPER)
+    base, hip, knee = model.joints
+    assert model.floating_base is base and base.type == "floating" and base.dofs == 3
+    assert base.coordinate_names == ("base.x", "base.z", "base.pitch")
+    assert model.coordinate_names == ("base.x", "base.z", "base.pitch", "hip", "knee")
+    assert model.n_coordinates == 5 and model.n_joints == 3
+    assert model.coordinate_slice("base") == slice(0, 3) and model.coordinate_slice("knee") == slice(4, 5)
+    # never actuated, no limits (task.torque_limit only reaches the revolute joints), at the origin
+    assert (base.actuated, base.torque_limit, base.range, base.max_speed) == (False, None, None, None)
+    assert base.parent == WORLD and base.parent_point == base.child_point == (0.0, 0.0, 0.0)
+    assert [j.name for j in model.actuated_joints] == ["hip", "knee"]
+    assert hip.torque_limit == knee.torque_limit == 20.0
+    assert model.total_mass == pytest.approx(6.0)
+    (foot,) = model.contacts
+    assert (foot.name, foot.body, foot.point, foot.friction) == ("foot", "shank", (0.0, 0.0, -0.25), 1.0)
+    task = model.task
+    assert task.distance == 1.0
+    assert task.initial.q == (0.0, 0.5, 0.0, 0.4, -0.8) and task.initial.v == (0.0,) * 5
+    assert task.final.q == task.final.v == (None,) * 5  # final q defaults to free given a distance
+
+
+def test_floating_joint_listed_last_still_comes_first() -> None:
+    text = HOPPER.replace("  base: {type: floating, parent: world, child: body}\n", "").replace(
+        "  knee: {parent: thigh, child: shank}\n",
+        "  knee: {parent: thigh, child: shank}\n  base: {type: floating, parent: world, child: body}\n")
+    model = parse_model(text)
+    assert model.coordinate_names == ("base.x", "base.z", "base.pitch", "hip", "knee")
+    assert model.floating_base is model.joints[0]
+
+
+@pytest.mark.parametrize("initial, final, q0, v0, q1, v1", [
+    ("{q: [0, 0.5, free, ~, 0]}", "{q: free, v: rest}",
+     (0.0, 0.5, None, None, 0.0), (0.0,) * 5, (None,) * 5, (0.0,) * 5),
+    ("{q: [0, 0.5, 0, 0, 0], v: [1, free, 0, ~, 0]}", "{q: [free, free, 0, free, free]}",
+     (0.0, 0.5, 0.0, 0.0, 0.0), (1.0, None, 0.0, None, 0.0), (None, None, 0.0, None, None), (0.0,) * 5),
+    ("{q: [0, 0.5, 0, 0, 0], v: free}", "{q: [2, 0.5, 0, 0, 0], v: [1, 0, 0, 0, 0]}",
+     (0.0, 0.5, 0.0, 0.0, 0.0), (None,) * 5, (2.0, 0.5, 0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0, 0.0)),
+])
+def test_boundary_words(initial: str, final: str, q0: tuple, v0: tuple, q1: tuple, v1: tuple) -> None:
+    text = HOPPER.replace("initial: {q: [0, 0.5, 0, 0.4, -0.8]}", f"initial: {initial}").replace(
+        "final: {v: free}", f"final: {final}")
+    task = parse_model(text).task
+    assert (task.initial.q, task.initial.v, task.final.q, task.final.v) == (q0, v0, q1, v1)
+
+
+def test_range_check_skips_free_entries_and_the_floating_base() -> None:
+    text = HOPPER.replace("[0, 0.5, 0, 0.4, -0.8]", "[-100, 50, 9, free, -0.8]")
+    assert parse_model(text).task.initial.q == (-100.0, 50.0, 9.0, None, -0.8)
+    problems = _problems(HOPPER.replace("[0, 0.5, 0, 0.4, -0.8]", "[0, 0.5, 0, 2.0, -0.8]"))
+    assert [(p.path, p.line) for p in problems] == [("task.initial.q[3]", 19)]
+    assert "2.0 is outside the range of joint 'hip' (allowed: -1.6 to 1.6)" in problems[0].message
+
+
+def test_task_options() -> None:
+    text = HOPPER.replace("  distance: 1.0\n", "  distance: 1.0\n  time_scaling: [0.5, 2]\n  ground_height: -0.1\n"
+                          "  objective: {time: 0.5, penalty: 10}\n  contact_penalties: {slip: 2}\n").replace(
+        "foot: {body: shank}", "foot: {body: thigh, point: [0.01, -0.2], friction: 0.6}")
+    model = parse_model(text)
+    task = model.task
+    assert (task.time_scaling, task.ground_height, task.time_weight, task.penalty_weight) == ((0.5, 2.0), -0.1, 0.5, 10.0)
+    assert task.effort_weight == 1.0 and task.contact_penalties == (1.0, 0.1, 2.0)
+    assert model.contacts[0].point == (0.01, 0.0, -0.2) and model.contacts[0].friction == 0.6
+    assert model.contacts[0].body == "thigh"
+
+
+def test_max_speed() -> None:
+    text = HOPPER.replace("knee: {", "knee: {max_speed: 25, ")  # limit from task.torque_limit
+    assert parse_model(text).joint_of("shank").max_speed == 25.0
+    unactuated = text.replace("knee: {", "knee: {actuated: false, ")
+    knee = parse_model(unactuated).joint_of("shank")
+    assert (knee.torque_limit, knee.max_speed) == (None, None)  # both ignored without a motor
+    problems = _problems(text.replace("  torque_limit: 20\n", ""))
+    assert [p.path for p in problems] == ["joints.knee.max_speed"]
+    problems = _problems(text.replace("max_speed: 25", "max_speed: 0"))
+    assert "joints.knee.max_speed: expected a number > 0, got 0" in str(problems[0])
+
+
+def test_contacts_without_a_floating_base_are_allowed() -> None:
+    model = parse_model(MINIMAL + "contacts:\n  toe: {body: shank, friction: 0}\n")
+    assert model.contacts[0].point == (0.0, 0.0, -0.6) and model.contacts[0].friction == 0.0
+
+
+@pytest.mark.parametrize("replace, expected", [
+    (("final: {v: free}", "final: {v: 5}"),
+     "task.final.v: expected rest, free, or a list with one number or free per coordinate, got 5"),
+    (("[0, 0.5, 0, 0.4, -0.8]", "[0, 0.5, 0, true, -0.8]"),
+     "task.initial.q[3]: expected a number or free, got true"),
+    (("[0, 0.5, 0, 0.4, -0.8]", "[0, 0.5, 0, .nan, -0.8]"),
+     "task.initial.q[3]: expected a finite number, got .nan"),
+    (("time_step: 0.1", "time_step: 0.1\n  time_scaling: [0, 1]"),
+     "task.time_scaling: expected [lower, upper] with 0 < lower <= 1 <= upper, got [0, 1]"),
+    (("distance: 1.0", "distance: -1.0"), "task.distance: expected a number >= 0, got -1.0"),
+    (("foot: {body: shank}", "foot: {bdy: shank}"), "contacts.foot.bdy: unknown field 'bdy' (allowed: body, point, friction)"),
+    (("type: floating", "type: ball"), "joints.base.type: unknown value 'ball' (allowed: revolute, floating)"),
+])
+def test_new_field_mistakes(replace: tuple[str, str], expected: str) -> None:
+    assert any(expected in str(p) for p in _problems(HOPPER.replace(*replace)))
+
+
+def _world_point(model: Model, q: tuple[float | None, ...], body: str, point: tuple) -> tuple[float, float]:
+    """Planar forward kinematics in joint coordinates: the world (x, z) of a body-frame point."""
+    def turn(angle: float, p: tuple) -> tuple[float, float]:  # rotation about +y of (x, _, z)
+        return (p[0] * math.cos(angle) + p[2] * math.sin(angle), -p[0] * math.sin(angle) + p[2] * math.cos(angle))
+    frames: dict[str, tuple[float, float, float]] = {WORLD: (0.0, 0.0, 0.0)}  # x, z, world angle
+    for joint in model.joints:
+        values = q[model.coordinate_slice(joint.name)]
+        if joint.type == "floating":
+            frames[joint.child] = (values[0], values[1], values[2])
+            continue
+        px, pz, pa = frames[joint.parent]
+        angle = pa + values[0]
+        ax, az = turn(pa, joint.parent_point)
+        cx, cz = turn(angle, joint.child_point)
+        frames[joint.child] = (px + ax - cx, pz + az - cz, angle)
+    x, z, angle = frames[body]
+    dx, dz = turn(angle, point)
+    return x + dx, z + dz
+
+
+@pytest.mark.parametrize("stem", ["monoped2d", "hop2d"])
+def test_hopper_examples_start_standing_on_the_ground(stem: str) -> None:
+    model = load_model(ROOT / "examples" / f"{stem}.yaml")
+    (foot,) = model.contacts
+    assert model.coordinate_names == ("base.x", "base.z", "base.pitch", "hip", "knee")
+    assert model.task.initial.v == (0.0,) * 5 and model.task.distance is not None
+    x, z = _world_point(model, model.task.initial.q, foot.body, foot.point)
+    assert (x, z) == pytest.approx((0.0, model.task.ground_height), abs=1e-12)
+    final = model.task.final.q
+    if all(v is not None for v in final[1:]):  # hop2d lands standing again, x free
+        x, z = _world_point(model, (0.0, *final[1:]), foot.body, foot.point)
+        assert z == pytest.approx(model.task.ground_height, abs=1e-12)
 
 
 # --------------------------------------------------------------------------------------------
@@ -291,8 +489,17 @@ def test_every_schema_field_is_documented() -> None:
 def test_schema_defaults_match_the_loader() -> None:
     document = schema()
     assert document["properties"]["gravity"]["default"] == parse_model(MINIMAL).gravity
-    effort = document["$defs"]["task"]["properties"]["objective"]["properties"]["effort"]
-    assert effort["default"] == parse_model(MINIMAL).task.effort_weight
+    task_schema = document["$defs"]["task"]["properties"]
+    objective = task_schema["objective"]["properties"]
+    task = parse_model(HOPPER).task
+    assert objective["effort"]["default"] == task.effort_weight
+    assert objective["time"]["default"] == task.time_weight
+    assert objective["penalty"]["default"] == task.penalty_weight
+    penalties = task_schema["contact_penalties"]["properties"]
+    assert tuple(penalties[k]["default"] for k in ("contact", "friction", "slip")) == task.contact_penalties
+    assert task_schema["ground_height"]["default"] == task.ground_height
+    assert document["$defs"]["contact"]["properties"]["friction"]["default"] == parse_model(HOPPER).contacts[0].friction
+    assert document["$defs"]["state"]["properties"]["v"]["default"] == "rest"
 
 
 def test_schema_returns_a_copy() -> None:

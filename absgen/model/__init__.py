@@ -8,12 +8,14 @@ one :class:`ModelError` listing every mistake; ``schema()`` is the file format a
 from .chain import chain_model, chain_yaml
 from .errors import ModelError, ModelProblem
 from .loader import load_model, parse_model, schema
-from .types import FORMULATIONS, WORLD, Body, Joint, Model, State, Task
+from .types import FORMULATIONS, JOINT_TYPES, WORLD, Body, Contact, Joint, Model, State, Task
 
 __all__ = [
     "FORMULATIONS",
+    "JOINT_TYPES",
     "WORLD",
     "Body",
+    "Contact",
     "Joint",
     "Model",
     "ModelError",

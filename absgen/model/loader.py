@@ -5,9 +5,10 @@ Three passes, all of which report *every* problem they find rather than stopping
 1. YAML syntax (ruamel.yaml, round-trip mode so each key keeps its line number);
 2. structure and value ranges, against ``schema.json`` with jsonschema (the same schema an
    editor uses for completion, so the two can never disagree);
-3. semantic checks the schema cannot express: joint parents and children exist, the bodies form
-   a tree rooted at the world, joint ranges are ordered, and the task states have one entry per
-   joint.
+3. semantic checks the schema cannot express: joint parents, children and contact bodies exist,
+   the bodies form a tree rooted at the world (or at the one floating base), floating joints
+   follow their rules, ranges and time scaling are ordered, and the task states have one entry
+   per generalised coordinate.
 
 Problems are found as ``(field path, message)`` pairs on plain Python data; only at the end are
 they given file lines (by walking the ruamel tree along the path) and raised together as one
@@ -33,7 +34,7 @@ from ruamel.yaml.comments import CommentedMap, CommentedSeq
 from ruamel.yaml.error import YAMLError
 
 from .errors import ModelError, ModelProblem
-from .types import WORLD, Body, Joint, Model, State, Task, Vec3
+from .types import FLOATING_COORDINATES, WORLD, Body, Contact, Joint, Model, State, Task, Vec3
 
 FieldPath = tuple[Any, ...]
 """Keys and list indices from the document root to a field, e.g. ``("task", "final", "q", 2)``."""
@@ -43,8 +44,22 @@ Issue = tuple[FieldPath, str]
 
 DEFAULT_GRAVITY = 9.81
 DEFAULT_EFFORT_WEIGHT = 1.0
+DEFAULT_TIME_WEIGHT = 0.0
+DEFAULT_PENALTY_WEIGHT = 1000.0
+DEFAULT_CONTACT_PENALTIES: dict[str, float] = {"contact": 1.0, "friction": 0.1, "slip": 0.1}
+DEFAULT_FRICTION = 1.0
+DEFAULT_GROUND_HEIGHT = 0.0
 DEFAULT_JOINT_TYPE = "revolute"
+FLOATING = "floating"
 ORIGIN: Vec3 = (0.0, 0.0, 0.0)
+
+FREE = "free"
+"""Boundary word: the coordinate (or every coordinate) is not constrained. YAML null means the same."""
+REST = "rest"
+"""Boundary word for rates: all zero."""
+
+FLOATING_FORBIDDEN = ("parent_point", "child_point", "torque_limit", "range", "max_speed")
+"""Joint fields a floating joint may not have (its child's frame origin is the floating frame)."""
 
 SCHEMA_PATH = Path(__file__).with_name("schema.json")
 
@@ -171,6 +186,8 @@ def _explain(error: jsonschema.ValidationError) -> Iterator[Issue]:
         for key in error.instance:
             if key not in error.schema.get("properties", {}):
                 yield path + (key,), f"unknown field {key!r} (allowed: {allowed})"
+    elif error.validator == "anyOf":
+        yield from _any_of_issues(error, path)
     elif error.validator == "required":
         required = ", ".join(error.validator_value)
         for key in error.validator_value:
@@ -178,6 +195,31 @@ def _explain(error: jsonschema.ValidationError) -> Iterator[Issue]:
                 yield path + (key,), f"missing required field {key!r} (required: {required})"
     else:
         yield path, _value_message(error, path)
+
+
+def _any_of_issues(error: jsonschema.ValidationError, path: FieldPath) -> Iterator[Issue]:
+    """A boundary value that is neither a list nor an allowed word.
+
+    For a list, the list branch's own errors (its bad entries) are explained instead, so a typo
+    in one entry points at that entry. Otherwise the message comes from the schema's
+    ``allowedDescription``: 'unknown word 'stop' (allowed: rest, free, or a list ...)'.
+    """
+    branches = error.schema.get("anyOf", [])
+    if isinstance(error.instance, list):
+        inner = [e for e in error.context
+                 if e.relative_schema_path and isinstance(e.relative_schema_path[0], int)
+                 and branches[e.relative_schema_path[0]].get("type") == "array"]
+        if inner:
+            for sub in inner:
+                yield from _explain(sub)
+            return
+    allowed = error.schema.get("allowedDescription")
+    if allowed is None:
+        yield path, error.message
+    elif isinstance(error.instance, str):
+        yield path, f"unknown word {_show(error.instance)} (allowed: {allowed})"
+    else:
+        yield path, f"expected {allowed}, got {_show(error.instance)}"
 
 
 def _value_message(error: jsonschema.ValidationError, path: FieldPath) -> str:
@@ -280,7 +322,8 @@ def _semantic_issues(data: Any) -> Iterator[Issue]:
     if not isinstance(data, dict):
         return
     for check in (_name_issues, _link_issues, _parent_count_issues, _cycle_issues,
-                  _range_issues, _state_length_issues, _state_range_issues):
+                  _floating_issues, _max_speed_issues, _contact_issues, _range_issues,
+                  _task_issues, _state_length_issues, _state_range_issues):
         yield from check(data)
     yield from _non_finite_issues(data, ())
 
@@ -374,6 +417,103 @@ def _cycle_through(body: str, parent_of: Mapping[str, tuple[str, str]]) -> list[
     return loop[first:] + loop[:first]
 
 
+def _floating_issues(data: dict[str, Any]) -> Iterator[Issue]:
+    """A floating joint hangs from the world, is unactuated, has none of the attachment or limit
+    fields, is the only one of its kind and is the only root of the tree."""
+    specs = _joint_specs(data)
+    floating = _floating_joints(data)
+    for name in floating:
+        spec = specs[name]
+        parent = spec.get("parent")
+        if isinstance(parent, str) and parent != WORLD:
+            yield ("joints", name, "parent"), (
+                f"a floating joint must have parent {WORLD!r} (it is the root of the tree), "
+                f"got {parent!r}"
+            )
+        if spec.get("actuated") is True:
+            yield ("joints", name, "actuated"), (
+                "a floating joint is never actuated (expected false, or leave it out)"
+            )
+        for key in FLOATING_FORBIDDEN:
+            if key in spec:
+                yield ("joints", name, key), (
+                    f"{key!r} is not allowed on a floating joint "
+                    "(allowed: type, parent, child, actuated: false)"
+                )
+    for extra in floating[1:]:
+        yield ("joints", extra, "type"), (
+            f"a second floating joint (the first is {floating[0]!r}); "
+            "a model has at most one floating base"
+        )
+    if floating and specs[floating[0]].get("parent") == WORLD:
+        base = floating[0]
+        bodies = [b for b in _body_names(data) if b != WORLD]
+        for name, spec in specs.items():
+            if name not in floating and spec.get("parent") == WORLD:
+                yield ("joints", name, "parent"), (
+                    f"the floating joint {base!r} must be the only joint on the world "
+                    f"(expected a body; {_allowed(bodies)})"
+                )
+
+
+def _max_speed_issues(data: dict[str, Any]) -> Iterator[Issue]:
+    """A torque-speed limit needs a finite torque limit to scale (unactuated joints ignore both)."""
+    task = data.get("task")
+    default = task.get("torque_limit") if isinstance(task, dict) else None
+    for name, spec in _joint_specs(data).items():
+        if "max_speed" not in spec or spec.get("type") == FLOATING or spec.get("actuated") is False:
+            continue
+        limit = spec.get("torque_limit", default)
+        if limit is None or (isinstance(limit, float) and math.isinf(limit)):
+            yield ("joints", name, "max_speed"), (
+                "max_speed needs a finite torque_limit "
+                "(set torque_limit on the joint, or task.torque_limit)"
+            )
+
+
+def _contact_issues(data: dict[str, Any]) -> Iterator[Issue]:
+    """Every contact sits on a body that exists."""
+    contacts = data.get("contacts")
+    if not isinstance(contacts, dict):
+        return
+    bodies = [b for b in _body_names(data) if b != WORLD]
+    for name, spec in contacts.items():
+        body = spec.get("body") if isinstance(spec, dict) else None
+        if isinstance(body, str) and body not in bodies:
+            yield ("contacts", name, "body"), f"unknown body {body!r} ({_allowed(bodies)})"
+
+
+def _task_issues(data: dict[str, Any]) -> Iterator[Issue]:
+    """time_scaling is ordered around 1, distance needs a floating base (and fits fixed ends),
+    and final.q may only be left out when a distance is given."""
+    task = data.get("task")
+    if not isinstance(task, dict):
+        return
+    scaling = task.get("time_scaling")
+    if _numbers(scaling, 2) and not 0 < scaling[0] <= 1 <= scaling[1]:
+        yield ("task", "time_scaling"), (
+            f"expected [lower, upper] with 0 < lower <= 1 <= upper, got {scaling}"
+        )
+    distance = task.get("distance")
+    floating = _floating_joints(data)
+    if "distance" in task and not floating:
+        yield ("task", "distance"), (
+            "needs a floating base (a joint with type: floating); this model has none"
+        )
+    elif _is_number(distance) and _joint_order(data) and _joint_order(data)[0] == floating[0]:
+        x0, x1 = (_state_entry(task, which, "q", 0) for which in ("initial", "final"))
+        if _is_number(x0) and _is_number(x1) and x1 - x0 < distance:
+            yield ("task", "distance"), (
+                f"the fixed final {floating[0]}.x ({x1}) is less than {distance} beyond the "
+                f"initial one ({x0}); expected final x >= initial x + distance"
+            )
+    final = task.get("final")
+    if isinstance(final, dict) and "q" not in final and "distance" not in task:
+        yield ("task", "final", "q"), (
+            "missing required field 'q' (required unless task.distance is given)"
+        )
+
+
 def _range_issues(data: dict[str, Any]) -> Iterator[Issue]:
     """Joint ranges are written [lower, upper] with lower < upper."""
     for name, spec in _joint_specs(data).items():
@@ -385,30 +525,35 @@ def _range_issues(data: dict[str, Any]) -> Iterator[Issue]:
 
 
 def _state_length_issues(data: dict[str, Any]) -> Iterator[Issue]:
-    """task.initial/final q and v have one entry per joint."""
+    """task.initial/final q and v lists have one entry per generalised coordinate."""
     order = _joint_order(data) or list(_joint_specs(data))
-    if not order:
+    coordinates = [c for _, c in _coordinates(data, order)]
+    if not coordinates:
         return
+    per = "joint" if coordinates == order else "coordinate"
     for which, key, values in _state_vectors(data):
-        if isinstance(values, list) and len(values) != len(order):
+        if isinstance(values, list) and len(values) != len(coordinates):
             yield ("task", which, key), (
-                f"expected {_count(len(order), 'value')} (one per joint: {', '.join(order)}), "
-                f"got {len(values)}"
+                f"expected {_count(len(coordinates), 'value')} "
+                f"(one per {per}: {', '.join(coordinates)}), got {len(values)}"
             )
 
 
 def _state_range_issues(data: dict[str, Any]) -> Iterator[Issue]:
-    """Boundary joint angles lie inside their joint's range (else the problem is infeasible)."""
+    """Given boundary joint angles lie inside their joint's range (else the problem is
+    infeasible); free entries and a floating base's coordinates are not checked."""
     order, joints = _joint_order(data), _joint_specs(data)
     if not order:
         return
+    coordinates = _coordinates(data, order)
     for which, key, values in _state_vectors(data):
-        if key != "q" or not _numbers(values, len(order)):
+        if key != "q" or not isinstance(values, list) or len(values) != len(coordinates):
             continue
-        for i, (name, angle) in enumerate(zip(order, values)):
+        for i, ((name, _), angle) in enumerate(zip(coordinates, values)):
             bounds = joints[name].get("range")
             ordered = _numbers(bounds, 2) and bounds[0] < bounds[1]
-            if ordered and not bounds[0] <= angle <= bounds[1]:
+            floating = joints[name].get("type") == FLOATING
+            if ordered and not floating and _is_number(angle) and not bounds[0] <= angle <= bounds[1]:
                 yield ("task", which, "q", i), (
                     f"{angle} is outside the range of joint {name!r} "
                     f"(allowed: {bounds[0]} to {bounds[1]})"
@@ -465,6 +610,36 @@ def _joint_order(data: dict[str, Any]) -> list[str] | None:
         return None
     order = _topological_order(joints)
     return order if len(order) == len(joints) else None
+
+
+def _floating_joints(data: dict[str, Any]) -> list[str]:
+    """Names of the joints declared ``type: floating``, in file order."""
+    return [name for name, spec in _joint_specs(data).items() if spec.get("type") == FLOATING]
+
+
+def _coordinates(data: dict[str, Any], order: Iterable[str]) -> list[tuple[str, str]]:
+    """(joint, coordinate name) for each generalised coordinate of the joints in ``order``: one
+    per joint, three (name.x, name.z, name.pitch) for a floating one."""
+    specs = _joint_specs(data)
+    coordinates: list[tuple[str, str]] = []
+    for name in order:
+        if specs.get(name, {}).get("type") == FLOATING:
+            coordinates += [(name, f"{name}.{axis}") for axis in FLOATING_COORDINATES]
+        else:
+            coordinates.append((name, name))
+    return coordinates
+
+
+def _state_entry(task: dict[str, Any], which: str, key: str, index: int) -> Any:
+    """Entry ``index`` of task[which][key] if that is a list long enough, else None."""
+    state = task.get(which)
+    values = state.get(key) if isinstance(state, dict) else None
+    return values[index] if isinstance(values, list) and len(values) > index else None
+
+
+def _is_number(value: Any) -> bool:
+    """A real number (booleans excluded)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
 def _numbers(value: Any, count: int) -> bool:
@@ -569,7 +744,9 @@ def _build_model(data: dict[str, Any], source: str) -> Model:
         gravity=float(data.get("gravity", DEFAULT_GRAVITY)),
         bodies=tuple(bodies[joint.child] for joint in joints),
         joints=joints,
-        task=_build_task(task, len(joints)),
+        task=_build_task(task, sum(j.dofs for j in joints)),
+        contacts=tuple(_build_contact(name, spec, bodies)
+                       for name, spec in data.get("contacts", {}).items()),
         source=source,
     )
 
@@ -584,7 +761,12 @@ def _build_body(name: str, spec: Mapping[str, Any]) -> Body:
 
 def _build_joint(name: str, spec: Mapping[str, Any], bodies: Mapping[str, Body],
                  default_limit: float | None) -> Joint:
-    """A Joint with the documented defaults (attached at the parent's tip, actuated)."""
+    """A Joint with the documented defaults (attached at the parent's tip, actuated); a floating
+    joint sits at the world origin and its child's frame origin, unactuated and unlimited."""
+    if spec.get("type") == FLOATING:
+        return Joint(name=name, type=FLOATING, parent=WORLD, child=spec["child"],
+                     parent_point=ORIGIN, child_point=ORIGIN, actuated=False,
+                     torque_limit=None, range=None, max_speed=None)
     parent = spec["parent"]
     actuated = bool(spec.get("actuated", True))
     limit = spec.get("torque_limit", default_limit) if actuated else None
@@ -603,27 +785,51 @@ def _build_joint(name: str, spec: Mapping[str, Any], bodies: Mapping[str, Body],
         actuated=actuated,
         torque_limit=None if limit is None or math.isinf(limit) else float(limit),
         range=None if bounds is None else (float(bounds[0]), float(bounds[1])),
+        max_speed=float(spec["max_speed"]) if actuated and "max_speed" in spec else None,
     )
 
 
-def _build_task(spec: Mapping[str, Any], n_joints: int) -> Task:
-    """The Task; the objective's effort weight defaults to 1."""
+def _build_contact(name: str, spec: Mapping[str, Any], bodies: Mapping[str, Body]) -> Contact:
+    """A Contact; the point defaults to the body's tip and friction to 1."""
+    point = _point(spec["point"]) if "point" in spec else bodies[spec["body"]].tip
+    return Contact(name=name, body=spec["body"], point=point,
+                   friction=float(spec.get("friction", DEFAULT_FRICTION)))
+
+
+def _build_task(spec: Mapping[str, Any], n_coordinates: int) -> Task:
+    """The Task with the documented defaults (effort weight 1, time weight 0, penalty 1000)."""
     objective = spec.get("objective", {})
+    penalties = {**DEFAULT_CONTACT_PENALTIES, **spec.get("contact_penalties", {})}
+    scaling = spec.get("time_scaling")
+    distance = spec.get("distance")
     return Task(
         nodes=int(spec["nodes"]),
         time_step=float(spec["time_step"]),
-        initial=_build_state(spec["initial"], n_joints),
-        final=_build_state(spec["final"], n_joints),
+        initial=_build_state(spec["initial"], n_coordinates),
+        final=_build_state(spec["final"], n_coordinates),
         effort_weight=float(objective.get("effort", DEFAULT_EFFORT_WEIGHT)),
+        distance=None if distance is None else float(distance),
+        time_scaling=None if scaling is None else (float(scaling[0]), float(scaling[1])),
+        time_weight=float(objective.get("time", DEFAULT_TIME_WEIGHT)),
+        penalty_weight=float(objective.get("penalty", DEFAULT_PENALTY_WEIGHT)),
+        contact_penalties=tuple(float(penalties[k]) for k in DEFAULT_CONTACT_PENALTIES),
+        ground_height=float(spec.get("ground_height", DEFAULT_GROUND_HEIGHT)),
     )
 
 
-def _build_state(spec: Mapping[str, Any], n_joints: int) -> State:
-    """A State; rates default to zero (at rest)."""
-    return State(
-        q=tuple(float(x) for x in spec["q"]),
-        v=tuple(float(x) for x in spec.get("v", [0.0] * n_joints)),
-    )
+def _build_state(spec: Mapping[str, Any], n_coordinates: int) -> State:
+    """A State; q defaults to all free (only reachable with task.distance), v to rest."""
+    return State(q=_boundary(spec.get("q", FREE), n_coordinates),
+                 v=_boundary(spec.get("v", REST), n_coordinates))
+
+
+def _boundary(value: str | list[Any], n_coordinates: int) -> tuple[float | None, ...]:
+    """A boundary vector: 'free' -> all None, 'rest' -> all 0, a list -> floats and None (free)."""
+    if value == FREE:
+        return (None,) * n_coordinates
+    if value == REST:
+        return (0.0,) * n_coordinates
+    return tuple(None if x is None or x == FREE else float(x) for x in value)
 
 
 def _point(values: list[float]) -> Vec3:

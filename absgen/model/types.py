@@ -7,6 +7,11 @@ x–z plane (z up, gravity along −z, planar angles about +y), so a point writt
 
 Body-frame convention: a link's body frame has its origin at the joint to its parent and the
 link extends along the body's −z axis, so a chain with all angles zero hangs straight down.
+
+Generalised coordinates: joints are in topological order and each joint owns ``dofs``
+consecutive coordinates, in joint order (``Model.coordinate_names``). A revolute joint owns one
+(its angle); the floating joint of a floating-base model owns three (x, z, pitch of its child's
+body-frame origin in the world) and, being the root, always comes first, so they are q[0:3].
 """
 
 from __future__ import annotations
@@ -22,8 +27,14 @@ WORLD = "world"
 Formulation = Literal["absolute", "relative"]
 FORMULATIONS: tuple[str, ...] = ("absolute", "relative")
 
-JointType = Literal["revolute"]
-JOINT_TYPES: tuple[str, ...] = ("revolute",)
+JointType = Literal["revolute", "floating"]
+JOINT_TYPES: tuple[str, ...] = ("revolute", "floating")
+
+JOINT_DOFS: dict[str, int] = {"revolute": 1, "floating": 3}
+"""Generalised coordinates owned by a joint of each type."""
+
+FLOATING_COORDINATES: tuple[str, ...] = ("x", "z", "pitch")
+"""Suffixes of a floating joint's coordinate names, in coordinate order."""
 
 
 @dataclass(frozen=True)
@@ -52,10 +63,16 @@ class Body:
 class Joint:
     """A joint between a parent (a body or the world) and a child body.
 
+    type: ``revolute`` (one angle about +y) or ``floating`` (a planar floating base: the child
+    moves freely in the x–z plane; its coordinates are the world x, z of the child's body-frame
+    origin and the child's world pitch). A floating joint always has parent ``world``, both
+    attachment points at the origin, ``actuated`` False and no limits.
     parent_point: attachment on the parent, in the parent's frame (world frame if the parent is
     the world). child_point: attachment on the child, in the child's frame.
     torque_limit: |u| ≤ torque_limit (N·m) for an actuated joint; None means unbounded.
     range: (lower, upper) bounds on the joint angle (rad), or None.
+    max_speed: ω_max (rad/s) of the torque–speed limit |u| ≤ torque_limit·(1 − |ω|/ω_max), or
+    None (no speed dependence). Only set on actuated joints with a torque_limit.
     """
 
     name: str
@@ -67,14 +84,43 @@ class Joint:
     actuated: bool
     torque_limit: float | None
     range: tuple[float, float] | None
+    max_speed: float | None = None
+
+    @property
+    def dofs(self) -> int:
+        """Number of generalised coordinates the joint owns: 1 (revolute) or 3 (floating)."""
+        return JOINT_DOFS[self.type]
+
+    @property
+    def coordinate_names(self) -> tuple[str, ...]:
+        """``(name,)`` for a revolute joint; ``(name.x, name.z, name.pitch)`` for a floating one."""
+        if self.type == "floating":
+            return tuple(f"{self.name}.{axis}" for axis in FLOATING_COORDINATES)
+        return (self.name,)
+
+
+@dataclass(frozen=True)
+class Contact:
+    """A point contact against flat ground (the line z = task.ground_height).
+
+    body: the body carrying the contact point. point: the contact point in that body's frame
+    (default the body's tip (0, 0, −length)). friction: Coulomb coefficient μ ≥ 0 (default 1).
+    """
+
+    name: str
+    body: str
+    point: Vec3
+    friction: float = 1.0
 
 
 @dataclass(frozen=True)
 class State:
-    """A joint-space state: joint angles q (rad) and joint rates v (rad/s), one per joint."""
+    """A joint-space boundary state: joint coordinates q and rates v, one entry per generalised
+    coordinate (``Model.coordinate_names``): rad and rad/s for angles, m and m/s for a floating
+    base's x and z. An entry of None is free: that coordinate is not constrained at this node."""
 
-    q: tuple[float, ...]
-    v: tuple[float, ...]
+    q: tuple[float | None, ...]
+    v: tuple[float | None, ...]
 
 
 @dataclass(frozen=True)
@@ -82,8 +128,17 @@ class Task:
     """The trajectory-optimisation task.
 
     nodes: number of collocation nodes N (≥ 2). time_step: h in seconds, so the motion lasts
-    (N − 1)·h. initial / final: joint-space boundary states. effort_weight: weight of
-    h·Σ‖u‖² in the objective.
+    (N − 1)·h (without time scaling). initial / final: joint-space boundary states.
+    effort_weight: weight of Σ h_k‖u_k‖² in the objective.
+    distance: the floating base's x must end at least this far (m) beyond where it starts;
+    None means no such constraint (only set for models with a floating base).
+    time_scaling: (lo, hi) with 0 < lo ≤ 1 ≤ hi: each interval's step is h_k = h·s_k with
+    s_k ∈ [lo, hi], so the duration is free within bounds; None means fixed steps h.
+    time_weight: weight of the total time Σ h_k in the objective.
+    penalty_weight: P0, the weight of the sum of contact penalties in the objective.
+    contact_penalties: relative weights (contact, friction, slip) of the three kinds of contact
+    penalty inside that sum.
+    ground_height: z of the flat ground the contacts touch, m.
     """
 
     nodes: int
@@ -91,14 +146,22 @@ class Task:
     initial: State
     final: State
     effort_weight: float = 1.0
+    distance: float | None = None
+    time_scaling: tuple[float, float] | None = None
+    time_weight: float = 0.0
+    penalty_weight: float = 1000.0
+    contact_penalties: tuple[float, float, float] = (1.0, 0.1, 0.1)
+    ground_height: float = 0.0
 
 
 @dataclass(frozen=True)
 class Model:
     """A validated multibody model with its task.
 
-    joints are in topological order (every parent before its children); joint i owns the
-    i-th generalised coordinate in both formulations.
+    joints are in topological order (every parent before its children); joint i owns the next
+    ``joints[i].dofs`` generalised coordinates in both formulations, so for a model of revolute
+    joints only, joint i owns coordinate i. A floating base is always joints[0] (coordinates
+    0..2). contacts are in file order.
     """
 
     name: str
@@ -108,11 +171,42 @@ class Model:
     bodies: tuple[Body, ...]
     joints: tuple[Joint, ...]
     task: Task
+    contacts: tuple[Contact, ...] = ()
     source: str | None = field(default=None, compare=False)
 
     @property
     def n_joints(self) -> int:
         return len(self.joints)
+
+    @property
+    def n_coordinates(self) -> int:
+        """Number of generalised coordinates nq (Σ of the joints' dofs)."""
+        return sum(j.dofs for j in self.joints)
+
+    @property
+    def coordinate_names(self) -> tuple[str, ...]:
+        """One name per generalised coordinate, in joint order (e.g. base.x, base.z, base.pitch,
+        hip, knee); the order of State.q and State.v."""
+        return tuple(name for j in self.joints for name in j.coordinate_names)
+
+    def coordinate_slice(self, joint_name: str) -> slice:
+        """The coordinates owned by joint ``joint_name``, as a slice of q; KeyError if none."""
+        start = 0
+        for j in self.joints:
+            if j.name == joint_name:
+                return slice(start, start + j.dofs)
+            start += j.dofs
+        raise KeyError(joint_name)
+
+    @property
+    def floating_base(self) -> Joint | None:
+        """The floating joint (always joints[0]), or None for a fixed-base model."""
+        return next((j for j in self.joints if j.type == "floating"), None)
+
+    @property
+    def total_mass(self) -> float:
+        """Σ body masses, kg."""
+        return sum(b.mass for b in self.bodies)
 
     @property
     def actuated_joints(self) -> tuple[Joint, ...]:
