@@ -4,11 +4,23 @@ Every kernel is a CasADi Function ``(w, p) -> out`` where ``w`` stacks the decis
 ``arity`` consecutive nodes and ``p`` is the full runtime parameter vector. The driver calls the
 same kernel at every node, so generated code does not grow with the number of nodes.
 
-Backward Euler between nodes k−1 and k (time step h):
+Backward Euler between nodes k−1 and k, with step h_k = h·s_k (s_k ≡ 1 without time scaling):
 
-    q_k = q_{k−1} + h q̇_k,    q̇_k = q̇_{k−1} + h q̈_k
+    q_k = q_{k−1} + h_k q̇_k,    q̇_k = q̇_{k−1} + h_k q̈_k
 
-and the dynamics (seed eq. 3.1) hold at every node: M(q_k) q̈_k + C q̇_k + G − B u_k = 0.
+and the dynamics (seed eq. 3.1) hold at every node: M q̈_k + C q̇_k + G − B u_k − J_Lᵀ λ_k = 0.
+
+Ground contact (contact-implicit, one point per contact, per node): normal force f_n ≥ 0,
+friction split into two one-sided parts f₊, f₋ ≥ 0 (world x force f₊ − f₋), slip speed γ ≥ 0,
+and penalty variables π_c, π_f, π_s ∈ [0, 1] that relax the complementarity conditions
+
+    f_n,k · z_{k+1} ≤ π_c,k       (no normal force off the ground; force paired with next height)
+    (μ f_n − f₊ − f₋) · γ ≤ π_f   (friction inside the cone only while sticking)
+    f₊ (γ + ẋ) + f₋ (γ − ẋ) ≤ π_s (friction opposes slip)
+
+with z ≥ 0, μ f_n ≥ f₊ + f₋ and γ ≥ |ẋ| as hard constraints, and every joint kept above the
+ground. Forces are decision variables in units of the model's total weight m·g, for
+conditioning (λ = m·g·(f₊ − f₋, f_n)), with f_n ≤ MAX_NORMAL_FORCE.
 """
 
 from __future__ import annotations
@@ -19,78 +31,192 @@ import casadi as ca
 
 from absgen.dynamics import Dynamics
 
+MAX_NORMAL_FORCE = 10.0
+"""Upper bound of a normal force in body weights: ample for landings at the time steps used
+here, and it keeps the force at the first node (which only its own dynamics row sees) finite."""
+
+CONTACT_BLOCKS = ("f_n", "f_pos", "f_neg", "slip", "pen_contact", "pen_friction", "pen_slip")
+"""Per-contact node variables, each of size ncontact, in node-vector order."""
+
 
 @dataclass(frozen=True)
-class NodeSymbols:
-    """Symbols of one node's variables, split by block, and their stacking ``z``."""
+class Node:
+    """Symbols of one node's variables by block name, in node-vector order; ``z`` stacks them."""
 
-    q: ca.SX
-    v: ca.SX
-    a: ca.SX
-    u: ca.SX
-    Tc: ca.SX
+    blocks: dict[str, ca.SX]
+
+    def __getitem__(self, name: str) -> ca.SX:
+        return self.blocks[name]
 
     @property
     def z(self) -> ca.SX:
-        return ca.vertcat(self.q, self.v, self.a, self.u, self.Tc)
+        return ca.vertcat(*self.blocks.values())
 
 
-def node_symbols(dyn: Dynamics, tag: str) -> NodeSymbols:
+def node_sizes(dyn: Dynamics, time_scaling: bool) -> dict[str, int]:
+    """Block sizes of one node: q, v, a (nq each), u (nu), Tc (nc), then s (1, only with time
+    scaling) and the contact blocks (ncontact each, only for models with contacts)."""
+    ncontact = len(dyn.coords.model.contacts)
+    sizes = {"q": dyn.nq, "v": dyn.nq, "a": dyn.nq, "u": dyn.nu, "Tc": dyn.nc}
+    if time_scaling:
+        sizes["s"] = 1
+    if ncontact:
+        sizes.update({name: ncontact for name in CONTACT_BLOCKS})
+    return sizes
+
+
+def node_symbols(sizes: dict[str, int], tag: str) -> Node:
     """Fresh symbols for one node; ``tag`` keeps the names of different nodes apart."""
-    return NodeSymbols(
-        q=ca.SX.sym(f"q{tag}", dyn.nq),
-        v=ca.SX.sym(f"v{tag}", dyn.nq),
-        a=ca.SX.sym(f"a{tag}", dyn.nq),
-        u=ca.SX.sym(f"u{tag}", dyn.nu),
-        Tc=ca.SX.sym(f"Tc{tag}", dyn.nc),
-    )
+    return Node({name: ca.SX.sym(f"{name}{tag}", size) for name, size in sizes.items()})
 
 
-def _substitute_node(dyn: Dynamics, expr: ca.SX, node: NodeSymbols) -> ca.SX:
-    """``expr`` (written in the dynamics' own q, v, a, u, Tc) evaluated at ``node``'s symbols."""
-    f = ca.Function("f", [dyn.q, dyn.v, dyn.a, dyn.u, dyn.Tc], [expr])
-    return f(node.q, node.v, node.a, node.u, node.Tc)
+def _at(dyn: Dynamics, expr: ca.SX, node: Node) -> ca.SX:
+    """``expr`` (written in the dynamics' own q, v, a, u, Tc, λ) evaluated at ``node``."""
+    f = ca.Function("f", [dyn.q, dyn.v, dyn.a, dyn.u, dyn.Tc, dyn.lam], [expr])
+    return f(node["q"], node["v"], node["a"], node["u"], node["Tc"], contact_forces(dyn, node))
 
 
-def dynamics_kernel(dyn: Dynamics, p: ca.SX) -> ca.Function:
+def contact_forces(dyn: Dynamics, node: Node) -> ca.SX:
+    """World forces λ = m·g·(f₊ − f₋, f_n) per contact, stacked like the dynamics' λ (N)."""
+    model = dyn.coords.model
+    if not model.contacts:
+        return ca.SX(0, 1)
+    weight = model.total_mass * model.gravity
+    parts = [weight * ca.vertcat(node["f_pos"][i] - node["f_neg"][i], node["f_n"][i])
+             for i in range(len(model.contacts))]
+    return ca.vertcat(*parts)
+
+
+def step(node: Node, h: ca.SX) -> ca.SX:
+    """This node's time step h·s (or h without time scaling)."""
+    return h * node["s"] if "s" in node.blocks else h
+
+
+def kernel(name: str, nodes: list[Node], p: ca.SX, out: ca.SX) -> ca.Function:
+    """A per-node kernel ``name(w, p)`` reading the stacked ``nodes``."""
+    w = ca.vertcat(*[n.z for n in nodes])
+    return ca.Function(name, [w, p], [out], ["w", "p"], ["g"])
+
+
+def dynamics_kernel(dyn: Dynamics, sizes: dict[str, int], p: ca.SX) -> ca.Function:
     """Residual of seed eq. 3.1 at one node (nq rows, all equalities)."""
-    k = node_symbols(dyn, "")
-    res = _substitute_node(dyn, dyn.residual(), k)
-    return ca.Function("dynamics", [k.z, p], [res], ["w", "p"], ["g"])
+    k = node_symbols(sizes, "")
+    return kernel("dynamics", [k], p, _at(dyn, dyn.residual(), k))
 
 
-def defect_kernel(dyn: Dynamics, p: ca.SX, h: ca.SX) -> ca.Function:
+def defect_kernel(sizes: dict[str, int], p: ca.SX, h: ca.SX) -> ca.Function:
     """Backward-Euler integration defects between two consecutive nodes (2·nq rows)."""
-    k0, k1 = node_symbols(dyn, "0"), node_symbols(dyn, "1")
-    res = ca.vertcat(k1.q - k0.q - h * k1.v, k1.v - k0.v - h * k1.a)
-    return ca.Function("defect", [ca.vertcat(k0.z, k1.z), p], [res], ["w", "p"], ["g"])
+    k0, k1 = node_symbols(sizes, "0"), node_symbols(sizes, "1")
+    hk = step(k1, h)
+    res = ca.vertcat(k1["q"] - k0["q"] - hk * k1["v"], k1["v"] - k0["v"] - hk * k1["a"])
+    return kernel("defect", [k0, k1], p, res)
 
 
-def boundary_kernel(name: str, dyn: Dynamics, p: ca.SX, q_ref: ca.SX, v_ref: ca.SX) -> ca.Function:
-    """Joint angles and rates at a node equal the parameters ``q_ref``, ``v_ref`` (2·nj rows).
+def boundary_kernel(name: str, dyn: Dynamics, sizes: dict[str, int], p: ca.SX, q_ref: ca.SX,
+                    v_ref: ca.SX, q_rows: list[int], v_rows: list[int]) -> ca.Function:
+    """Joint coordinates ``q_rows`` and rates ``v_rows`` at a node equal ``q_ref``, ``v_ref``.
 
     Boundary states are given in joint space in both formulations, so the same parameters
-    mean the same physical state whichever coordinates the problem uses.
+    mean the same physical state whichever coordinates the problem uses; free entries have
+    no row.
     """
-    k = node_symbols(dyn, "")
+    k = node_symbols(sizes, "")
     theta = dyn.coords.joint_angle
     rate = ca.jtimes(theta, dyn.q, dyn.v)
-    res = ca.vertcat(_substitute_node(dyn, theta, k) - q_ref, _substitute_node(dyn, rate, k) - v_ref)
-    return ca.Function(name, [k.z, p], [res], ["w", "p"], ["g"])
+    q_res = _at(dyn, theta, k) - q_ref
+    v_res = _at(dyn, rate, k) - v_ref
+    return kernel(name, [k], p, ca.vertcat(q_res[q_rows], v_res[v_rows]))
 
 
-def range_kernel(dyn: Dynamics, p: ca.SX, joints: list[int]) -> ca.Function:
-    """Joint angles of the range-limited ``joints`` at one node, to be bounded (absolute only).
+def range_kernel(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, rows: list[int]) -> ca.Function:
+    """Joint coordinates ``rows`` at one node, to be bounded (absolute formulation only).
 
     In relative coordinates a joint angle is a coordinate and its range is a variable bound;
     in absolute coordinates it is a difference of two coordinates, hence a constraint (seed §3.2.2).
     """
-    k = node_symbols(dyn, "")
-    theta = _substitute_node(dyn, dyn.coords.joint_angle, k)
-    return ca.Function("range_of_motion", [k.z, p], [theta[joints]], ["w", "p"], ["g"])
+    k = node_symbols(sizes, "")
+    return kernel("range_of_motion", [k], p, _at(dyn, dyn.coords.joint_angle, k)[rows])
 
 
-def effort_kernel(dyn: Dynamics, p: ca.SX, h: ca.SX, weight: ca.SX) -> ca.Function:
-    """Actuator effort of one node, weight · h · ‖u‖² (summed over all nodes)."""
-    k = node_symbols(dyn, "")
-    return ca.Function("effort", [k.z, p], [weight * h * ca.sumsqr(k.u)], ["w", "p"], ["f"])
+def torque_speed_kernel(dyn: Dynamics, sizes: dict[str, int], p: ca.SX,
+                        limits: list[tuple[int, int, float, float]]) -> ca.Function:
+    """Motor torque–speed limits, two rows ≥ 0 per (u index, joint row, τ_max, ω_max):
+
+    τ_max(1 − ω/ω_max) − u ≥ 0 and u + τ_max(1 + ω/ω_max) ≥ 0, ω the joint rate.
+    """
+    k = node_symbols(sizes, "")
+    omega = _at(dyn, ca.jtimes(dyn.coords.joint_angle, dyn.q, dyn.v), k)
+    rows = []
+    for ui, row, tau, w_max in limits:
+        u, w = k["u"][ui], omega[row]
+        rows += [tau * (1 - w / w_max) - u, u + tau * (1 + w / w_max)]
+    return kernel("torque_speed", [k], p, ca.vertcat(*rows))
+
+
+def contact_kernel(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, ground: ca.SX) -> ca.Function:
+    """Per contact and node, six rows: height ≥ 0, friction cone ≥ 0, γ ± ẋ ≥ 0 (two rows),
+    and the friction and slip complementarity products minus their penalties ≤ 0."""
+    k = node_symbols(sizes, "")
+    pos = _at(dyn, dyn.contact_position, k)
+    vel = _at(dyn, dyn.contact_velocity, k)
+    rows = []
+    for i, contact in enumerate(dyn.coords.model.contacts):
+        fn, fp, fm, gamma = k["f_n"][i], k["f_pos"][i], k["f_neg"][i], k["slip"][i]
+        xdot, margin = vel[2 * i], contact.friction * fn - fp - fm
+        rows += [pos[2 * i + 1] - ground, margin, gamma + xdot, gamma - xdot,
+                 margin * gamma - k["pen_friction"][i],
+                 fp * (gamma + xdot) + fm * (gamma - xdot) - k["pen_slip"][i]]
+    return kernel("contact", [k], p, ca.vertcat(*rows))
+
+
+def clearance_kernel(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, ground: ca.SX) -> ca.Function:
+    """Height above the ground of every body-frame origin (its parent joint), ≥ 0: in a model
+    with ground contacts no joint may pass through the ground, only contact points touch it."""
+    k = node_symbols(sizes, "")
+    frames = dyn.coords.frames
+    heights = ca.vertcat(*[frames[b.name].origin[2] for b in dyn.coords.model.bodies])
+    return kernel("clearance", [k], p, _at(dyn, heights, k) - ground)
+
+
+def contact_complementarity_kernel(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, ground: ca.SX,
+                                   paired: bool) -> ca.Function:
+    """f_n · (height − ground) − π_c ≤ 0 per contact: the force at node k with the height at
+    node k + 1 (``paired``, arity 2), or with its own height (the last node, arity 1)."""
+    nodes = [node_symbols(sizes, "0"), node_symbols(sizes, "1")] if paired else [node_symbols(sizes, "")]
+    force_node, height_node = nodes[0], nodes[-1]
+    height = _at(dyn, dyn.contact_position, height_node)
+    rows = [force_node["f_n"][i] * (height[2 * i + 1] - ground) - force_node["pen_contact"][i]
+            for i in range(len(dyn.coords.model.contacts))]
+    name = "contact_complementarity" if paired else "contact_complementarity_final"
+    return kernel(name, nodes, p, ca.vertcat(*rows))
+
+
+def distance_kernel(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, x_start: ca.SX,
+                    distance: ca.SX) -> ca.Function:
+    """Floating-base x at the last node minus (initial x + distance), ≥ 0."""
+    k = node_symbols(sizes, "")
+    return kernel("distance", [k], p, k["q"][0] - x_start - distance)
+
+
+def effort_kernel(sizes: dict[str, int], p: ca.SX, h: ca.SX, weight: ca.SX) -> ca.Function:
+    """Actuator effort of one node, weight · h_k · ‖u_k‖² (summed over all nodes)."""
+    k = node_symbols(sizes, "")
+    return _cost("effort", k, p, weight * step(k, h) * ca.sumsqr(k["u"]))
+
+
+def time_kernel(sizes: dict[str, int], p: ca.SX, h: ca.SX, weight: ca.SX) -> ca.Function:
+    """Duration of one interval, weight · h_k (summed over the N − 1 intervals)."""
+    k = node_symbols(sizes, "")
+    return _cost("time", k, p, weight * step(k, h))
+
+
+def penalty_kernel(sizes: dict[str, int], p: ca.SX, p0: ca.SX, weights: ca.SX) -> ca.Function:
+    """Contact penalties of one node, P0 · Σ_contacts (w_c π_c + w_f π_f + w_s π_s)."""
+    k = node_symbols(sizes, "")
+    total = weights[0] * ca.sum1(k["pen_contact"]) + weights[1] * ca.sum1(k["pen_friction"]) \
+        + weights[2] * ca.sum1(k["pen_slip"])
+    return _cost("penalty", k, p, p0 * total)
+
+
+def _cost(name: str, k: Node, p: ca.SX, value: ca.SX) -> ca.Function:
+    return ca.Function(name, [k.z, p], [value], ["w", "p"], ["f"])

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from absgen.model.types import FORMULATIONS, WORLD, Model, Vec3
+from absgen.model.types import FORMULATIONS, WORLD, Joint, Model, Vec3
 
 
 @dataclass(frozen=True)
@@ -46,9 +46,11 @@ class BodyFrame:
 class Coordinates:
     """Generalised coordinates q (nq × 1) of one model in one formulation.
 
-    nq equals the number of joints for planar models; coordinate i belongs to joint i.
-    joint_angle is the nj × 1 vector of joint angles (child minus parent world angle) as a
-    function of q: the identity for ``relative``, a difference matrix for ``absolute``.
+    Joint i owns ``joints[i].dofs`` consecutive coordinates (one for a revolute joint, three
+    for a planar floating base). joint_angle is the nq × 1 vector of joint-space coordinates as
+    a function of q: for a revolute joint its angle (child minus parent world angle), for a
+    floating base its child's world x, z and pitch. It is linear in q: the identity for
+    ``relative``, a difference matrix for ``absolute``.
     """
 
     model: Model
@@ -74,10 +76,17 @@ def rotation_y(theta: ca.SX) -> ca.SX:
 
 
 def coordinate_names(model: Model, formulation: str) -> tuple[str, ...]:
-    """Human-readable names of q: the joint name (relative) or the child body name (absolute)."""
+    """Names of q: joint coordinates (relative), or the world angle's body name (absolute).
+
+    A floating base's x and z keep their joint-coordinate names in both formulations; its
+    pitch is a world angle in both, named after the body in the absolute formulation.
+    """
     if formulation == "relative":
-        return tuple(j.name for j in model.joints)
-    return tuple(j.child for j in model.joints)
+        return model.coordinate_names
+    names: list[str] = []
+    for joint in model.joints:
+        names += [*joint.coordinate_names[:-1], joint.child]
+    return tuple(names)
 
 
 def build_coordinates(model: Model, formulation: str) -> Coordinates:
@@ -86,17 +95,15 @@ def build_coordinates(model: Model, formulation: str) -> Coordinates:
         raise ValueError(f"formulation must be one of {FORMULATIONS}, got {formulation!r}")
     if model.dimension != 2:
         raise NotImplementedError("only planar (dimension 2) models are supported")
-    q = ca.SX.sym("q", model.n_joints)
+    q = ca.SX.sym("q", model.n_coordinates)
     frames: dict[str, BodyFrame] = {}
-    for i, joint in enumerate(model.joints):
-        parent = frames.get(joint.parent)
-        parent_angle = ca.SX(0) if parent is None else parent.angle
-        angle = parent_angle + q[i] if formulation == "relative" else q[i]
-        rotation = rotation_y(angle)
-        anchor = ca.DM(joint.parent_point) if parent is None else parent.point(joint.parent_point)
-        origin = anchor - rotation @ ca.DM(joint.child_point)
-        frames[joint.child] = BodyFrame(joint.child, angle, rotation, origin)
-    joint_angle = ca.vertcat(*[_joint_angle(frames, j.parent, j.child) for j in model.joints])
+    parts = []
+    for joint in model.joints:
+        own = q[model.coordinate_slice(joint.name)]
+        frames[joint.child] = (_floating_frame(joint.child, own) if joint.type == "floating"
+                               else _revolute_frame(joint, own, frames, formulation))
+        parts.append(own if joint.type == "floating" else _joint_angle(frames, joint.parent, joint.child))
+    joint_angle = ca.vertcat(*parts)
     return Coordinates(
         model=model,
         formulation=formulation,
@@ -105,6 +112,23 @@ def build_coordinates(model: Model, formulation: str) -> Coordinates:
         frames=frames,
         joint_angle=joint_angle,
     )
+
+
+def _floating_frame(body: str, own: ca.SX) -> BodyFrame:
+    """A planar floating base: own = (x, z, pitch) of the body-frame origin, in both formulations."""
+    rotation = rotation_y(own[2])
+    return BodyFrame(body, own[2], rotation, ca.vertcat(own[0], 0, own[1]))
+
+
+def _revolute_frame(joint: Joint, own: ca.SX, frames: dict[str, BodyFrame], formulation: str) -> BodyFrame:
+    """The child of a revolute joint: its angle is own (absolute) or parent angle + own (relative)."""
+    parent = frames.get(joint.parent)
+    parent_angle = ca.SX(0) if parent is None else parent.angle
+    angle = parent_angle + own if formulation == "relative" else own
+    rotation = rotation_y(angle)
+    anchor = ca.DM(joint.parent_point) if parent is None else parent.point(joint.parent_point)
+    origin = anchor - rotation @ ca.DM(joint.child_point)
+    return BodyFrame(joint.child, angle, rotation, origin)
 
 
 def _joint_angle(frames: dict[str, BodyFrame], parent: str, child: str) -> ca.SX:

@@ -2,11 +2,12 @@
 
     M(q) q̈ + C(q, q̇) q̇ + G(q) = B u + J_Lᵀ λ + J_cᵀ T_c
 
-derived with the Lagrangian method in CasADi SX. For planar models there are no contacts yet
-and no joint constraints (a planar revolute joint in absolute angles needs none, seed §3.2.2),
-so J_L and J_c are empty (0 rows) but present, ready for contacts and 3D joints.
+derived with the Lagrangian method in CasADi SX. Point contacts give J_L (the
+Jacobian of the contact points' world x and z); planar models need no joint constraints (a
+planar revolute joint in absolute angles needs none, seed §3.2.2), so J_c is empty (0 rows)
+but present, ready for 3D joints.
 
-Sizes: nq coordinates, nu actuated joints, nc joint constraints (0 in 2D).
+Sizes: nq coordinates, nu actuated joints, nc joint constraints (0 in 2D), 2·ncontact forces.
 """
 
 from __future__ import annotations
@@ -27,6 +28,8 @@ class Dynamics:
     M: nq × nq mass matrix. Cv: nq × 1 Coriolis and centrifugal term C(q, q̇) q̇. G: nq × 1
     gravity term. B: nq × nu actuator map (joint torque u acts +u on the child, −u on the parent).
     phi: nc × 1 joint constraints φ(q) = 0 and Jc = ∂φ/∂q (nc × nq); Tc: nc × 1 constraint torques.
+    lam: 2·ncontact world contact forces (f_x, f_z per contact, N) and JL = ∂(contact x, z)/∂q;
+    contact_position / contact_velocity: the contact points' world (x, z) and their rates.
     inverse: M q̈ + C q̇ + G as one expression, built without forming M (see ``_inverse_dynamics``);
     equal to the explicit sum but several times smaller to differentiate and compile.
     Cv is built body by body (``_coriolis``) so that its structural sparsity is its true one.
@@ -47,6 +50,10 @@ class Dynamics:
     kinetic: ca.SX
     potential: ca.SX
     inverse: ca.SX
+    lam: ca.SX
+    JL: ca.SX
+    contact_position: ca.SX
+    contact_velocity: ca.SX
 
     @property
     def nq(self) -> int:
@@ -65,8 +72,8 @@ class Dynamics:
         return self.coords.formulation
 
     def residual(self) -> ca.SX:
-        """M q̈ + C q̇ + G − B u − J_cᵀ T_c, which the dynamics constraint drives to zero."""
-        return self.inverse - self.B @ self.u - self.Jc.T @ self.Tc
+        """M q̈ + C q̇ + G − B u − J_Lᵀ λ − J_cᵀ T_c, which the dynamics constraint drives to zero."""
+        return self.inverse - self.B @ self.u - self.JL.T @ self.lam - self.Jc.T @ self.Tc
 
     def functions(self) -> dict[str, ca.Function]:
         """Named CasADi Functions for inspection and tests (inputs and outputs are named)."""
@@ -109,10 +116,13 @@ def derive(model: Model, formulation: str) -> Dynamics:
     B = _actuation(coords)
     Tc = ca.SX.sym("Tc", 0)
     phi = ca.SX(0, 1)
+    position, velocity, JL = _contact_kinematics(coords, v)
     return Dynamics(
         coords=coords, q=q, v=v, a=a, u=u, Tc=Tc, M=M, Cv=Cv, G=G, B=B,
         phi=phi, Jc=ca.SX(0, nq), kinetic=kinetic, potential=potential,
         inverse=_inverse_dynamics(coords, v, a) + G,
+        lam=ca.SX.sym("lam", position.numel()), JL=JL,
+        contact_position=position, contact_velocity=velocity,
     )
 
 
@@ -176,5 +186,15 @@ def _potential(coords: Coordinates) -> ca.SX:
 def _actuation(coords: Coordinates) -> ca.SX:
     """B = (∂ joint angle / ∂q)ᵀ for the actuated joints, by virtual work u·δ(θ_child − θ_parent)."""
     J = ca.jacobian(coords.joint_angle, coords.q)
-    cols = [i for i, j in enumerate(coords.model.joints) if j.actuated]
+    model = coords.model
+    cols = [model.coordinate_slice(j.name).start for j in model.actuated_joints]
     return J[cols, :].T if cols else ca.SX(coords.nq, 0)
+
+
+def _contact_kinematics(coords: Coordinates, v: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """World (x, z) of every contact point stacked (2·ncontact), their velocities, and J_L."""
+    model = coords.model
+    points = [coords.frames[c.body].point(c.point)[[0, 2]] for c in model.contacts]
+    position = ca.vertcat(*points) if points else ca.SX(0, 1)
+    JL = ca.jacobian(position, coords.q) if points else ca.SX(0, coords.nq)
+    return position, JL @ v if points else ca.SX(0, 1), JL

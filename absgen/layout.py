@@ -64,6 +64,13 @@ def layout_of(problem: Problem, kernel_nnz: dict[str, dict[str, int]]) -> dict[s
             for c in problem.costs
         ],
         "bounds": {"lower": _finite_or_none(problem.lower), "upper": _finite_or_none(problem.upper)},
+        "boundary": {
+            name: {"q": [v is not None for v in state.q], "v": [v is not None for v in state.v]}
+            for name, state in (("initial", model.task.initial), ("final", model.task.final))
+        },
+        "contacts": [c.name for c in model.contacts],
+        "force_scale": model.total_mass * model.gravity,
+        "floating_base": model.floating_base is not None,
         "joints": [j.name for j in model.joints],
         "bodies": [b.name for b in model.bodies],
         "coordinates": list(dyn.coords.names),

@@ -24,7 +24,7 @@ import numpy as np
 
 from absgen import collocation
 from absgen.dynamics import Dynamics, derive
-from absgen.model.types import Model
+from absgen.model.types import Model, State
 
 
 @dataclass(frozen=True)
@@ -168,90 +168,178 @@ def transcribe(model: Model, formulation: str | None = None, nodes: int | None =
     params = _param_blocks(model)
     p = ca.SX.sym("p", sum(b.size for b in params))
     ps = {b.name: p[b.offset:b.offset + b.size] for b in params}
-    node = _node_blocks(dyn)
-    lower, upper = _node_bounds(dyn)
-    constraints = _constraint_blocks(dyn, p, ps, N)
-    effort = collocation.effort_kernel(dyn, p, ps["h"], ps["effort_weight"])
-    costs = (CostBlock("effort", effort, 1, 0, N),)
+    sizes = collocation.node_sizes(dyn, model.task.time_scaling is not None)
+    node = _node_blocks(dyn, sizes)
+    lower, upper = _node_bounds(dyn, sizes)
+    constraints = _assign_offsets(_constraint_specs(dyn, sizes, p, ps, N))
     return Problem(
         name=name or model.name, model=model, dynamics=dyn, N=N, node=node, params=params,
-        lower=lower, upper=upper, constraints=constraints, costs=costs,
+        lower=lower, upper=upper, constraints=constraints, costs=_cost_blocks(model, sizes, p, ps, N),
     )
 
 
 def _param_blocks(model: Model) -> tuple[ParamBlock, ...]:
-    """Runtime parameters with their defaults from the model's task."""
+    """Runtime parameters with their defaults from the model's task (free entries default 0)."""
     t = model.task
     specs = [
-        ("h", (t.time_step,), "time step between nodes, s"),
-        ("q_init", t.initial.q, "joint angles at the first node, rad"),
-        ("v_init", t.initial.v, "joint rates at the first node, rad/s"),
-        ("q_final", t.final.q, "joint angles at the last node, rad"),
-        ("v_final", t.final.v, "joint rates at the last node, rad/s"),
-        ("effort_weight", (t.effort_weight,), "weight of h·Σ‖u‖² in the objective"),
+        ("h", (t.time_step,), "time step between nodes, s (scaled by s_k with time scaling)"),
+        ("q_init", t.initial.q, "joint coordinates at the first node (rad; m for base x, z)"),
+        ("v_init", t.initial.v, "joint rates at the first node (rad/s; m/s)"),
+        ("q_final", t.final.q, "joint coordinates at the last node (rad; m for base x, z)"),
+        ("v_final", t.final.v, "joint rates at the last node (rad/s; m/s)"),
+        ("effort_weight", (t.effort_weight,), "weight of Σ h_k‖u_k‖² in the objective"),
     ]
+    if t.time_scaling is not None:
+        specs.append(("time_weight", (t.time_weight,), "weight of the duration Σ h_k in the objective"))
+    if t.distance is not None:
+        specs.append(("distance", (t.distance,), "least forward travel of the floating base, m"))
+    if model.contacts:
+        specs += [
+            ("penalty_weight", (t.penalty_weight,), "P0: weight of the contact penalty sum"),
+            ("contact_penalties", t.contact_penalties, "weights of contact, friction, slip penalties"),
+            ("ground_height", (t.ground_height,), "height of the flat ground, m"),
+        ]
     blocks, offset = [], 0
     for name, default, text in specs:
-        blocks.append(ParamBlock(name, offset, len(default), tuple(map(float, default)), text))
-        offset += len(default)
+        values = tuple(0.0 if v is None else float(v) for v in default)
+        blocks.append(ParamBlock(name, offset, len(values), values, text))
+        offset += len(values)
     return tuple(blocks)
 
 
-def _node_blocks(dyn: Dynamics) -> tuple[Block, ...]:
-    """The per-node layout [q, v, a, u, Tc] with names for every entry."""
-    names = dyn.coords.names
-    actuated = tuple(j.name for j in dyn.coords.model.actuated_joints)
-    parts = [
-        ("q", names), ("v", names), ("a", names), ("u", actuated),
-        ("Tc", tuple(f"Tc{i}" for i in range(dyn.nc))),
-    ]
+def _node_blocks(dyn: Dynamics, sizes: dict[str, int]) -> tuple[Block, ...]:
+    """The per-node layout (see collocation.node_sizes) with a name for every entry."""
+    model = dyn.coords.model
+    entry_names = {
+        "q": dyn.coords.names, "v": dyn.coords.names, "a": dyn.coords.names,
+        "u": tuple(j.name for j in model.actuated_joints),
+        "Tc": tuple(f"Tc{i}" for i in range(dyn.nc)), "s": ("s",),
+    }
+    contacts = tuple(c.name for c in model.contacts)
     blocks, offset = [], 0
-    for name, entry_names in parts:
-        blocks.append(Block(name, offset, len(entry_names), tuple(entry_names)))
-        offset += len(entry_names)
+    for name, size in sizes.items():
+        names = entry_names.get(name, contacts)
+        blocks.append(Block(name, offset, size, tuple(names)))
+        offset += size
     return tuple(blocks)
 
 
-def _node_bounds(dyn: Dynamics) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """Per-node variable bounds: torque limits on u; joint ranges on q in relative coordinates."""
+def _node_bounds(dyn: Dynamics, sizes: dict[str, int]) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Per-node variable bounds: torque limits on u; joint ranges on q in relative coordinates;
+    time scale within its range; contact forces and slip ≥ 0; penalties in [0, 1]."""
     model = dyn.coords.model
     inf = float("inf")
-    lo = [-inf] * (3 * dyn.nq)
-    hi = [inf] * (3 * dyn.nq)
+    bounds: dict[str, tuple[list[float], list[float]]] = {
+        name: ([-inf] * size, [inf] * size) for name, size in sizes.items()}
     if dyn.formulation == "relative":
-        for i, joint in enumerate(model.joints):
+        for joint in model.joints:
             if joint.range is not None:
-                lo[i], hi[i] = joint.range
-    for joint in model.actuated_joints:
-        limit = joint.torque_limit if joint.torque_limit is not None else inf
-        lo.append(-limit)
-        hi.append(limit)
-    lo += [-inf] * dyn.nc
-    hi += [inf] * dyn.nc
+                i = model.coordinate_slice(joint.name).start
+                bounds["q"][0][i], bounds["q"][1][i] = joint.range
+    limits = [j.torque_limit if j.torque_limit is not None else inf for j in model.actuated_joints]
+    bounds["u"] = ([-t for t in limits], limits)
+    if "s" in sizes:
+        bounds["s"] = ([model.task.time_scaling[0]], [model.task.time_scaling[1]])
+    for name in collocation.CONTACT_BLOCKS if model.contacts else ():
+        upper = {"f_n": collocation.MAX_NORMAL_FORCE}.get(name, 1.0 if name.startswith("pen_") else inf)
+        bounds[name] = ([0.0] * sizes[name], [upper] * sizes[name])
+    lo = [v for name in sizes for v in bounds[name][0]]
+    hi = [v for name in sizes for v in bounds[name][1]]
     return tuple(map(float, lo)), tuple(map(float, hi))
 
 
-def _constraint_blocks(dyn: Dynamics, p: ca.SX, ps: dict[str, ca.SX], N: int
-                       ) -> tuple[ConstraintBlock, ...]:
-    """All constraint blocks in g order (see module docstring), offsets assigned in sequence."""
-    specs: list[tuple[str, ca.Function, int, int, int, tuple, tuple]] = []
+Spec = tuple[str, ca.Function, int, int, int, tuple[float, ...], tuple[float, ...]]
 
-    def equality(name: str, kernel: ca.Function, arity: int, first: int, count: int) -> None:
-        zeros = (0.0,) * kernel.size1_out(0)
-        specs.append((name, kernel, arity, first, count, zeros, zeros))
 
-    equality("initial", collocation.boundary_kernel("initial", dyn, p, ps["q_init"], ps["v_init"]), 1, 0, 1)
-    equality("final", collocation.boundary_kernel("final", dyn, p, ps["q_final"], ps["v_final"]), 1, N - 1, 1)
-    equality("dynamics", collocation.dynamics_kernel(dyn, p), 1, 0, N)
-    equality("defect", collocation.defect_kernel(dyn, p, ps["h"]), 2, 0, N - 1)
-    ranged = [i for i, j in enumerate(dyn.coords.model.joints) if j.range is not None]
+def _equality(name: str, kernel: ca.Function, arity: int, first: int, count: int) -> Spec:
+    zeros = (0.0,) * kernel.size1_out(0)
+    return (name, kernel, arity, first, count, zeros, zeros)
+
+
+def _inequality(name: str, kernel: ca.Function, arity: int, first: int, count: int,
+                lower: float, upper: float) -> Spec:
+    rows = kernel.size1_out(0)
+    return (name, kernel, arity, first, count, (lower,) * rows, (upper,) * rows)
+
+
+def _constraint_specs(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, ps: dict[str, ca.SX],
+                      N: int) -> list[Spec]:
+    """All constraint blocks in g order (see module docstring)."""
+    task = dyn.coords.model.task
+    specs = [
+        _boundary("initial", dyn, sizes, p, ps["q_init"], ps["v_init"], task.initial, 0),
+        _boundary("final", dyn, sizes, p, ps["q_final"], ps["v_final"], task.final, N - 1),
+        _equality("dynamics", collocation.dynamics_kernel(dyn, sizes, p), 1, 0, N),
+        _equality("defect", collocation.defect_kernel(sizes, p, ps["h"]), 2, 0, N - 1),
+    ]
+    specs += _path_specs(dyn, sizes, p, N)
+    if dyn.coords.model.contacts:
+        specs += _contact_specs(dyn, sizes, p, ps, N)
+    if task.distance is not None:
+        kernel = collocation.distance_kernel(dyn, sizes, p, ps["q_init"][0], ps["distance"])
+        specs.append(_inequality("distance", kernel, 1, N - 1, 1, 0.0, float("inf")))
+    return specs
+
+
+def _boundary(name: str, dyn: Dynamics, sizes: dict[str, int], p: ca.SX, q_ref: ca.SX,
+              v_ref: ca.SX, state: State, node: int) -> Spec:
+    """Equalities for the given (non-free) entries of a boundary state."""
+    q_rows = [i for i, value in enumerate(state.q) if value is not None]
+    v_rows = [i for i, value in enumerate(state.v) if value is not None]
+    kernel = collocation.boundary_kernel(name, dyn, sizes, p, q_ref, v_ref, q_rows, v_rows)
+    return _equality(name, kernel, 1, node, 1)
+
+
+def _path_specs(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, N: int) -> list[Spec]:
+    """Range of motion (absolute formulation) and torque–speed limits, at every node."""
+    model = dyn.coords.model
+    specs: list[Spec] = []
+    ranged = [j for j in model.joints if j.range is not None]
     if dyn.formulation == "absolute" and ranged:
-        joints = dyn.coords.model.joints
-        lo = tuple(float(joints[i].range[0]) for i in ranged)
-        hi = tuple(float(joints[i].range[1]) for i in ranged)
-        specs.append(("range_of_motion", collocation.range_kernel(dyn, p, ranged), 1, 0, N, lo, hi))
+        rows = [model.coordinate_slice(j.name).start for j in ranged]
+        kernel = collocation.range_kernel(dyn, sizes, p, rows)
+        specs.append(("range_of_motion", kernel, 1, 0, N, tuple(float(j.range[0]) for j in ranged),
+                      tuple(float(j.range[1]) for j in ranged)))
+    limits = [(ui, model.coordinate_slice(j.name).start, j.torque_limit, j.max_speed)
+              for ui, j in enumerate(model.actuated_joints) if j.max_speed is not None]
+    if limits:
+        kernel = collocation.torque_speed_kernel(dyn, sizes, p, limits)
+        specs.append(_inequality("torque_speed", kernel, 1, 0, N, 0.0, float("inf")))
+    return specs
+
+
+def _contact_specs(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, ps: dict[str, ca.SX],
+                   N: int) -> list[Spec]:
+    """Per-node contact rows (four ≥ 0, two ≤ 0 per contact) and force–height complementarity."""
+    inf = float("inf")
+    ground = ps["ground_height"]
+    kernel = collocation.contact_kernel(dyn, sizes, p, ground)
+    per_contact_lo, per_contact_hi = (0.0, 0.0, 0.0, 0.0, -inf, -inf), (inf, inf, inf, inf, 0.0, 0.0)
+    n = len(dyn.coords.model.contacts)
+    contact = ("contact", kernel, 1, 0, N, per_contact_lo * n, per_contact_hi * n)
+    paired = collocation.contact_complementarity_kernel(dyn, sizes, p, ground, paired=True)
+    final = collocation.contact_complementarity_kernel(dyn, sizes, p, ground, paired=False)
+    clearance = collocation.clearance_kernel(dyn, sizes, p, ground)
+    return [contact, _inequality(paired.name(), paired, 2, 0, N - 1, -inf, 0.0),
+            _inequality(final.name(), final, 1, N - 1, 1, -inf, 0.0),
+            _inequality("clearance", clearance, 1, 0, N, 0.0, inf)]
+
+
+def _assign_offsets(specs: list[Spec]) -> tuple[ConstraintBlock, ...]:
     blocks, offset = [], 0
     for name, kernel, arity, first, count, lo, hi in specs:
         blocks.append(ConstraintBlock(name, kernel, arity, first, count, offset, lo, hi))
         offset += count * kernel.size1_out(0)
     return tuple(blocks)
+
+
+def _cost_blocks(model: Model, sizes: dict[str, int], p: ca.SX, ps: dict[str, ca.SX],
+                 N: int) -> tuple[CostBlock, ...]:
+    """Effort at every node; duration over the N − 1 intervals; contact penalties at every node."""
+    costs = [CostBlock("effort", collocation.effort_kernel(sizes, p, ps["h"], ps["effort_weight"]), 1, 0, N)]
+    if "time_weight" in ps:
+        costs.append(CostBlock("time", collocation.time_kernel(sizes, p, ps["h"], ps["time_weight"]), 1, 1, N - 1))
+    if model.contacts:
+        kernel = collocation.penalty_kernel(sizes, p, ps["penalty_weight"], ps["contact_penalties"])
+        costs.append(CostBlock("penalty", kernel, 1, 0, N))
+    return tuple(costs)

@@ -191,17 +191,23 @@ class Solver:
                                self._in(ubx, self.layout["n_x"], "ubx"))
 
     def initial_guess(self, params: Mapping[str, Any] | None = None) -> np.ndarray:
-        """Straight-line guess: joint angles interpolated from q_init to q_final, rates constant,
-        accelerations and torques zero."""
+        """Straight-line guess: joint coordinates interpolated from q_init to q_final (a free
+        final entry keeps its initial value; a floating base advances by ``distance``), rates
+        constant, accelerations, torques and contact variables zero, time scales one."""
         lay = self.layout
         p = self.param_vector(params)
         block = {b["name"]: p[b["offset"]:b["offset"] + b["size"]] for b in lay["params"]}
         to_q = np.array(lay["joint_to_q"], dtype=float).reshape(lay["nq"], -1)
         N, duration = lay["N"], block["h"][0] * (lay["N"] - 1)
-        q = np.linspace(to_q @ block["q_init"], to_q @ block["q_final"], N)
+        final = np.where(lay["boundary"]["final"]["q"], block["q_final"], block["q_init"])
+        if "distance" in block:
+            final[0] = max(final[0], block["q_init"][0] + block["distance"][0])
+        q = np.linspace(to_q @ block["q_init"], to_q @ final, N)
         nodes = np.zeros((N, lay["nz"]))
         nodes[:, _slice(lay, "q")] = q
         nodes[:, _slice(lay, "v")] = (q[-1] - q[0]) / duration
+        if any(b["name"] == "s" for b in lay["node"]):
+            nodes[:, _slice(lay, "s")] = 1.0
         return nodes.ravel()
 
     def random_guess(self, seed: int, params: Mapping[str, Any] | None = None,
