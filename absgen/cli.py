@@ -195,9 +195,12 @@ def _parse_option(value: str) -> Any:
               help="An Ipopt option, e.g. --option tol=1e-10 --option max_iter=200.")
 @click.option("--save", type=click.Path(dir_okay=False), help="Write the result (.npz); with 'both', "
               "the formulation is appended to the file name.")
+@click.option("--seeds", type=click.IntRange(min=1), help="Multi-start: solve from K seeded random "
+              "guesses (seeds 0..K-1) and keep the best; the success rate is printed.")
 @click.option("--verbose", "-v", is_flag=True, help="Show Ipopt's iteration log.")
 def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None, name: str | None,
-          params: Sequence[str], options: Sequence[str], save: str | None, verbose: bool) -> None:
+          params: Sequence[str], options: Sequence[str], save: str | None, seeds: int | None,
+          verbose: bool) -> None:
     """Solve TARGET: a generated folder, or a model file (built first if needed).
 
     \b
@@ -220,10 +223,14 @@ def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None,
         solver = load(folder)
         with err.status(f"solving {folder.name} ({solver.formulation})"):
             try:
-                res = solver.solve(params=parsed_params, options=ipopt)
+                res = _solve_one(solver, parsed_params, ipopt, seeds)
             except (KeyError, ValueError, TypeError) as exc:
                 raise UsageProblem(str(exc).strip("'\"")) from None
         results.append((solver, res))
+        if solver.layout.get("contacts"):
+            from absgen.consistency import consistency, format_report
+
+            err.print(f"consistency of {folder.name}:\n{format_report(consistency(res))}", markup=False)
         if save:
             path = Path(save) if len(folders) == 1 else Path(save).with_stem(f"{Path(save).stem}_{solver.formulation}")
             res.save(path)
@@ -231,6 +238,16 @@ def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None,
     _print_results(results)
     if not all(res.success for _, res in results):
         sys.exit(3)
+
+
+def _solve_one(solver: Any, params: dict[str, Any], options: dict[str, Any], seeds: int | None) -> Any:
+    """One solve from the straight-line guess, or the best of ``seeds`` random starts."""
+    if not seeds:
+        return solver.solve(params=params, options=options)
+    ranked = solver.solve_many(range(seeds), params=params, options=options)
+    wins = sum(r.success for r in ranked)
+    err.print(f"{solver.name}: {wins}/{seeds} starts succeeded; best seed {ranked[0].seed}")
+    return ranked[0]
 
 
 def _print_results(results: list[tuple[Any, Any]]) -> None:
