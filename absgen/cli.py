@@ -286,10 +286,8 @@ def schema() -> None:
 
 def _register_compare() -> None:
     """`absgen compare` lives with the analysis stage; it imports matplotlib only when run."""
-    try:
-        from absgen.analysis.command import compare
-    except ImportError:  # the analysis stage is optional while it is being built
-        return
+    from absgen.analysis.command import compare
+
     main.add_command(compare)
 
 

@@ -145,9 +145,11 @@ def _body_jacobians(coords: Coordinates, v: ca.SX) -> list[tuple[float, ca.SX, c
 def _coriolis(coords: Coordinates, v: ca.SX) -> ca.SX:
     """C q̇ = Σ_b m_b J_bᵀ J̇_b q̇ + I_b J_ωᵀ J̇_ω q̇ (the Newton–Euler form of Lagrange's equation).
 
-    Summing body terms, instead of differentiating ½ q̇ᵀ M q̇, never creates velocity products
-    that cancel only numerically: in absolute coordinates each J̇ q̇ holds squares q̇_i² alone,
-    so the expression's sparsity is its true sparsity (seed Fig. 3.2).
+    Summing body terms, instead of differentiating ½ q̇ᵀ M q̇, creates no cross products
+    q̇_i q̇_j that cancel only numerically: in absolute coordinates each J̇ q̇ holds squares q̇_i²
+    alone (seed Fig. 3.2). Two kinds of structural zero remain, which cancel only through
+    trigonometric identities: each row's own q̇_i² term in absolute coordinates, and the base
+    angle's dependence in relative ones (tests/test_dynamics.py counts both).
     """
     return sum((w * (J.T @ Jdv) for w, J, Jdv in _body_jacobians(coords, v)), ca.SX.zeros(coords.nq))
 

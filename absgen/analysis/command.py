@@ -1,0 +1,293 @@
+"""The ``absgen compare`` command: measure both formulations of a model and write a report.
+
+Order of work: symbolic measurements (operation counts, Coriolis Hessian sparsity, NLP sizes;
+no compiler needed), then — unless ``--skip-solve`` — build both solvers into ``DIR/build/``,
+solve them from K seeded random starts (in ``--jobs`` processes), solve each once from the
+straight-line guess for the motion pictures, optionally sweep the n-link chain, and finally draw
+the figures and write ``report.md`` and ``summary.json``.
+
+Everything is written into a hidden staging folder beside ``DIR`` and moved into place only
+when complete, so an error or Ctrl-C never leaves a half-written ``DIR`` (a previous ``DIR``
+stays as it was). Builds from a previous ``DIR/build/`` are copied in first and reused when
+unchanged. This module imports matplotlib only inside the command, so ``absgen --help`` stays
+fast and absgen's core never needs it.
+"""
+
+from __future__ import annotations
+
+import inspect
+import os
+import shutil
+import sys
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, Iterator
+
+import click
+
+from absgen.analysis.timing import SWEEP_FAMILIES
+from absgen.model.types import FORMULATIONS, Model
+
+
+@click.command("compare")
+@click.argument("model", type=click.Path(exists=True, dir_okay=False))
+@click.option("--out", "-o", "out_dir", required=True, type=click.Path(file_okay=False),
+              help="Report folder, e.g. reports/pendulum4/ (replaced as a whole at the end).")
+@click.option("--seeds", "-k", default=10, show_default=True, type=click.IntRange(min=1),
+              help="K: random starts per formulation (seeds 0 … K-1).")
+@click.option("--jobs", "-j", default=1, show_default=True, type=click.IntRange(min=1),
+              help="Solver processes in parallel (each loads its own solver handle).")
+@click.option("--sweep", type=click.Choice(SWEEP_FAMILIES),
+              help="Also time a model family: 'chain' is the n-link pendulum, n = 2 … --sweep-max.")
+@click.option("--sweep-max", default=8, show_default=True, type=click.IntRange(2, 12),
+              help="Largest n of the sweep.")
+@click.option("--nodes", "-n", type=click.IntRange(min=2),
+              help="Collocation nodes (default: the model file's; the sweep uses it too).")
+@click.option("--skip-solve", is_flag=True,
+              help="Only the symbolic measurements: no compiler, no Ipopt, no timing or motion.")
+def compare(model: str, out_dir: str, seeds: int, jobs: int, sweep: str | None, sweep_max: int,
+            nodes: int | None, skip_solve: bool) -> None:
+    """Compare absolute and relative coordinates for MODEL; write a report into --out.
+
+    \b
+    Answers the seed chapter's question for MODEL with numbers and pictures:
+      1. operations of M, C q̇, G, B (and the compiled kernels)      figures/operation_counts.png
+      2. per-link sparsity of the Coriolis Hessians                   figures/coriolis_spy.png
+      3. NLP variables, constraints, Jacobian/Hessian non-zeros       figures/problem_sizes.png
+      4. solve time from K random starts, median and IQR              figures/solve_times.png
+      5. (--sweep chain) the same for n-link chains                   figures/sweep_times.png
+      6. one solve per formulation: trajectories and a GIF            figures/trajectories.png,
+                                                                      figures/motion.gif
+      7. (models with contacts) J_L and contact-height Hessians       figures/contact_spy.png
+    and writes report.md (figures, tables, machine, versions and, last, the answer with the
+    rule behind its verdict) and summary.json (every number). Solvers are built into
+    --out/build/. --out must be new, empty, or an earlier report: it is replaced as a whole,
+    and only once everything is written.
+
+    \b
+    Examples:
+      absgen compare examples/pendulum4.yaml --out reports/pendulum4
+      absgen compare examples/pendulum4.yaml --out reports/p4 --seeds 20 --jobs 2
+      absgen compare examples/pendulum4.yaml --out reports/sweep --sweep chain --jobs 2
+      absgen compare examples/pendulum2.yaml --out reports/p2 --skip-solve
+
+    Timings are wall-clock: use --jobs up to the number of idle CPUs (more, or other load on
+    the machine, makes them noisier). Iteration counts and all symbolic numbers are exact.
+    """
+    from absgen.build import BuildError
+    from absgen.cli import UsageProblem, _load, err
+
+    if sweep and skip_solve:
+        raise UsageProblem("--sweep times solves, so it cannot be combined with --skip-solve")
+    try:
+        import matplotlib  # noqa: F401  (the figures need it; absgen's core does not)
+    except ModuleNotFoundError:
+        raise UsageProblem("absgen compare draws its figures with matplotlib: "
+                           "pip install 'absgen[plot]'") from None
+    loaded = _load(model)
+    if loaded.dimension != 2:
+        raise UsageProblem(f"{model}: only planar (dimension 2) models can be compared so far")
+    out = Path(out_dir)
+    if not is_replaceable(out):
+        raise UsageProblem(f"--out {out}: exists and is not an absgen compare report (no "
+                           "summary.json); it would be replaced as a whole, so choose a new folder")
+    options = _run_options(seeds, jobs, nodes if nodes is not None else loaded.task.nodes,
+                           sweep, sweep_max, nodes, skip_solve)
+    try:
+        with staging(out) as stage:
+            run_comparison(loaded, stage, options)
+    except BuildError as exc:
+        err.print(f"[bold red]build failed:[/] {exc}")
+        sys.exit(2)
+    err.print(f"[green]wrote[/] {out / 'report.md'} and {out / 'summary.json'}")
+
+
+def _run_options(seeds: int, jobs: int, nodes: int, sweep: str | None, sweep_max: int,
+                 sweep_nodes: int | None, skip_solve: bool) -> dict[str, Any]:
+    """Every option of this run, as recorded in the report. nodes: the model's (effective);
+    sweep_nodes: ``--nodes`` as given (None: the chain's own default)."""
+    from absgen.analysis.timing import ipopt_options
+    from absgen.runtime import Solver
+
+    spread = inspect.signature(Solver.random_guess).parameters["spread"].default
+    return {
+        "seeds_count": seeds, "seeds": list(range(seeds)), "jobs": jobs, "nodes": nodes,
+        "random_guess_spread_rad": spread, "ipopt": ipopt_options(),
+        "motion_guess": "straight line (Solver.initial_guess)", "sweep": sweep,
+        "sweep_sizes": list(range(2, sweep_max + 1)) if sweep else [],
+        "sweep_nodes": sweep_nodes, "skip_solve": skip_solve,
+    }
+
+
+def is_replaceable(out: Path) -> bool:
+    """True when ``out`` is absent, an empty folder, or a previous report (has summary.json)."""
+    if not out.exists():
+        return True
+    return out.is_dir() and (not any(out.iterdir()) or (out / "summary.json").is_file())
+
+
+@contextmanager
+def staging(out: Path) -> Iterator[Path]:
+    """A hidden folder beside ``out`` that replaces ``out`` on success and vanishes on failure.
+
+    A previous ``out/build/`` is copied in first so unchanged solvers are not recompiled.
+    """
+    out.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
+    stage.chmod(0o777 & ~_umask())  # mkdtemp makes it private; the report is an ordinary folder
+    try:
+        if (out / "build").is_dir():
+            shutil.copytree(out / "build", stage / "build", symlinks=True)
+        yield stage
+        move_into_place(stage, out)
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise
+
+
+def _umask() -> int:
+    """The process's file-mode creation mask (reading it means setting it, so set it back)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def move_into_place(stage: Path, out: Path) -> None:
+    """Replace ``out`` by ``stage`` with renames (the old folder is removed last)."""
+    if not out.exists():
+        stage.rename(out)
+        return
+    old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=out.parent))
+    old.rmdir()
+    out.rename(old)
+    stage.rename(out)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def run_comparison(model: Model, folder: Path, options: dict[str, Any]) -> None:
+    """All measurements, figures and the report of one run, written into ``folder``."""
+    from absgen.analysis import report
+    from absgen.cli import err
+
+    with _progress(err) as bar:
+        comparison = measure_symbolic(model, options, bar)
+        build_folder = None
+        if not options["skip_solve"]:
+            build_folder = measure_solves(comparison, folder / "build", options, bar)
+        if options["sweep"]:
+            comparison.sweep = measure_sweep(folder / "build" / "sweep", options, bar)
+        task = bar.add_task("figures and report", total=None)
+        comparison.run["versions"] = report.versions(build_folder)
+        comparison.run["machine"]["load_average_at_end"] = report.machine()["load_average_1_5_15min"]
+        comparison.figures = draw_figures(comparison, folder)
+        report.write_report(comparison, folder)
+        bar.update(task, total=1, completed=1)
+
+
+def _progress(console: Any) -> Any:
+    """A rich progress display on ``console``: spinner, description, bar, count, elapsed time."""
+    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, SpinnerColumn,
+                               TextColumn, TimeElapsedColumn)
+
+    return Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
+                    MofNCompleteColumn(), TimeElapsedColumn(), console=console)
+
+
+def measure_symbolic(model: Model, options: dict[str, Any], bar: Any) -> Any:
+    """Operation counts, Coriolis Hessians and NLP sizes of both formulations (no compiling)."""
+    from absgen.analysis import counts, report, sizes, sparsity
+    from absgen.problem import transcribe
+
+    task = bar.add_task("symbolic measurements", total=len(FORMULATIONS))
+    found: dict[str, dict[str, Any]] = {
+        k: {} for k in ("terms", "kernels", "hessians", "contact_patterns", "sizes")}
+    for form in FORMULATIONS:
+        problem = transcribe(model, form, options["nodes"])
+        found["terms"][form] = counts.term_counts(problem.dynamics)
+        found["kernels"][form] = counts.kernel_counts(problem)
+        found["hessians"][form] = sparsity.coriolis_hessians(problem.dynamics)
+        found["contact_patterns"][form] = sparsity.contact_patterns(problem.dynamics)
+        found["sizes"][form] = sizes.problem_size(problem)
+        bar.advance(task)
+    dyn = problem.dynamics
+    return report.Comparison(
+        model=model, variables=sparsity.variable_names(dyn),
+        contact_note=sparsity.contact_note(dyn),
+        run={"machine": report.machine(), "versions": {}, "options": options}, **found)
+
+
+def measure_solves(c: Any, build_dir: Path, options: dict[str, Any], bar: Any) -> Path:
+    """Build both solvers, time the K random starts, solve once each for the motion.
+
+    Returns one build folder (to read the linked Ipopt's version from).
+    """
+    from absgen.analysis import motion, timing
+
+    build_task = bar.add_task("building both solvers", total=None)
+    folders = timing.build_pair(c.model, build_dir, options["nodes"], c.model.name,
+                                progress=lambda text: bar.update(build_task, description=text))
+    bar.update(build_task, description="built both solvers", total=1, completed=1)
+    tasks = timing.solve_tasks(folders, options["seeds"], options["ipopt"])
+    solve_task = bar.add_task(f"solving {options['seeds_count']} random starts × 2", total=len(tasks))
+    c.records = timing.run_solves(tasks, options["jobs"], lambda _: bar.advance(solve_task))
+    c.timing = {f: timing.summarise(c.records, f) for f in FORMULATIONS}
+    c.motions = {f: motion.solve_motion(folders[f], options["ipopt"]) for f in FORMULATIONS}
+    return folders["absolute"]
+
+
+def measure_sweep(build_dir: Path, options: dict[str, Any], bar: Any) -> list[Any]:
+    """Build, time and measure every member of the sweep family."""
+    from absgen.analysis import timing
+
+    models = timing.sweep_models(options["sweep"], options["sweep_sizes"])
+    build_task = bar.add_task("sweep: building", total=None)
+    folders = timing.build_sweep(models, build_dir, options["sweep_nodes"],
+                                 lambda text: bar.update(build_task, description=f"sweep: {text}"))
+    bar.update(build_task, description="sweep: built", total=1, completed=1)
+    solve_task = bar.add_task("sweep: solving", total=len(models) * 2 * options["seeds_count"])
+    points, _ = timing.run_sweep(models, folders, options["seeds"], options["jobs"],
+                                 options["ipopt"], lambda _: bar.advance(solve_task))
+    return [sweep_row(p, options["sweep_nodes"]) for p in points]
+
+
+def sweep_row(point: Any, nodes: int | None) -> Any:
+    """Operation counts, sizes and Coriolis non-zeros of one sweep member, with its timing."""
+    from absgen.analysis import counts, report, sparsity
+    from absgen.codegen import kernel_functions, kernel_nnz
+    from absgen.layout import layout_of
+    from absgen.problem import transcribe
+
+    row: dict[str, dict[str, int]] = {k: {} for k in ("cv_ops", "hess_ops", "n_x", "nnz_hess",
+                                                      "coriolis_nnz")}
+    for form in FORMULATIONS:
+        problem = transcribe(point.model, form, nodes)
+        dyn, functions = problem.dynamics, kernel_functions(problem)
+        row["cv_ops"][form] = counts.count_expression("Cv", [dyn.q, dyn.v], dyn.Cv)[0]
+        row["hess_ops"][form] = counts.count_function(functions["dynamics"]["hess"])[0]
+        row["n_x"][form] = problem.n_x
+        row["nnz_hess"][form] = layout_of(problem, kernel_nnz(functions))["nnz_hess"]
+        row["coriolis_nnz"][form] = report.coriolis_total(sparsity.coriolis_hessians(dyn))
+    return report.SweepRow(n=point.n, stats=point.stats, **row)
+
+
+def draw_figures(c: Any, folder: Path) -> dict[str, str]:
+    """Every figure the measurements allow, as name → path relative to ``folder``."""
+    from absgen.analysis import figures, motion
+
+    d = folder / "figures"
+    paths = {
+        "operation_counts": figures.operation_counts(c.terms, c.kernels, d / "operation_counts.png"),
+        "coriolis_spy": figures.coriolis_spy(c.hessians, c.variables, d / "coriolis_spy.png"),
+        "problem_sizes": figures.problem_sizes(c.sizes, d / "problem_sizes.png"),
+    }
+    if c.contact_patterns["absolute"]:
+        paths["contact_spy"] = figures.contact_spy(c.contact_patterns, d / "contact_spy.png")
+    if c.timing:
+        paths["solve_times"] = figures.solve_times(c.timing, c.records, d / "solve_times.png")
+    if c.sweep:
+        paths["sweep_times"] = figures.sweep_times(c.sweep, d / "sweep_times.png")
+    if c.motions:
+        paths["trajectories"] = motion.plot_trajectories(c.motions, d / "trajectories.png")
+        paths["animation"] = motion.write_animation(c.motions, d / "motion.gif")
+    return {k: p.relative_to(folder).as_posix() for k, p in paths.items()}

@@ -1,0 +1,617 @@
+"""``report.md`` and ``summary.json`` of one comparison, ending with the measured answer.
+
+``Comparison`` gathers every measurement; ``summary(comparison)`` is the machine-readable form
+(every number, NaN written as null) and ``markdown(comparison)`` the human one: each figure with
+a caption, the tables behind it, the machine, versions and options, and last the answer to the
+seed chapter's question for this model as measured here. ``answer`` holds the verdict's rule.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import re
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+from absgen.analysis.counts import OpCount, reduction
+from absgen.analysis.motion import Motion
+from absgen.analysis.sizes import ProblemSize, ratios
+from absgen.analysis.sparsity import ContactPattern, HessianPattern, Pattern
+from absgen.analysis.timing import SolveRecord, TimingStats
+from absgen.model.types import Model
+
+ORDER = ("absolute", "relative")
+QUESTION = ("Will the simplified and more sparse expression of the dynamics offset this "
+            "many-fold increase in problem size?")
+TIE_BAND = 0.10
+"""Median solve-time ratios within 1 ± TIE_BAND count as no clear winner."""
+
+
+@dataclass(frozen=True)
+class SweepRow:
+    """One member n of a sweep: Cv operations, NLP sizes, Hessian-kernel operations, timing."""
+
+    n: int
+    cv_ops: dict[str, int]
+    hess_ops: dict[str, int]
+    n_x: dict[str, int]
+    nnz_hess: dict[str, int]
+    coriolis_nnz: dict[str, int]
+    stats: dict[str, TimingStats]
+
+
+@dataclass
+class Comparison:
+    """Every measurement of one ``absgen compare`` run (formulation → value where it applies)."""
+
+    model: Model
+    terms: dict[str, list[OpCount]]
+    kernels: dict[str, list[OpCount]]
+    hessians: dict[str, list[HessianPattern]]
+    contact_patterns: dict[str, list[ContactPattern]]
+    variables: list[str]
+    contact_note: str
+    sizes: dict[str, ProblemSize]
+    run: dict[str, Any]
+    timing: dict[str, TimingStats] | None = None
+    records: list[SolveRecord] = field(default_factory=list)
+    sweep: list[SweepRow] | None = None
+    motions: dict[str, Motion] | None = None
+    figures: dict[str, str] = field(default_factory=dict)
+
+
+# ---------------------------------------------------------------------------- run information
+
+
+def machine() -> dict[str, Any]:
+    """Platform, CPU model, CPU counts and load average (other work perturbs timings) now."""
+    return {
+        "platform": platform.platform(),
+        "machine": platform.machine(),
+        "cpu": _cpu_model(),
+        "cpu_count": os.cpu_count(),
+        "cpus_available": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
+        "load_average_1_5_15min": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+    }
+
+
+def _cpu_model() -> str:
+    """The CPU's model name from /proc/cpuinfo (Linux), else ``platform.processor()``."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def versions(build_folder: Path | None) -> dict[str, str]:
+    """Versions of python, casadi, the Ipopt the solvers link, absgen, numpy and matplotlib."""
+    import casadi
+    import matplotlib
+    import numpy
+
+    from absgen import __version__
+
+    return {"python": platform.python_version(), "casadi": casadi.__version__,
+            "ipopt": ipopt_version(build_folder), "absgen": __version__,
+            "numpy": numpy.__version__, "matplotlib": matplotlib.__version__}
+
+
+def ipopt_version(build_folder: Path | None) -> str:
+    """IPOPT_VERSION from the IpoptConfig.h of the Ipopt a built folder links (its own
+    ``find_ipopt``), or of the casadi wheel's Ipopt when nothing was built; "unknown" if unread."""
+    try:
+        include = _ipopt_include(build_folder)
+        text = (include / "IpoptConfig.h").read_text()
+        match = re.search(r'#define\s+IPOPT_VERSION\s+"([^"]+)"', text)
+        return match.group(1) if match else "unknown"
+    except Exception:  # a missing or unusual Ipopt install must not fail the report
+        return "unknown"
+
+
+def _ipopt_include(build_folder: Path | None) -> Path:
+    """Include folder of the Ipopt used by ``build_folder`` (or casadi's bundled one)."""
+    if build_folder is None:
+        import casadi
+
+        return Path(casadi.__file__).parent / "include" / "coin-or"
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("_absgen_find_ipopt", build_folder / "build_cffi.py")
+    assert spec is not None and spec.loader is not None
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    return Path(script.find_ipopt()[0])
+
+
+# ---------------------------------------------------------------------------- the answer
+
+
+def _find(counts: list[OpCount], key: str) -> int | None:
+    return next(c.operations for c in counts if c.key == key)
+
+
+def coriolis_total(patterns: list[HessianPattern]) -> int:
+    """Numerically non-zero entries of all links' Coriolis Hessians together."""
+    return sum(p.nnz_numeric for p in patterns)
+
+
+def answer(c: Comparison) -> dict[str, Any]:
+    """The headline numbers and the verdict (rule: see ``verdict``)."""
+    size_ratio = ratios(c.sizes["absolute"], c.sizes["relative"])
+    rel_hess = coriolis_total(c.hessians["relative"])
+    out: dict[str, Any] = {
+        "cv_fewer_operations_percent": reduction(_find(c.terms["absolute"], "Cv"),
+                                                 _find(c.terms["relative"], "Cv")),
+        "kernel_hessian_fewer_operations_percent": reduction(
+            _find(c.kernels["absolute"], "dynamics.hess"), _find(c.kernels["relative"], "dynamics.hess")),
+        "coriolis_hessians_sparser_percent":
+            100.0 * (rel_hess - coriolis_total(c.hessians["absolute"])) / rel_hess if rel_hess else None,
+        "n_x_ratio": size_ratio["variables"], "n_g_ratio": size_ratio["constraints"],
+        "nnz_jac_ratio": size_ratio["nnz_jac"], "nnz_hess_ratio": size_ratio["nnz_hess"],
+        "median_solve_time_ratio": None, "median_time_per_iteration_ratio": None,
+        "median_iterations_ratio": None, "iqr_overlap": None, "paired": None,
+        "verdict": "not measured",
+    }
+    if c.timing:
+        out.update(_timing_answer(c.timing["absolute"], c.timing["relative"]))
+        out["paired"] = paired(c.records)
+    return out
+
+
+def paired(records: Sequence[SolveRecord]) -> dict[str, int]:
+    """Seed-by-seed comparison (same seed = same physical start in both formulations): of the
+    seeds where both converged, how many absolute solved faster and in fewer iterations."""
+    by_seed: dict[int, dict[str, SolveRecord]] = {}
+    for r in records:
+        by_seed.setdefault(r.seed, {})[r.formulation] = r
+    both = [d for d in by_seed.values() if all(f in d and d[f].success for f in ORDER)]
+    return {"both_converged": len(both),
+            "absolute_faster": sum(d["absolute"].solve_time < d["relative"].solve_time for d in both),
+            "absolute_fewer_iterations": sum(
+                d["absolute"].iterations < d["relative"].iterations for d in both)}
+
+
+def verdict(ratio: float | None, overlap: bool) -> str:
+    """The verdict from the median solve-time ratio (absolute / relative) and IQR overlap.
+
+    Absolute wins (loses) only if its median is more than TIE_BAND faster (slower) AND the
+    interquartile ranges do not overlap; otherwise the difference is not resolved by this many
+    random starts and there is no clear winner (the direction of the medians is still named).
+    """
+    if ratio is None:
+        return "undecided (no converged solves in one formulation)"
+    if abs(ratio - 1) <= TIE_BAND:
+        return f"no clear winner here (medians within ±{100 * TIE_BAND:.0f} %)"
+    direction = "faster" if ratio < 1 else "slower"
+    if overlap:
+        return (f"no clear winner here (absolute's median is {direction}, but the solve-time "
+                "IQRs overlap)")
+    return "absolute wins here" if ratio < 1 else "absolute loses here"
+
+
+def _timing_answer(a: TimingStats, r: TimingStats) -> dict[str, Any]:
+    """Ratios of medians, whether the solve-time IQRs overlap, and the verdict."""
+    ratio = _ratio(a.solve_time.median, r.solve_time.median)
+    overlap = not (a.solve_time.q3 < r.solve_time.q1 or r.solve_time.q3 < a.solve_time.q1)
+    return {"median_solve_time_ratio": ratio,
+            "median_time_per_iteration_ratio": _ratio(a.time_per_iteration.median,
+                                                      r.time_per_iteration.median),
+            "median_iterations_ratio": _ratio(a.iterations.median, r.iterations.median),
+            "iqr_overlap": overlap, "verdict": verdict(ratio, overlap)}
+
+
+def _ratio(a: float, b: float) -> float | None:
+    if math.isnan(a) or math.isnan(b) or b == 0:
+        return None
+    return a / b
+
+
+# ---------------------------------------------------------------------------- summary.json
+
+
+def summary(c: Comparison) -> dict[str, Any]:
+    """Every number of the comparison as JSON-ready data."""
+    return {
+        "question": QUESTION,
+        "model": _model_info(c.model),
+        **c.run,
+        "operation_counts": {
+            "method": "CasADi SX Function with {'cse': True}; n_instructions() minus "
+                      "OP_INPUT, OP_OUTPUT and OP_CONST instructions",
+            **{f: [asdict(x) for x in c.terms[f]] for f in ORDER},
+            "kernels": {f: [asdict(x) for x in c.kernels[f]] for f in ORDER},
+        },
+        "coriolis_hessians": {"variables": c.variables,
+                              **{f: [_pattern_dict(p) for p in c.hessians[f]] for f in ORDER}},
+        "contacts": {"note": c.contact_note,
+                     **{f: [_contact_dict(p) for p in c.contact_patterns[f]] for f in ORDER}},
+        "sizes": {**{f: _size_dict(c.sizes[f]) for f in ORDER},
+                  "ratio_absolute_over_relative": ratios(c.sizes["absolute"], c.sizes["relative"])},
+        "timing": None if c.timing is None else {
+            **{f: c.timing[f].as_dict() for f in ORDER}, "records": [asdict(r) for r in c.records]},
+        "sweep": None if c.sweep is None else [_sweep_dict(row) for row in c.sweep],
+        "motion": None if c.motions is None else {f: m.as_dict() for f, m in c.motions.items()},
+        "figures": c.figures,
+        "answer": answer(c),
+    }
+
+
+def _model_info(model: Model) -> dict[str, Any]:
+    return {"name": model.name, "source": model.source, "dimension": model.dimension,
+            "bodies": len(model.bodies), "joints": model.n_joints,
+            "actuated": len(model.actuated_joints), "nodes": model.task.nodes}
+
+
+def _pattern_dict(p: HessianPattern) -> dict[str, Any]:
+    return {"link": p.link + 1, "nnz_numeric": p.nnz_numeric, "nnz_structural": p.nnz_structural,
+            "dependencies": p.n_dependencies, "mean_row_nnz": p.mean_row_nnz,
+            "numeric": p.numeric.astype(int).tolist(), "structural": p.structural.astype(int).tolist(),
+            "depends_on": p.depends_on.astype(int).tolist()}
+
+
+def _matrix_dict(p: Pattern) -> dict[str, Any]:
+    return {"nnz_numeric": p.nnz_numeric, "nnz_structural": p.nnz_structural,
+            "numeric": p.numeric.astype(int).tolist(), "structural": p.structural.astype(int).tolist()}
+
+
+def _contact_dict(p: ContactPattern) -> dict[str, Any]:
+    return {"contact": p.name, "jacobian": _matrix_dict(p.jacobian),
+            "height_hessian": _matrix_dict(p.height_hessian)}
+
+
+def _size_dict(s: ProblemSize) -> dict[str, Any]:
+    return {"N": s.N, "nz": s.nz, **s.totals(), "per_node": s.per_node(),
+            "blocks": [asdict(b) for b in s.blocks]}
+
+
+def _sweep_dict(row: SweepRow) -> dict[str, Any]:
+    return {**asdict(row), "stats": {f: row.stats[f].as_dict() for f in ORDER}}
+
+
+def _json_safe(value: Any) -> Any:
+    """NaN and infinities → None, recursively, so the file is strict JSON."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {str(k): _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    return value
+
+
+def write_summary(c: Comparison, path: Path) -> Path:
+    """Write ``summary(c)`` as indented strict JSON."""
+    path.write_text(json.dumps(_json_safe(summary(c)), indent=1, allow_nan=False) + "\n")
+    return path
+
+
+# ---------------------------------------------------------------------------- report.md
+
+
+def md_table(headers: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
+    """A GitHub-flavoured Markdown table; the first column left-aligned, the others right."""
+    align = ["---"] + ["---:"] * (len(headers) - 1)
+    lines = [headers, align, *[[_fmt(v) for v in row] for row in rows]]
+    return "\n".join("| " + " | ".join(str(v) for v in line) + " |" for line in lines)
+
+
+def _fmt(value: Any) -> str:
+    """Numbers for people: ints as is, floats to 3–4 significant digits, None as n/a."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "n/a"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def _pct(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:+.1f} %"
+
+
+def _less(value: float | None, less: str, more: str) -> str:
+    """A percentage in words: ``12.5 % fewer`` for 12.5, ``3.0 % more`` for −3."""
+    if value is None:
+        return f"n/a {less}"
+    return f"{abs(value):.1f} % {less if value >= 0 else more}"
+
+
+def _figure(c: Comparison, key: str, caption: str) -> str:
+    """A Markdown image with its caption, or nothing if the figure was not made."""
+    if key not in c.figures:
+        return ""
+    return f"![{caption}]({c.figures[key]})\n\n*{caption}*\n"
+
+
+def _reduction_cell(a: OpCount, r: OpCount) -> str:
+    """The last column of the counts table: a percentage, "constant", or why n/a."""
+    if a.operations is None:
+        return a.note
+    if a.operations == r.operations == 0:
+        return "equal: constant, no operations"
+    return _pct(reduction(a.operations, r.operations))
+
+
+def section_counts(c: Comparison) -> str:
+    """Operation counts of every term and of the compiled dynamics kernel."""
+    rows = []
+    for group in ("terms", "kernels"):
+        counts = getattr(c, group)
+        for a, r in zip(counts["absolute"], counts["relative"]):
+            rows.append([f"{a.key}: {a.description}", a.operations, r.operations,
+                         _reduction_cell(a, r)])
+    return "\n".join([
+        "## 1. Operation counts (seed fig. 3.1)", "",
+        "Counted as the number of instructions of a CasADi SX Function with option "
+        "`{\"cse\": True}` whose only output is the expression, excluding `OP_INPUT`, `OP_OUTPUT` "
+        "and `OP_CONST` instructions (every remaining scalar operation counts 1, sin as much as +). "
+        "`inverse` is the form the solver compiles; `dynamics.*` are the per-node kernel functions "
+        "(value, Jacobian, Hessian of λᵀg) that Ipopt calls.", "",
+        md_table(["term", "absolute", "relative", "absolute fewer by"], rows), "",
+        _figure(c, "operation_counts", "Operations per dynamics term (left) and per compiled "
+                "dynamics kernel (right), absolute beside relative."),
+    ])
+
+
+def section_sparsity(c: Comparison) -> str:
+    """Per-link Coriolis Hessian patterns: numeric and structural non-zeros, dependencies."""
+    rows = [[a.link + 1, a.nnz_numeric, r.nnz_numeric, a.nnz_structural, r.nnz_structural,
+             a.n_dependencies, r.n_dependencies, a.mean_row_nnz, r.mean_row_nnz]
+            for a, r in zip(c.hessians["absolute"], c.hessians["relative"])]
+    n = 2 * len(c.hessians["absolute"])
+    return "\n".join([
+        "## 2. Sparsity of the Coriolis Hessians (seed fig. 3.2)", "",
+        f"For each link i, the {n} × {n} Hessian of (C q̇)_i with respect to (q, q̇). "
+        "*numeric*: entries of the exact Hessian that are non-zero at random states; "
+        "*structural*: CasADi's sparsity pattern, which is what generated code carries "
+        "(it also keeps entries that are identically zero). *depends on*: how many of the "
+        f"{n} variables (C q̇)_i itself depends on. *per row*: mean numeric non-zeros per "
+        "Hessian row.", "",
+        md_table(["link", "nz abs", "nz rel", "structural abs", "structural rel",
+                  "depends on abs", "depends on rel", "per row abs", "per row rel"], rows), "",
+        _figure(c, "coriolis_spy", "Hessian of (C q̇)_i per link (rows), absolute (left) beside "
+                "relative (right). Black: numerically non-zero; grey: structurally present but "
+                "identically zero."),
+        section_contacts(c),
+    ])
+
+
+def section_contacts(c: Comparison) -> str:
+    """Contact Jacobian and contact-height Hessian non-zeros per contact, or why there are none."""
+    head = f"Contact Jacobian and contact-height Hessian (seed fig. 3.3): {c.contact_note}.\n"
+    if not c.contact_patterns["absolute"]:
+        return head
+    rows = [[a.name, a.jacobian.nnz_numeric, r.jacobian.nnz_numeric, a.height_hessian.nnz_numeric,
+             r.height_hessian.nnz_numeric]
+            for a, r in zip(c.contact_patterns["absolute"], c.contact_patterns["relative"])]
+    return "\n".join([head, md_table(["contact", "J_L nz abs", "J_L nz rel", "∇²z_c nz abs",
+                                      "∇²z_c nz rel"], rows), "",
+                      _figure(c, "contact_spy", "Contact Jacobian J_L and Hessian of the contact "
+                              "height per contact, absolute (A) beside relative (R).")])
+
+
+def section_sizes(c: Comparison) -> str:
+    """NLP totals with ratios, one node's share, and every block."""
+    a, r = c.sizes["absolute"], c.sizes["relative"]
+    ratio = ratios(a, r)
+    totals = [[k, a.totals()[k], r.totals()[k], ratio[k]] for k in a.totals()]
+    node = [[k, a.per_node()[k], r.per_node()[k]] for k in a.per_node()]
+    blocks = [[f"{b.name} ({s.formulation})", b.count, b.rows, b.jac, b.jac_numeric, b.hess,
+               b.hess_numeric] for s in (a, r) for b in s.blocks]
+    return "\n".join([
+        "## 3. Problem size", "",
+        f"N = {a.N} nodes. Totals as in each solver's `layout.json` (structural non-zeros; the "
+        "Hessian is the lower triangle of each block summed over its instances).", "",
+        md_table(["", "absolute", "relative", "absolute / relative"], totals), "",
+        "One interior node's share (dynamics, defect, range-of-motion and effort blocks):", "",
+        md_table(["per node", "absolute", "relative"], node), "",
+        "Per block, one instance (*numeric*: entries non-zero at random inputs):", "",
+        md_table(["block", "instances", "rows", "jac nnz", "jac numeric", "hess nnz",
+                  "hess numeric"], blocks), "",
+        _figure(c, "problem_sizes", "NLP totals per formulation."),
+    ])
+
+
+def _stats_rows(stats: dict[str, TimingStats]) -> list[list[Any]]:
+    """One row per formulation: successes, then median [q1, q3] of each statistic."""
+    def iqr(q: Any, scale: float = 1.0) -> str:
+        return f"{_fmt(scale * q.median)} [{_fmt(scale * q.q1)}, {_fmt(scale * q.q3)}]"
+
+    return [[f, f"{s.successes}/{s.solves}", iqr(s.solve_time, 1e3), iqr(s.iterations),
+             iqr(s.time_per_iteration, 1e3), iqr(s.eval_fraction, 100), iqr(s.objective),
+             s.best_objective]
+            for f, s in stats.items()]
+
+
+STATS_HEADERS = ["formulation", "converged", "solve time ms, median [IQR]", "iterations",
+                 "ms per iteration", "% in function evaluations", "objective", "best objective"]
+
+
+def section_timing(c: Comparison) -> str:
+    """Solve-time statistics of the random starts, or why there are none."""
+    head = "## 4. Solve time from random starts (seed fig. 3.5)\n"
+    if c.timing is None:
+        return head + "\nNot measured: the run used `--skip-solve`.\n"
+    o = c.run["options"]
+    return "\n".join([
+        head,
+        f"Each formulation solved from the same {o['seeds_count']} seeded random guesses "
+        f"(`Solver.random_guess(seed)`, seeds {o['seeds'][0]}…{o['seeds'][-1]}) with "
+        f"{o['jobs']} parallel process(es). Time is Ipopt's wall-clock solve time as the "
+        "generated C reports it; quartiles over converged solves only. *% in function "
+        "evaluations*: share of the solve spent in the generated kernels (the part simpler "
+        "dynamics can shrink; the rest is Ipopt, mostly sparse linear algebra). Random starts "
+        "reach different local optima, hence the spread of objectives.", "",
+        md_table(STATS_HEADERS, _stats_rows(c.timing)), "",
+        _figure(c, "solve_times", "Solve time and iterations from random starts: circle = "
+                "median, bar = interquartile range, dots = single converged solves."),
+    ])
+
+
+def section_sweep(c: Comparison) -> str:
+    """The sweep table (one row per n and formulation) and its figure, if there was a sweep."""
+    if not c.sweep:
+        return ""
+    rows = []
+    for row in c.sweep:
+        for f in ORDER:
+            s = row.stats[f]
+            rows.append([row.n, f, row.n_x[f], row.cv_ops[f], row.coriolis_nnz[f], row.hess_ops[f],
+                         row.nnz_hess[f], f"{s.successes}/{s.solves}",
+                         _fmt(1e3 * s.solve_time.median), _fmt(s.iterations.median),
+                         _fmt(1e3 * s.time_per_iteration.median),
+                         _fmt(100 * s.eval_fraction.median)])
+    return "\n".join([
+        "## 5. Sweep over the n-link chain", "",
+        "n-link pendulum swing-up (`absgen.model.chain_model(n, torque_limit=25)`), same seeds "
+        "and options as above. *C q̇ ops*: operations of C q̇; *Coriolis nz*: numeric non-zeros "
+        "of all links' Coriolis Hessians; *hess kernel ops*: operations of the compiled dynamics "
+        "Hessian kernel; *nnz hess*: the NLP's Hessian non-zeros.", "",
+        md_table(["n", "formulation", "n_x", "C q̇ ops", "Coriolis nz", "hess kernel ops",
+                  "nnz hess", "converged", "median ms", "median iterations", "ms per iteration",
+                  "% in evaluations"], rows), "",
+        _figure(c, "sweep_times", "Solve time, time per iteration and share of the solve spent "
+                "in function evaluations against the number of links: circle = median, bar = IQR "
+                "over converged random starts."),
+    ])
+
+
+def section_motion(c: Comparison) -> str:
+    """The straight-line-guess solve of each formulation: table, trajectories and animation."""
+    if not c.motions:
+        return ""
+    rows = [[f, m.status_name, m.iterations, m.objective, 1e3 * m.solve_time]
+            for f, m in c.motions.items()]
+    return "\n".join([
+        "## 6. The motion", "",
+        "One solve per formulation from the deterministic straight-line guess.", "",
+        md_table(["formulation", "status", "iterations", "objective", "solve time ms"], rows), "",
+        _figure(c, "trajectories", "Joint angles and torques against time; solid absolute, "
+                "dashed relative (joint angles in joint space for both)."),
+        _figure(c, "animation", "Stick figure of both solutions, one frame per node."),
+    ])
+
+
+def section_run(c: Comparison) -> str:
+    """Machine, versions and options of this run."""
+    def kv(d: dict[str, Any]) -> str:
+        return "\n".join(f"- {k}: `{v}`" for k, v in d.items())
+
+    return "\n".join(["## 7. Machine, versions, options", "", "Machine:", "", kv(c.run["machine"]),
+                      "", "Versions:", "", kv(c.run["versions"]), "", "Options:", "",
+                      kv(c.run["options"]), ""])
+
+
+def _block(size: ProblemSize, name: str) -> Any:
+    return next((b for b in size.blocks if b.name == name), None)
+
+
+def answer_sentence(c: Comparison) -> str:
+    """The one-line answer: headline numbers → verdict."""
+    a = answer(c)
+    timing = ("median solve time ratio (absolute / relative) "
+              f"{_fmt(a['median_solve_time_ratio'])}, per iteration "
+              f"{_fmt(a['median_time_per_iteration_ratio'])}, iterations "
+              f"{_fmt(a['median_iterations_ratio'])}" if c.timing else "solve time not measured")
+    return (f"absolute: {_less(a['cv_fewer_operations_percent'], 'fewer', 'more')} operations "
+            f"in C q̇ ({_less(a['kernel_hessian_fewer_operations_percent'], 'fewer', 'more')} in "
+            "the compiled dynamics Hessian kernel), "
+            f"{_less(a['coriolis_hessians_sparser_percent'], 'sparser', 'denser')} Coriolis "
+            f"Hessians (numeric non-zeros, all links), n_x ratio {_fmt(a['n_x_ratio'])} (n_g {_fmt(a['n_g_ratio'])}, Jacobian "
+            f"nnz {_fmt(a['nnz_jac_ratio'])}, Hessian nnz {_fmt(a['nnz_hess_ratio'])}), {timing} "
+            f"→ **{a['verdict']}**.")
+
+
+def caveats(c: Comparison) -> list[str]:
+    """What this measurement can and cannot show, derived from its own numbers."""
+    a = answer(c)
+    notes = []
+    if c.timing:
+        share = {f: c.timing[f].eval_fraction.median for f in ORDER}
+        notes.append("Function evaluations take a median "
+                     f"{_fmt(100 * share['absolute'])} % (absolute) and "
+                     f"{_fmt(100 * share['relative'])} % (relative) of the solve time; fewer "
+                     "operations can speed up only that share, the rest is Ipopt's own work, "
+                     "which follows the iteration count and the sparsity of the KKT system.")
+    if c.timing:
+        sa, sr = c.timing["absolute"], c.timing["relative"]
+        pair = a["paired"]
+        notes.append(f"Convergence from the random starts: absolute {sa.successes}/{sa.solves}, "
+                     f"relative {sr.successes}/{sr.solves}. Seed by seed (same physical start), "
+                     f"of the {pair['both_converged']} starts both solved, absolute was faster "
+                     f"on {pair['absolute_faster']} and needed fewer iterations on "
+                     f"{pair['absolute_fewer_iterations']}. Iteration counts are deterministic; "
+                     "times per iteration depend on the machine and its load.")
+    if a["iqr_overlap"]:
+        notes.append("The solve-time interquartile ranges of the two formulations overlap: with "
+                     f"{c.run['options']['seeds_count']} random starts the difference is within "
+                     "the start-to-start spread.")
+    da, dr = _block(c.sizes["absolute"], "dynamics"), _block(c.sizes["relative"], "dynamics")
+    if da and dr:
+        notes.append("The per-term sparsity does not all reach the NLP: Ipopt sees the Hessian of "
+                     "λᵀg summed over all rows of the dynamics, whose numeric non-zeros per node "
+                     f"are {da.hess_numeric} (absolute) vs {dr.hess_numeric} (relative), "
+                     f"structurally {da.hess} vs {dr.hess}; its Jacobian has {da.jac} vs {dr.jac}.")
+    if c.model.dimension == 2:
+        notes.append("In 2D the absolute formulation adds no variables (n_x ratio "
+                     f"{_fmt(a['n_x_ratio'])}) and only range-of-motion constraints where joints "
+                     "have ranges. The \"many-fold increase in problem size\" is a 3D effect (two "
+                     "extra angles, rates, accelerations and constraint torques per rotary joint, "
+                     "seed §3.2.2) that absgen cannot model yet, so this run measures the benefit "
+                     "side of the trade only: a planar win is necessary, not sufficient, for 3D.")
+    return notes
+
+
+def _sweep_answer(c: Comparison) -> str:
+    """Per-n ratios and verdicts of the sweep as a table."""
+    if not c.sweep:
+        return ""
+    rows = []
+    for row in c.sweep:
+        a, r = row.stats["absolute"], row.stats["relative"]
+        t = _timing_answer(a, r)
+        rows.append([row.n, t["median_solve_time_ratio"], t["median_time_per_iteration_ratio"],
+                     t["median_iterations_ratio"], f"{a.successes}/{a.solves} vs "
+                     f"{r.successes}/{r.solves}", t["verdict"]])
+    return "\n".join(["Chain sweep, absolute / relative:", "",
+                      md_table(["n", "median solve time", "per iteration", "iterations",
+                                "converged", "verdict"], rows)])
+
+
+def section_answer(c: Comparison) -> str:
+    """The chapter's question and this run's answer, with its caveats."""
+    rule = (f"Verdict rule: absolute wins (loses) when its median solve time is more than "
+            f"{100 * TIE_BAND:.0f} % below (above) relative's and the interquartile ranges do "
+            "not overlap; otherwise there is no clear winner.")
+    lines = ["## 8. Answer", "", f"> {QUESTION}", "",
+             f"For **{c.model.name}** on this machine: {answer_sentence(c)}", "", rule, ""]
+    if c.sweep:
+        lines += [_sweep_answer(c), ""]
+    lines += [f"- {n}" for n in caveats(c)]
+    return "\n".join(lines) + "\n"
+
+
+def markdown(c: Comparison) -> str:
+    """The whole report.md."""
+    title = (f"# absgen compare: {c.model.name}\n\nAbsolute vs relative orientation coordinates "
+             f"for `{c.model.source or c.model.name}` ({len(c.model.bodies)} bodies, "
+             f"{c.model.n_joints} joints). Every number is also in `summary.json`; the answer is "
+             "in section 8.\n")
+    sections = [title, section_counts(c), section_sparsity(c), section_sizes(c), section_timing(c),
+                section_sweep(c), section_motion(c), section_run(c), section_answer(c)]
+    return "\n".join(s for s in sections if s)
+
+
+def write_report(c: Comparison, folder: Path) -> list[Path]:
+    """Write ``report.md`` and ``summary.json`` into ``folder``; return their paths."""
+    md = folder / "report.md"
+    md.write_text(markdown(c))
+    return [md, write_summary(c, folder / "summary.json")]

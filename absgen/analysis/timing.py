@@ -1,0 +1,219 @@
+"""Solve-time statistics of both compiled formulations from seeded random starts (seed fig. 3.5).
+
+Both formulations are built (``build_pair``), then each is solved from the same K seeded random
+guesses ``Solver.random_guess(seed)`` (the straight-line guess with N(0, 0.5²) rad noise on the
+interior joint angles; the same seed gives the same joint-space perturbation in both
+formulations). With ``jobs > 1`` the solves run in a ``multiprocessing`` pool ("spawn" start
+method, so no worker inherits threads or CasADi state); every worker loads its own solver handle
+per folder on first use. Tasks are interleaved (absolute seed 0, relative seed 0, absolute seed
+1, …) so both formulations see the same machine load.
+
+Times are Ipopt's own wall-clock solve time as the generated C reports it (``Result.solve_time``),
+not including process start-up or loading. Statistics (median, quartiles) are over the
+successful solves only; the success rate says how many that is.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterable, Mapping
+
+import numpy as np
+
+from absgen.model.types import FORMULATIONS, Model
+from absgen.runtime import DEFAULT_OPTIONS, Solver, load
+
+SWEEP_FAMILIES = ("chain",)
+"""Model families ``--sweep`` accepts: ``chain`` is the n-link pendulum swing-up."""
+
+SWEEP_SIZES = tuple(range(2, 9))
+"""n = 2 … 8 links for ``--sweep chain``."""
+
+
+@dataclass(frozen=True)
+class SolveRecord:
+    """One solve of one formulation from one seeded random start; ``folder`` is the build's name."""
+
+    folder: str
+    formulation: str
+    seed: int
+    status_name: str
+    success: bool
+    iterations: int
+    objective: float
+    solve_time: float
+    eval_time: float
+
+
+@dataclass(frozen=True)
+class Quartiles:
+    """Median and interquartile range of a sample (NaN when the sample is empty)."""
+
+    median: float
+    q1: float
+    q3: float
+
+    @classmethod
+    def of(cls, values: Iterable[float]) -> "Quartiles":
+        """Quartiles of ``values`` (numpy's linear interpolation)."""
+        arr = np.asarray(list(values), dtype=float)
+        if arr.size == 0:
+            return cls(float("nan"), float("nan"), float("nan"))
+        q1, median, q3 = np.percentile(arr, [25, 50, 75])
+        return cls(float(median), float(q1), float(q3))
+
+
+@dataclass(frozen=True)
+class TimingStats:
+    """Success rate and quartiles of solve time, iterations, time per iteration, the share of
+    solve time spent evaluating the generated functions (the part simpler dynamics can shrink;
+    the rest is Ipopt itself, mostly its sparse linear algebra) and the objective (random starts
+    reach different local optima, so it varies too)."""
+
+    formulation: str
+    solves: int
+    successes: int
+    solve_time: Quartiles
+    iterations: Quartiles
+    time_per_iteration: Quartiles
+    eval_fraction: Quartiles
+    objective: Quartiles
+    best_objective: float
+
+    @property
+    def success_rate(self) -> float:
+        """Converged solves / solves."""
+        return self.successes / self.solves if self.solves else float("nan")
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready, with the success rate."""
+        return {**asdict(self), "success_rate": self.success_rate}
+
+
+def build_pair(model: Model, out: Path, nodes: int | None, stem: str,
+               progress: Callable[[str], None] = lambda _: None) -> dict[str, Path]:
+    """Build ``model`` in both formulations into ``out/<stem>_<formulation>``; return the folders."""
+    from absgen.build import build
+
+    folders = {}
+    for form in FORMULATIONS:
+        report = build(model, form, out, nodes, f"{stem}_{form}",
+                       progress=lambda stage, form=form: progress(f"{stem} {form}: {stage}"))
+        folders[form] = report.path
+    return folders
+
+
+_WORKER_SOLVERS: dict[str, Solver] = {}
+"""Per-process cache: folder → solver handle, so each worker loads each folder once."""
+
+
+def solve_one(task: tuple[str, str, int, dict[str, Any]]) -> SolveRecord:
+    """Solve (formulation, folder, seed, options) from its seeded random guess. Runs in a worker."""
+    formulation, folder, seed, options = task
+    solver = _WORKER_SOLVERS.get(folder)
+    if solver is None:
+        solver = _WORKER_SOLVERS[folder] = load(folder)
+    res = solver.solve(guess=solver.random_guess(seed), options=options)
+    return SolveRecord(Path(folder).name, formulation, seed, res.status_name, bool(res.success), int(res.iterations),
+                       float(res.objective), float(res.solve_time), float(res.eval_time))
+
+
+def solve_tasks(folders: Mapping[str, Path], seeds: Iterable[int],
+                options: Mapping[str, Any]) -> list[tuple[str, str, int, dict[str, Any]]]:
+    """Interleaved (formulation, folder, seed, options) tasks: every seed in every formulation."""
+    return [(form, str(folder), seed, dict(options)) for seed in seeds
+            for form, folder in folders.items()]
+
+
+def run_solves(tasks: list[tuple[str, str, int, dict[str, Any]]], jobs: int,
+               on_done: Callable[[SolveRecord], None] = lambda _: None) -> list[SolveRecord]:
+    """Run ``tasks`` in this process (jobs = 1) or a pool of ``jobs`` processes; keep task order."""
+    if jobs <= 1:
+        records = []
+        for task in tasks:
+            records.append(solve_one(task))
+            on_done(records[-1])
+        return records
+    done: dict[int, SolveRecord] = {}
+    with multiprocessing.get_context("spawn").Pool(jobs) as pool:
+        for index, record in pool.imap_unordered(_indexed_solve, list(enumerate(tasks))):
+            done[index] = record
+            on_done(record)
+    return [done[i] for i in range(len(tasks))]
+
+
+def _indexed_solve(item: tuple[int, tuple[str, str, int, dict[str, Any]]]) -> tuple[int, SolveRecord]:
+    """``solve_one`` that returns its task's index, for unordered pool results."""
+    index, task = item
+    return index, solve_one(task)
+
+
+def summarise(records: Iterable[SolveRecord], formulation: str, folder: str | None = None
+              ) -> TimingStats:
+    """Statistics of ``formulation``'s records (of build ``folder`` if given); quartiles over
+    the successful solves."""
+    mine = [r for r in records if r.formulation == formulation and folder in (None, r.folder)]
+    ok = [r for r in mine if r.success]
+    return TimingStats(
+        formulation=formulation, solves=len(mine), successes=len(ok),
+        solve_time=Quartiles.of(r.solve_time for r in ok),
+        iterations=Quartiles.of(r.iterations for r in ok),
+        time_per_iteration=Quartiles.of(r.solve_time / max(r.iterations, 1) for r in ok),
+        eval_fraction=Quartiles.of(r.eval_time / r.solve_time for r in ok if r.solve_time > 0),
+        objective=Quartiles.of(r.objective for r in ok),
+        best_objective=min((r.objective for r in ok), default=float("nan")),
+    )
+
+
+def ipopt_options(extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The Ipopt options every timing solve uses: the runtime's defaults plus ``extra``."""
+    return {**DEFAULT_OPTIONS, **(extra or {})}
+
+
+SWEEP_TORQUE_LIMIT = 25.0
+"""N·m on every joint of the sweep's chains, as in examples/pendulum4.yaml."""
+
+
+@dataclass(frozen=True)
+class SweepPoint:
+    """One member of a sweep: its size n, build folders and statistics per formulation."""
+
+    n: int
+    model: Model
+    folders: dict[str, Path]
+    stats: dict[str, TimingStats]
+
+
+def sweep_models(family: str, sizes: Iterable[int] = SWEEP_SIZES) -> list[tuple[int, Model]]:
+    """(n, model) of every member of ``family``: the n-link chain swing-up for ``chain``."""
+    if family not in SWEEP_FAMILIES:
+        raise ValueError(f"unknown sweep family {family!r} (allowed: {', '.join(SWEEP_FAMILIES)})")
+    from absgen.model.chain import chain_model
+
+    return [(n, chain_model(n, torque_limit=SWEEP_TORQUE_LIMIT)) for n in sizes]
+
+
+def build_sweep(models: list[tuple[int, Model]], out: Path, nodes: int | None,
+                progress: Callable[[str], None]) -> dict[int, dict[str, Path]]:
+    """Build every sweep member in both formulations into ``out/chain<n>_<formulation>``."""
+    return {n: build_pair(model, out, nodes, f"chain{n}", progress) for n, model in models}
+
+
+def run_sweep(models: list[tuple[int, Model]], folders: dict[int, dict[str, Path]],
+              seeds: list[int], jobs: int, options: Mapping[str, Any],
+              on_done: Callable[[SolveRecord], None]) -> tuple[list[SweepPoint], list[SolveRecord]]:
+    """Solve every built sweep member from ``seeds`` in one pool; statistics per n.
+
+    Tasks run seed by seed across all n (seed 0 of every n and formulation, then seed 1, …), so
+    a burst of other load on the machine spreads over all n instead of distorting a few.
+    """
+    tasks = [t for seed in seeds for n, _ in models for t in solve_tasks(folders[n], [seed], options)]
+    records = run_solves(tasks, jobs, on_done)
+    points = [
+        SweepPoint(n, model, folders[n],
+                   {f: summarise(records, f, folders[n][f].name) for f in FORMULATIONS})
+        for n, model in models
+    ]
+    return points, records
