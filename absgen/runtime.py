@@ -353,6 +353,9 @@ class Solver:
         status_name = self._ffi.string(self._fn["status_string"](st.status)).decode()
         if status_name == "Invalid_Option_Name_Or_Value":
             raise ValueError("Ipopt rejected an option name or value (its message is printed above)")
+        if status_name == "Invalid_Option":
+            raise ValueError("Ipopt rejected an option value when the solve started, e.g. a "
+                             "linear_solver this Ipopt was not built with (the casadi wheel has mumps)")
         return Result(
             layout=lay, x=x, g=g, lam_g=lam_g, lam_x=lam_x, params=p, status=int(st.status),
             status_name=status_name, iterations=int(st.iterations), objective=float(st.objective),
@@ -384,6 +387,10 @@ _C_FUNCTIONS = ("create", "free", "set_params", "set_bounds", "set_option_str", 
                 "eval_jacobian", "eval_hessian")
 
 
+_LOADED: dict[str, str] = {}
+"""Folder → build key of every generated folder this process has loaded."""
+
+
 def load(path: str | Path) -> Solver:
     """A solver handle for the generated folder ``path`` (e.g. ``generated/pendulum4``).
 
@@ -400,6 +407,10 @@ def load(path: str | Path) -> Solver:
                                 "build one with `absgen build MODEL.yaml`")
     stamp = (folder / "build.json").read_bytes() if (folder / "build.json").exists() else b""
     key = hashlib.sha256(str(folder).encode() + stamp).hexdigest()[:12]
+    if _LOADED.setdefault(str(folder), key) != key:
+        # the dynamic loader would hand back the old build's code for the same file path
+        raise RuntimeError(f"{folder} was rebuilt after this process loaded it; the new build "
+                           "can only be loaded in a new process (or build to another folder)")
     module_name = f"_absgen_generated_{key}"
     module = sys.modules.get(module_name)
     if module is None:

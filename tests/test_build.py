@@ -273,3 +273,19 @@ def test_build_cffi_rebuilds_the_module_standalone(example, example_run, tmp_pat
     run = run_standalone(copy, tmp_path)
     assert Path(run["file"]).resolve() == (copy / "__init__.py").resolve()
     assert run["success"] and run["x"] == example_run["x"]
+
+
+@pytest.mark.compile
+def test_loading_a_rebuilt_folder_in_the_same_process_is_refused(tmp_path):
+    """The dynamic loader returns the already-mapped library for a path it has seen, so the new
+    build's layout would meet the old build's code; absgen refuses instead of corrupting memory."""
+    from absgen.model import chain_model
+    from absgen.runtime import load
+
+    model = chain_model(1, torque_limit=10.0)
+    first = load(build(model, out=tmp_path, name="again", nodes=10).path)
+    assert first.solve().success
+    rebuilt = build(model, out=tmp_path, name="again", nodes=12)
+    with pytest.raises(RuntimeError, match="rebuilt after this process loaded it"):
+        load(rebuilt.path)
+    assert first.solve().success  # the handle already loaded keeps working

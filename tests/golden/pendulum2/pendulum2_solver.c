@@ -484,7 +484,8 @@ static int apply_options(const pendulum2_solver* s, IpoptProblem problem) {
     for (i = 0; i < s->n_options && ok; ++i) {
         const option* o = &s->options[i];
         if (o->type == OPTION_STR) ok = AddIpoptStrOption(problem, o->key, o->str);
-        else if (o->type == OPTION_NUM) ok = AddIpoptNumOption(problem, o->key, o->num);
+        else if (o->type == OPTION_NUM) ok = AddIpoptNumOption(problem, o->key, o->num)
+                  || (o->num == floor(o->num) && AddIpoptIntOption(problem, o->key, (int)o->num));
         else ok = AddIpoptIntOption(problem, o->key, o->integer)
                   || AddIpoptNumOption(problem, o->key, (double)o->integer);  /* "tol": 1 means 1.0 */
     }
