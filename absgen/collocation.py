@@ -14,13 +14,13 @@ Ground contact (contact-implicit, one point per contact, per node): normal force
 friction split into two one-sided parts f₊, f₋ ≥ 0 (world x force f₊ − f₋), slip speed γ ≥ 0,
 and penalty variables π_c, π_f, π_s ∈ [0, 1] that relax the complementarity conditions
 
-    f_n,k · z_{k+1} ≤ π_c,k       (no normal force off the ground; force paired with next height)
+    f_n,k · z_k ≤ π_c,k           (no normal force off the ground, at the node the force acts)
     (μ f_n − f₊ − f₋) · γ ≤ π_f   (friction inside the cone only while sticking)
     f₊ (γ + ẋ) + f₋ (γ − ẋ) ≤ π_s (friction opposes slip)
 
 with z ≥ 0, μ f_n ≥ f₊ + f₋ and γ ≥ |ẋ| as hard constraints, and every joint kept above the
 ground. Forces are decision variables in units of the model's total weight m·g, for
-conditioning (λ = m·g·(f₊ − f₋, f_n)), with f_n ≤ MAX_NORMAL_FORCE.
+conditioning (λ = m·g·(f₊ − f₋, f_n)), with f_n ≤ MAX_NORMAL_FORCE and γ ≤ MAX_SLIP.
 """
 
 from __future__ import annotations
@@ -34,6 +34,9 @@ from absgen.dynamics import Dynamics
 MAX_NORMAL_FORCE = 10.0
 """Upper bound of a normal force in body weights: ample for landings at the time steps used
 here, and it keeps the force at the first node (which only its own dynamics row sees) finite."""
+
+MAX_SLIP = 50.0
+"""Upper bound of the slip speed γ, m/s: in flight nothing else bounds it."""
 
 CONTACT_BLOCKS = ("f_n", "f_pos", "f_neg", "slip", "pen_contact", "pen_friction", "pen_slip")
 """Per-contact node variables, each of size ncontact, in node-vector order."""
@@ -178,17 +181,20 @@ def clearance_kernel(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, ground: ca.
     return kernel("clearance", [k], p, _at(dyn, heights, k) - ground)
 
 
-def contact_complementarity_kernel(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, ground: ca.SX,
-                                   paired: bool) -> ca.Function:
-    """f_n · (height − ground) − π_c ≤ 0 per contact: the force at node k with the height at
-    node k + 1 (``paired``, arity 2), or with its own height (the last node, arity 1)."""
-    nodes = [node_symbols(sizes, "0"), node_symbols(sizes, "1")] if paired else [node_symbols(sizes, "")]
-    force_node, height_node = nodes[0], nodes[-1]
-    height = _at(dyn, dyn.contact_position, height_node)
-    rows = [force_node["f_n"][i] * (height[2 * i + 1] - ground) - force_node["pen_contact"][i]
+def contact_complementarity_kernel(dyn: Dynamics, sizes: dict[str, int], p: ca.SX,
+                                   ground: ca.SX) -> ca.Function:
+    """f_n · (height − ground) − π_c ≤ 0 per contact, force and height of the same node.
+
+    With backward Euler the force of node k acts over the interval (k − 1, k] that ends at
+    q_k, so it must vanish when the contact point is off the ground at node k. (Pairing it with
+    node k + 1, as a forward-Euler scheme would, lets a foot push on the ground one node before
+    it lands, which optimisers exploit to "tap" the ground in flight.)
+    """
+    k = node_symbols(sizes, "")
+    height = _at(dyn, dyn.contact_position, k)
+    rows = [k["f_n"][i] * (height[2 * i + 1] - ground) - k["pen_contact"][i]
             for i in range(len(dyn.coords.model.contacts))]
-    name = "contact_complementarity" if paired else "contact_complementarity_final"
-    return kernel(name, nodes, p, ca.vertcat(*rows))
+    return kernel("contact_complementarity", [k], p, ca.vertcat(*rows))
 
 
 def distance_kernel(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, x_start: ca.SX,

@@ -23,8 +23,7 @@ def consistency(res: Any, tol: float = 1e-6) -> dict[str, float]:
     For models with contacts, also: min_height, min_friction_margin, the largest of each
     complementarity product (force × next height, friction margin × slip, friction × slip
     velocity), the penalty sum Σ π and its weighted value P, and max_force_off_ground, the
-    largest normal force at node k when the contact point is higher than ``tol`` at node k + 1
-    (the pairing the complementarity uses).
+    largest normal force at a node whose contact point is higher than ``tol`` above the ground.
     """
     report = {
         "max_dynamics_residual": float(np.max(np.abs(res.constraint("dynamics")))),
@@ -42,13 +41,10 @@ def _contact_consistency(res: Any, tol: float) -> dict[str, float]:
     height, margin = rows[:, :, 0], rows[:, :, 1]
     scale = res.layout["force_scale"]
     f_n = res["f_n"]
-    force_height = np.vstack([res.constraint("contact_complementarity").reshape(-1, n),
-                              res.constraint("contact_complementarity_final").reshape(-1, n)])
+    force_height = res.constraint("contact_complementarity").reshape(-1, n)
     weights = res.param("contact_penalties")
     pens = [res["pen_contact"], res["pen_friction"], res["pen_slip"]]
-    # the force at node k is paired with the height at node k + 1 (the last with its own)
-    paired_height = np.vstack([height[1:], height[-1:]])
-    off_ground = paired_height > tol
+    off_ground = height > tol
     return {
         "min_height": float(height.min()),
         "min_friction_margin": float(margin.min() * scale),

@@ -241,7 +241,8 @@ def _node_bounds(dyn: Dynamics, sizes: dict[str, int]) -> tuple[tuple[float, ...
     if "s" in sizes:
         bounds["s"] = ([model.task.time_scaling[0]], [model.task.time_scaling[1]])
     for name in collocation.CONTACT_BLOCKS if model.contacts else ():
-        upper = {"f_n": collocation.MAX_NORMAL_FORCE}.get(name, 1.0 if name.startswith("pen_") else inf)
+        caps = {"f_n": collocation.MAX_NORMAL_FORCE, "slip": collocation.MAX_SLIP}
+        upper = caps.get(name, 1.0 if name.startswith("pen_") else inf)
         bounds[name] = ([0.0] * sizes[name], [upper] * sizes[name])
     lo = [v for name in sizes for v in bounds[name][0]]
     hi = [v for name in sizes for v in bounds[name][1]]
@@ -317,11 +318,9 @@ def _contact_specs(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, ps: dict[str,
     per_contact_lo, per_contact_hi = (0.0, 0.0, 0.0, 0.0, -inf, -inf), (inf, inf, inf, inf, 0.0, 0.0)
     n = len(dyn.coords.model.contacts)
     contact = ("contact", kernel, 1, 0, N, per_contact_lo * n, per_contact_hi * n)
-    paired = collocation.contact_complementarity_kernel(dyn, sizes, p, ground, paired=True)
-    final = collocation.contact_complementarity_kernel(dyn, sizes, p, ground, paired=False)
+    complementarity = collocation.contact_complementarity_kernel(dyn, sizes, p, ground)
     clearance = collocation.clearance_kernel(dyn, sizes, p, ground)
-    return [contact, _inequality(paired.name(), paired, 2, 0, N - 1, -inf, 0.0),
-            _inequality(final.name(), final, 1, N - 1, 1, -inf, 0.0),
+    return [contact, _inequality("contact_complementarity", complementarity, 1, 0, N, -inf, 0.0),
             _inequality("clearance", clearance, 1, 0, N, 0.0, inf)]
 
 

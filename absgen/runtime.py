@@ -71,8 +71,12 @@ class Result:
 
     @property
     def t(self) -> np.ndarray:
-        """Node times (N,), s: k·h."""
-        return self.param("h")[0] * np.arange(self.layout["N"])
+        """Node times (N,), s: t_0 = 0 and t_k = t_{k−1} + h·s_k (s ≡ 1 without time scaling)."""
+        h = self.param("h")[0]
+        if not any(b["name"] == "s" for b in self.layout["node"]):
+            return h * np.arange(self.layout["N"])
+        steps = h * self["s"][1:, 0]
+        return np.concatenate([[0.0], np.cumsum(steps)])
 
     def param(self, name: str) -> np.ndarray:
         """The value of parameter block ``name`` used in this solve."""

@@ -71,8 +71,10 @@ class Joint:
     the world). child_point: attachment on the child, in the child's frame.
     torque_limit: |u| ≤ torque_limit (N·m) for an actuated joint; None means unbounded.
     range: (lower, upper) bounds on the joint angle (rad), or None.
-    max_speed: ω_max (rad/s) of the torque–speed limit |u| ≤ torque_limit·(1 − |ω|/ω_max), or
-    None (no speed dependence). Only set on actuated joints with a torque_limit.
+    max_speed: ω_max (rad/s), the no-load speed of a DC motor's torque–speed line:
+    u ≤ torque_limit·(1 − ω/ω_max) and u ≥ −torque_limit·(1 + ω/ω_max) (braking is limited by
+    torque_limit alone), or None (no speed dependence). Only set on actuated joints with a
+    torque_limit.
     """
 
     name: str

@@ -1,0 +1,887 @@
+"""Legged 2D (planar floating base, contact-implicit ground contact) against independent oracles.
+
+- Pinocchio, with the floating base as a composite PX·PZ·RY joint (absgen's x–z plane about +y;
+  Pinocchio's own JointModelPlanar is x–y about z): M, C q̇ + G, the whole inverse dynamics the
+  NLP uses, B, the contact points, their velocities and J_L (a LOCAL_WORLD_ALIGNED frame
+  Jacobian). The absolute formulation through the change of variables q_abs = L q_rel.
+- Absolute and relative coordinates are one NLP: either optimum, mapped linearly, is feasible
+  for the other (CasADi's own evaluation of Problem.flat_nlp) and accepted as optimal at once.
+- Physics of solved hops (and one sprint) recomputed from the result's blocks: heights from
+  Pinocchio's kinematics, forces in newtons, friction cone, penalties, the dynamics residual with
+  the explicit M, C q̇, G (the NLP uses a different expression), the backward-Euler defects with
+  h·s_k, travelled distance, torque–speed limits.
+- Forward simulation of the model's continuous dynamics (RK4) with the solution's torques and
+  contact forces held piecewise constant, and its convergence when the hop is re-solved finer.
+- The generated solver against CasADi's nlpsol on the identical NLP.
+- solve_many / random_guess: ordering, seeds, determinism.
+
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from absgen.build import build
+from absgen.consistency import consistency
+from absgen.dynamics import Dynamics, derive
+from absgen.model import WORLD, Model, load_model, parse_model
+from absgen.problem import Problem, transcribe
+from absgen.runtime import Result, Solver, load
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+OPTIONS = {"max_iter": 3000}
+"""Ipopt options of every cold solve (the generated solver adds print_level 0 and sb yes)."""
+RESTART = {"mu_init": 1e-9, "bound_push": 1e-9, "bound_frac": 1e-9, "slack_bound_push": 1e-9,
+           "slack_bound_frac": 1e-9}
+"""Ipopt options for a primal-only start at an optimum (see test_hop_formulations_are_one_problem)."""
+CASADI_OPTIONS = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False}
+
+# ----------------------------------------------------------------------------------- fixtures
+
+
+@dataclass
+class Legged:
+    """Builds and cold solves of the legged examples, each made once per test session."""
+
+    root: Path
+    _paths: dict = field(default_factory=dict)
+    _cold: dict = field(default_factory=dict)
+    _problems: dict = field(default_factory=dict)
+
+    def model(self, stem: str) -> Model:
+        return load_model(EXAMPLES / f"{stem}.yaml")
+
+    def path(self, stem: str, formulation: str, nodes: int | None = None) -> Path:
+        key = (stem, formulation, nodes)
+        if key not in self._paths:
+            name = f"{stem}_{formulation}" + (f"_N{nodes}" if nodes else "")
+            self._paths[key] = build(self.model(stem), formulation=formulation, out=self.root,
+                                     nodes=nodes, name=name).path
+        return self._paths[key]
+
+    def solver(self, stem: str, formulation: str, nodes: int | None = None) -> Solver:
+        return load(self.path(stem, formulation, nodes))
+
+    def problem(self, stem: str, formulation: str, nodes: int | None = None) -> Problem:
+        key = (stem, formulation, nodes)
+        if key not in self._problems:
+            self._problems[key] = transcribe(self.model(stem), formulation, nodes)
+        return self._problems[key]
+
+    def cold(self, stem: str, formulation: str, nodes: int | None = None) -> Result:
+        """The solve from the straight-line guess; with ``nodes`` the time step is scaled so that
+        the nominal duration stays the model file's."""
+        key = (stem, formulation, nodes)
+        if key not in self._cold:
+            params = None
+            if nodes is not None:
+                task = self.model(stem).task
+                params = {"h": task.time_step * (task.nodes - 1) / (nodes - 1)}
+            self._cold[key] = self.solver(stem, formulation, nodes).solve(params=params, options=OPTIONS)
+        return self._cold[key]
+
+
+@pytest.fixture(scope="session")
+def legged(tmp_path_factory: pytest.TempPathFactory) -> Legged:
+    return Legged(tmp_path_factory.mktemp("legged"))
+
+
+# ------------------------------------------------------------------------ independent helpers
+
+
+def rotational(model: Model) -> dict[str, int]:
+    """Body name → index of the coordinate that turns it relative to its parent (pitch for the
+    floating base, the joint angle for a revolute joint)."""
+    out, start = {}, 0
+    for joint in model.joints:
+        out[joint.child] = start + joint.dofs - 1
+        start += joint.dofs
+    return out
+
+
+def ancestry(model: Model) -> np.ndarray:
+    """L (nq × nq) with q_abs = L q_rel: a body's world angle is the sum of the relative angles
+    from the base to it; the floating base's x and z are the same in both formulations."""
+    index = rotational(model)
+    L = np.eye(model.n_coordinates)
+    for joint in model.joints:
+        row = index[joint.child]
+        parent = joint.parent
+        while parent != WORLD:
+            L[row, index[parent]] = 1.0
+            parent = model.joint_of(parent).parent
+    return L
+
+
+def relative_q(model: Model, q: np.ndarray, formulation: str) -> np.ndarray:
+    """Rows of q (either formulation) as relative coordinates (= Pinocchio's q)."""
+    q = np.atleast_2d(q)
+    return q.copy() if formulation == "relative" else np.linalg.solve(ancestry(model), q.T).T
+
+
+def pinocchio_floating(model: Model) -> tuple[pin.Model, list[int]]:
+    """The same system in Pinocchio: the floating base is a composite joint PX·PZ·RY (config
+    x, z, pitch, velocity ẋ, ż, pitch rate: absgen's relative q and q̇), then RY joints. Joint
+    frames sit at the joints; a body's frame origin is −child_point in its joint frame.
+    Returns the model and one frame id per contact (the contact point)."""
+    pm = pin.Model()
+    pm.gravity = pin.Motion(np.array([0.0, 0.0, -model.gravity]), np.zeros(3))
+    joint_id: dict[str, int] = {}
+    for joint in model.joints:
+        if joint.type == "floating":
+            root = pin.JointModelComposite()
+            for sub in (pin.JointModelPX(), pin.JointModelPZ(), pin.JointModelRY()):
+                root.addJoint(sub)
+            jid = pm.addJoint(0, root, pin.SE3.Identity(), joint.name)
+        else:
+            parent = joint_id[joint.parent]
+            offset = np.asarray(joint.parent_point) - np.asarray(model.joint_of(joint.parent).child_point)
+            jid = pm.addJoint(parent, pin.JointModelRY(), pin.SE3(np.eye(3), offset), joint.name)
+        body = model.body(joint.child)
+        com = np.asarray(body.com) - np.asarray(joint.child_point)
+        pm.appendBodyToJoint(jid, pin.Inertia(body.mass, com, np.diag(body.inertia)), pin.SE3.Identity())
+        joint_id[joint.child] = jid
+    frames = []
+    for contact in model.contacts:
+        jid = joint_id[contact.body]
+        local = np.asarray(contact.point) - np.asarray(model.joint_of(contact.body).child_point)
+        frames.append(pm.addFrame(pin.Frame(contact.name, jid, pin.SE3(np.eye(3), local),
+                                            pin.FrameType.OP_FRAME)))
+    assert pm.nq == pm.nv == model.n_coordinates
+    return pm, frames
+
+
+def dm(x: ca.DM) -> np.ndarray:
+    return np.array(ca.DM(x).full())
+
+
+def dynamics_functions(dyn: Dynamics) -> dict[str, ca.Function]:
+    """The explicit terms of M q̈ + C q̇ + G = B u + J_Lᵀ λ, as functions of (q, v)."""
+    q, v = dyn.q, dyn.v
+    return {
+        "M": ca.Function("M", [q], [dyn.M]), "Cv": ca.Function("Cv", [q, v], [dyn.Cv]),
+        "G": ca.Function("G", [q], [dyn.G]), "B": ca.Function("B", [q], [dyn.B]),
+        "JL": ca.Function("JL", [q], [dyn.JL]),
+        "pos": ca.Function("pos", [q], [dyn.contact_position]),
+        "vel": ca.Function("vel", [q, v], [dyn.contact_velocity]),
+        "inverse": ca.Function("inverse", [q, v, dyn.a], [dyn.inverse]),
+    }
+
+
+def forces(res: Result, model: Model) -> np.ndarray:
+    """World contact forces λ per node (N × 2·ncontact, N): m·g·(f₊ − f₋, f_n) per contact."""
+    weight = model.total_mass * model.gravity
+    parts = []
+    for i in range(len(model.contacts)):
+        parts += [weight * (res["f_pos"][:, i] - res["f_neg"][:, i]), weight * res["f_n"][:, i]]
+    return np.stack(parts, axis=1)
+
+
+def steps(res: Result) -> np.ndarray:
+    """h_k = h·s_k of interval (k − 1, k], k = 1 … N − 1 (s of the interval's end node)."""
+    return res.param("h")[0] * res["s"][1:, 0]
+
+
+def block(layout: dict, name: str) -> slice:
+    entry = next(b for b in layout["node"] if b["name"] == name)
+    return slice(entry["offset"], entry["offset"] + entry["size"])
+
+
+def map_coordinates(x: np.ndarray, layout: dict, matrix: np.ndarray) -> np.ndarray:
+    """x with q, v, a of every node multiplied by ``matrix``; all other blocks unchanged."""
+    nodes = x.reshape(layout["N"], layout["nz"]).copy()
+    for name in ("q", "v", "a"):
+        nodes[:, block(layout, name)] = nodes[:, block(layout, name)] @ matrix.T
+    return nodes.ravel()
+
+
+def rel_close(a: float, b: float, tol: float) -> bool:
+    return abs(a - b) <= tol * max(1.0, abs(b))
+
+
+# --------------------------------------------------------------- 1. Pinocchio floating base
+
+LUMPY_BIPED = """\
+name: lumpy_biped
+dimension: 2
+formulation: relative
+gravity: 9.7
+bodies:
+  trunk: {mass: 7.3, length: 0.5, com: [0.03, 0.21], inertia: 0.21}
+  lthigh: {mass: 1.1, length: 0.4, com: [0.02, -0.17], inertia: 0.016}
+  lshank: {mass: 0.7, length: 0.42, com: [-0.01, -0.2], inertia: 0.011}
+  rthigh: {mass: 0.9, length: 0.38}
+  rshank: {mass: 0.5, length: 0.4}
+joints:
+  base: {type: floating, parent: world, child: trunk}
+  lhip: {parent: trunk, child: lthigh, parent_point: [0.05, -0.02], child_point: [0.01, 0.02]}
+  lknee: {parent: lthigh, child: lshank, parent_point: [0.01, -0.39]}
+  rhip: {parent: trunk, child: rthigh, parent_point: [-0.04, 0.0]}
+  rknee: {parent: rthigh, child: rshank, child_point: [0.0, 0.015], actuated: false}
+contacts:
+  lfoot: {body: lshank, point: [0.03, -0.42], friction: 0.8}
+  rfoot: {body: rshank}
+task:
+  nodes: 5
+  time_step: 0.05
+  initial: {q: [0, 1.0, 0, 0, 0, 0, 0]}
+  final: {q: free}
+  distance: 0.1
+"""
+"""A floating base with two legs that differ in everything (COM off the link axis, attachment
+points away from origins and tips, a contact not at a tip, an unactuated knee)."""
+
+PIN_MODELS = {"hop2d": lambda: load_model(EXAMPLES / "hop2d.yaml"),
+              "lumpy_biped": lambda: parse_model(LUMPY_BIPED)}
+
+
+@pytest.mark.parametrize("name", sorted(PIN_MODELS))
+def test_floating_base_dynamics_match_pinocchio(name: str) -> None:
+    """Relative formulation: M, C q̇, G, the inverse dynamics and the full dynamics residual
+    with contact forces equal Pinocchio's at random states to 1e-9; contact points, their
+    velocities and J_L equal Pinocchio's LOCAL_WORLD_ALIGNED frame quantities (x and z rows)."""
+    model = PIN_MODELS[name]()
+    dyn = derive(model, "relative")
+    fs = dynamics_functions(dyn)
+    residual = ca.Function("r", [dyn.q, dyn.v, dyn.a, dyn.u, dyn.lam], [dyn.residual()])
+    pm, frames = pinocchio_floating(model)
+    data = pm.createData()
+    nq, nu, nl = model.n_coordinates, dyn.nu, 2 * len(model.contacts)
+    # Pinocchio's actuation: the actuated joints' own velocity columns (nq × nu)
+    S = np.zeros((nq, nu))
+    for col, joint in enumerate(model.actuated_joints):
+        S[model.coordinate_slice(joint.name).start, col] = 1.0
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        q = np.r_[rng.uniform(-1, 1, 2), rng.uniform(-np.pi, np.pi, nq - 2)]
+        v, a = rng.uniform(-3, 3, nq), rng.uniform(-10, 10, nq)
+        u, lam = rng.uniform(-20, 20, nu), rng.uniform(-100, 100, nl)
+        upper = pin.crba(pm, data, q).copy()
+        M_pin = np.triu(upper) + np.triu(upper, 1).T
+        G_pin = pin.computeGeneralizedGravity(pm, data, q).copy()
+        h_pin = pin.rnea(pm, data, q, v, np.zeros(nq)).copy()
+        id_pin = pin.rnea(pm, data, q, v, a).copy()
+        np.testing.assert_allclose(dm(fs["M"](q)), M_pin, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(dm(fs["G"](q)).ravel(), G_pin, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(dm(fs["Cv"](q, v)).ravel() + G_pin, h_pin, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(dm(fs["inverse"](q, v, a)).ravel(), id_pin, rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(dm(fs["B"](q)), S)
+
+        pin.forwardKinematics(pm, data, q, v)
+        pin.updateFramePlacements(pm, data)
+        J_rows, p_rows, v_rows = [], [], []
+        for fid in frames:
+            J = pin.computeFrameJacobian(pm, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+            J_rows.append(J[[0, 2], :])
+            p_rows.append(data.oMf[fid].translation[[0, 2]])
+            v_rows.append(pin.getFrameVelocity(pm, data, fid, pin.LOCAL_WORLD_ALIGNED).linear[[0, 2]])
+        J_pin = np.vstack(J_rows)
+        np.testing.assert_allclose(dm(fs["JL"](q)), J_pin, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(dm(fs["pos"](q)).ravel(), np.concatenate(p_rows), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(dm(fs["vel"](q, v)).ravel(), np.concatenate(v_rows), rtol=0, atol=1e-12)
+        # the dynamics row of the NLP: rnea − S u − J_Lᵀ λ (contact forces in world x, z)
+        np.testing.assert_allclose(dm(residual(q, v, a, u, lam)).ravel(), id_pin - S @ u - J_pin.T @ lam,
+                                   rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", sorted(PIN_MODELS))
+def test_absolute_floating_base_is_the_same_system(name: str) -> None:
+    """Absolute coordinates q_abs = L q_rel (L from the model's tree, built here): the absolute
+    M, C q̇ + G, inverse dynamics, B and J_L are Pinocchio's transformed by L (M_abs = L⁻ᵀ M L⁻¹,
+    τ_abs = L⁻ᵀ τ, J_abs = J L⁻¹), and the problem's joint_to_q is that L (identity in relative)."""
+    model = PIN_MODELS[name]()
+    L = ancestry(model)
+    Li = np.linalg.inv(L)
+    fs = dynamics_functions(derive(model, "absolute"))
+    pm, frames = pinocchio_floating(model)
+    data = pm.createData()
+    nq = model.n_coordinates
+    S = np.zeros((nq, len(model.actuated_joints)))
+    for col, joint in enumerate(model.actuated_joints):
+        S[model.coordinate_slice(joint.name).start, col] = 1.0
+    rng = np.random.default_rng(12)
+    for _ in range(10):
+        q = np.r_[rng.uniform(-1, 1, 2), rng.uniform(-np.pi, np.pi, nq - 2)]
+        v, a = rng.uniform(-3, 3, nq), rng.uniform(-10, 10, nq)
+        upper = pin.crba(pm, data, q).copy()
+        M_pin = np.triu(upper) + np.triu(upper, 1).T
+        h_pin = pin.rnea(pm, data, q, v, np.zeros(nq)).copy()
+        id_pin = pin.rnea(pm, data, q, v, a).copy()
+        J_pin = np.vstack([pin.computeFrameJacobian(pm, data, q, f, pin.LOCAL_WORLD_ALIGNED)[[0, 2], :]
+                           for f in frames])
+        qa, va, aa = L @ q, L @ v, L @ a
+        np.testing.assert_allclose(dm(fs["M"](qa)), Li.T @ M_pin @ Li, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(dm(fs["Cv"](qa, va) + fs["G"](qa)).ravel(), Li.T @ h_pin, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(dm(fs["inverse"](qa, va, aa)).ravel(), Li.T @ id_pin, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(dm(fs["B"](qa)), Li.T @ S, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(dm(fs["JL"](qa)), J_pin @ Li, rtol=0, atol=1e-12)
+    for formulation, expected in (("absolute", L), ("relative", np.eye(nq))):
+        np.testing.assert_array_equal(transcribe(model, formulation).joint_to_q, expected)
+
+
+# ------------------------------------------------------------ 2. one NLP, two coordinates
+
+
+@pytest.mark.compile
+@pytest.mark.solve
+@pytest.mark.parametrize(("src", "dst"), [("relative", "absolute"), ("absolute", "relative")])
+def test_hop_formulations_are_one_problem(legged: Legged, src: str, dst: str) -> None:
+    """The hop2d optimum of ``src``, mapped into ``dst``'s variables (q, v, a by L or L⁻¹, every
+    other block unchanged), is feasible for ``dst`` (CasADi's own evaluation of flat_nlp, 1e-7)
+    with the same objective, and ``dst``'s solver, started there (primal only), accepts it within
+    a few iterations: as few as a restart of ``dst`` from its own optimum takes.
+
+    The two cold solves end in different local optima (objective 18.80 relative, 32.98
+    absolute), so the check is not that both find the same hop but that each one's hop is a
+    solution of the other's NLP. RESTART: mu_init 1e-9 as in tests/test_solve.py, and here also
+    the bound pushes, since many variables sit on their bounds (f_n = 0 in flight, π = 0): the
+    default pushes (1e-2) move them into the interior and cost 50–70 more iterations.
+    Measured: rel → abs 9 iterations, abs → rel 7; restarting abs (rel) from its own optimum 7 (9).
+    """
+    model = legged.model("hop2d")
+    L = ancestry(model)
+    to_dst = L if dst == "absolute" else np.linalg.inv(L)
+    res = legged.cold("hop2d", src)
+    assert res.success
+    prob = legged.problem("hop2d", dst)
+    x = map_coordinates(res.x, res.layout, to_dst)
+    N = prob.N
+
+    x_sym, p_sym, f_sym, g_sym = prob.flat_nlp()
+    f, g = (dm(v).ravel() for v in ca.Function("fg", [x_sym, p_sym], [f_sym, g_sym])(x, prob.param_defaults()))
+    lbx, ubx, lbg, ubg = prob.bounds()
+    assert np.all(g >= lbg - 1e-7) and np.all(g <= ubg + 1e-7)
+    assert np.all(x >= lbx - 1e-7) and np.all(x <= ubx + 1e-7)
+    assert rel_close(float(f[0]), res.objective, 1e-10)
+
+    solver = legged.solver("hop2d", dst)
+    again = solver.solve(guess=x, options={**OPTIONS, **RESTART})
+    own = solver.solve(guess=legged.cold("hop2d", dst).x, options={**OPTIONS, **RESTART})
+    assert again.status_name == own.status_name == "Solve_Succeeded"
+    assert again.iterations <= 12
+    assert again.iterations <= own.iterations + 2
+    assert rel_close(again.objective, res.objective, 1e-6)
+    # it stays there; node 0's force and acceleration are left out: only node 0's own dynamics
+    # row reads them (no defect uses a_0), so they are not unique (f_n,0 moved 3e-3 here)
+    after, before = again.x.reshape(N, -1), x.reshape(N, -1)
+    for name in ("q", "v", "u", "f_n"):
+        cols = block(again.layout, name)
+        assert np.max(np.abs(after[1:, cols] - before[1:, cols])) <= 1e-4, name  # measured ≤ 1.6e-5
+
+
+# ------------------------------------------------------------------- 3. physics of solutions
+
+PHYSICS_CASES = [("hop2d", "relative"), ("hop2d", "absolute"), ("monoped2d", "absolute")]
+
+HEIGHT_TOL = 1e-6
+"""m: the lowest a contact point or body origin may be below the ground (measured −1e-8)."""
+OFF_GROUND = 1e-4
+"""m: a contact point higher than this is off the ground."""
+FORCE_OFF_GROUND = 1e-3
+"""N: the largest normal force allowed at node k while the paired height (node k + 1; the last
+node its own) is off the ground (measured: at most −2e-7 N, i.e. zero, in all three cases)."""
+CONE_TOL = 1e-6
+"""Body weights: f₊ + f₋ ≤ μ f_n + CONE_TOL (measured excess ≤ 6.4e-9)."""
+PENALTY_TOL = 1e-4
+"""Σ of all penalty variables π over nodes and contacts (measured |Σ| ≤ 1.5e-6, slightly
+negative: Ipopt relaxes the bounds π ≥ 0 by 1e-8)."""
+DYNAMICS_TOL = 1e-8
+"""N or N·m: |M q̈ + C q̇ + G − B u − J_Lᵀ λ| at every node, explicit terms (measured ≤ 1.2e-13)."""
+DEFECT_TOL = 1e-8
+"""Backward-Euler defects with h·s_k (measured ≤ 1.5e-14)."""
+
+
+@dataclass
+class Kinematics:
+    """Pinocchio's view of a solution: per node, contact positions and velocities (N × nc × 2)
+    and every body frame origin (N × nb × 2), all world x, z."""
+
+    contact: np.ndarray
+    contact_velocity: np.ndarray
+    origins: np.ndarray
+
+
+def pinocchio_kinematics(model: Model, q_rel: np.ndarray, v_rel: np.ndarray) -> Kinematics:
+    pm, frames = pinocchio_floating(model)
+    data = pm.createData()
+    names = [pm.names[i] for i in range(pm.njoints)]
+    contact, velocity, origins = [], [], []
+    for q, v in zip(q_rel, v_rel):
+        pin.forwardKinematics(pm, data, q, v)
+        pin.updateFramePlacements(pm, data)
+        contact.append([data.oMf[f].translation[[0, 2]] for f in frames])
+        velocity.append([pin.getFrameVelocity(pm, data, f, pin.LOCAL_WORLD_ALIGNED).linear[[0, 2]]
+                         for f in frames])
+        origins.append([data.oMi[names.index(j.name)].act(-np.asarray(j.child_point))[[0, 2]]
+                        for j in model.joints])
+    return Kinematics(np.array(contact), np.array(velocity), np.array(origins))
+
+
+@pytest.mark.compile
+@pytest.mark.solve
+@pytest.mark.parametrize(("stem", "formulation"), PHYSICS_CASES, ids=[f"{s}_{f}" for s, f in PHYSICS_CASES])
+def test_solved_motion_is_physical(legged: Legged, stem: str, formulation: str) -> None:
+    """Everything recomputed from the result's blocks, with Pinocchio for the kinematics and the
+    explicit M, C q̇, G, B, J_L for the dynamics (the NLP's kernels use another expression)."""
+    res = legged.cold(stem, formulation)
+    assert res.success, res.summary()
+    model = legged.model(stem)
+    task = model.task
+    N, nc = res.layout["N"], len(model.contacts)
+    weight = model.total_mass * model.gravity
+    ground = res.param("ground_height")[0]
+    q, v, a, u = res["q"], res["v"], res["a"], res["u"]
+    q_rel, v_rel = relative_q(model, q, formulation), relative_q(model, v, formulation)
+    kin = pinocchio_kinematics(model, q_rel, v_rel)
+    heights = kin.contact[:, :, 1] - ground                                  # N × nc
+
+    # the NLP's own rows and the generated kinematics agree with Pinocchio
+    rows = res.constraint("contact").reshape(N, nc, 6)
+    np.testing.assert_allclose(rows[:, :, 0], heights, rtol=0, atol=1e-9)
+    tips = legged.solver(stem, formulation).kinematics(q)                   # N × 2 nb × 2
+    bodies = [b.name for b in model.bodies]
+    for i, contact in enumerate(model.contacts):
+        assert contact.point == model.body(contact.body).tip                 # true of both examples
+        np.testing.assert_allclose(tips[:, 2 * bodies.index(contact.body) + 1], kin.contact[:, i],
+                                   rtol=0, atol=1e-9)
+
+    # on or above the ground: contacts and every body origin (the clearance rows)
+    assert heights.min() >= -HEIGHT_TOL
+    assert (kin.origins[:, :, 1] - ground).min() >= -HEIGHT_TOL
+    assert heights.max() > 0.01                                              # it does leave the ground
+
+    # no normal force while the paired height is off the ground; friction inside the cone
+    f_n, f_pos, f_neg = res["f_n"], res["f_pos"], res["f_neg"]
+    off = heights > OFF_GROUND  # a node's force is paired with its own height
+    assert off.any() and (~off).any()
+    assert (weight * f_n[off]).max(initial=0.0) <= FORCE_OFF_GROUND
+    mu = np.array([c.friction for c in model.contacts])
+    assert np.all(f_pos + f_neg <= mu * f_n + CONE_TOL)
+    assert weight * f_n.max() > model.total_mass * model.gravity             # it does push off
+    # slip speed bounds the contact's x speed; products within their penalties
+    xdot = kin.contact_velocity[:, :, 0]
+    slip = res["slip"]
+    assert np.all(slip >= np.abs(xdot) - 1e-6)
+    pens = [res["pen_contact"], res["pen_friction"], res["pen_slip"]]
+    assert abs(sum(p.sum() for p in pens)) <= PENALTY_TOL
+    assert min(p.min() for p in pens) >= -1e-8                               # Ipopt's bound relaxation
+    assert np.all(f_n * heights <= res["pen_contact"] + 1e-7)
+    assert np.all(f_pos * (slip + xdot) + f_neg * (slip - xdot) <= res["pen_slip"] + 1e-6)
+
+    # the dynamics at every node, from the explicit terms
+    fs = dynamics_functions(derive(model, formulation))
+    lam = forces(res, model)
+    for k in range(N):
+        r = (dm(fs["M"](q[k])) @ a[k] + dm(fs["Cv"](q[k], v[k])).ravel() + dm(fs["G"](q[k])).ravel()
+             - dm(fs["B"](q[k])) @ u[k] - dm(fs["JL"](q[k])).T @ lam[k])
+        assert np.max(np.abs(r)) <= DYNAMICS_TOL, k
+    # backward Euler with the node's own step h·s_k; the step within its range
+    h = steps(res)[:, None]
+    assert np.max(np.abs(q[1:] - q[:-1] - h * v[1:])) <= DEFECT_TOL
+    assert np.max(np.abs(v[1:] - v[:-1] - h * a[1:])) <= DEFECT_TOL
+    lo, hi = task.time_scaling
+    assert np.all(res["s"] >= lo - 1e-7) and np.all(res["s"] <= hi + 1e-7)  # Ipopt relaxes bounds by 1e-8 relative
+
+    # boundary states in joint space, travelled distance
+    for state, k in ((task.initial, 0), (task.final, N - 1)):
+        for i, value in enumerate(state.q):
+            if value is not None:
+                assert abs(q_rel[k, i] - value) <= 1e-8, (k, i)
+        for i, value in enumerate(state.v):
+            if value is not None:
+                assert abs(v_rel[k, i] - value) <= 1e-8, (k, i)
+    assert q[-1, 0] >= q[0, 0] + task.distance - 1e-8
+
+    # torque limits, ranges, and the torque–speed rows as absgen implements them:
+    # u ≤ τ(1 − ω/ω_max) and u ≥ −τ(1 + ω/ω_max) (the documented DC-motor line)
+    for col, joint in enumerate(model.actuated_joints):
+        i = model.coordinate_slice(joint.name).start
+        tau, w_max, omega = joint.torque_limit, joint.max_speed, v_rel[:, i]
+        assert np.all(np.abs(u[:, col]) <= tau + 1e-6)
+        assert np.all(u[:, col] <= tau * (1 - omega / w_max) + 1e-6)
+        assert np.all(u[:, col] >= -tau * (1 + omega / w_max) - 1e-6)
+        assert np.all(q_rel[:, i] >= joint.range[0] - 1e-7) and np.all(q_rel[:, i] <= joint.range[1] + 1e-7)
+
+    # absgen.consistency reports the same numbers
+    report = consistency(res, tol=OFF_GROUND)
+    assert report["min_height"] == pytest.approx(heights.min(), abs=1e-9)
+    assert report["max_force_off_ground"] == pytest.approx((weight * f_n[off]).max(), abs=1e-9)
+    assert report["max_normal_force"] == pytest.approx(weight * f_n.max(), rel=1e-12)
+    assert report["max_dynamics_residual"] <= DYNAMICS_TOL
+
+
+@pytest.mark.compile
+@pytest.mark.solve
+def test_no_ground_force_on_a_foot_in_the_air(legged: Legged) -> None:
+    """Backward Euler's association: λ_k acts with q_k, so it must vanish where z_k > 0."""
+    res = legged.cold("hop2d", "relative")
+    model = legged.model("hop2d")
+    heights = res.constraint("contact").reshape(res.layout["N"], -1, 6)[:, :, 0]
+    weight = model.total_mass * model.gravity
+    in_air = heights > 0.01
+    assert (weight * res["f_n"][in_air]).max() <= 1.0
+
+
+# -------------------------------------------------------------------- 4. forward simulation
+
+SUBSTEPS = 20
+"""RK4 steps per collocation interval of the reference simulation."""
+AIRBORNE_FORCE = 1e-3
+"""N: an interval whose contact forces are all below this, with every contact above
+OFF_GROUND at its end node, is a flight interval."""
+
+
+def flow(dyn: Dynamics, substeps: int = SUBSTEPS) -> ca.Function:
+    """(y = [q; v], u, λ, T) → y after T seconds of M q̈ = B u + J_Lᵀ λ − C q̇ − G with u and λ
+    held constant: classical RK4 in ``substeps`` equal steps, the explicit terms of the model."""
+    nq = dyn.nq
+    rhs = ca.solve(dyn.M, dyn.B @ dyn.u + dyn.JL.T @ dyn.lam - dyn.Cv - dyn.G)
+    acc = ca.Function("acc", [dyn.q, dyn.v, dyn.u, dyn.lam], [rhs])
+    y0, u = ca.MX.sym("y", 2 * nq), ca.MX.sym("u", dyn.nu)
+    lam, T = ca.MX.sym("lam", dyn.lam.numel()), ca.MX.sym("T")
+
+    def f(y: ca.MX) -> ca.MX:
+        return ca.vertcat(y[nq:], acc(y[:nq], y[nq:], u, lam))
+
+    y, dt = y0, T / substeps
+    for _ in range(substeps):
+        k1 = f(y)
+        k2 = f(y + dt / 2 * k1)
+        k3 = f(y + dt / 2 * k2)
+        k4 = f(y + dt * k3)
+        y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ca.Function("flow", [y0, u, lam, T], [y])
+
+
+@dataclass
+class Simulation:
+    """One solution against the continuous dynamics. Points compared: the floating base (x, z)
+    and every contact point (x, z), m; a distance is the largest coordinate difference."""
+
+    res: Result
+    model: Model
+    formulation: str
+    substeps: int = SUBSTEPS
+
+    def __post_init__(self) -> None:
+        dyn = derive(self.model, self.formulation)
+        self.flow = flow(dyn, self.substeps)
+        self.position = ca.Function("pos", [dyn.q], [dyn.contact_position])
+        self.y = np.hstack([self.res["q"], self.res["v"]])
+        self.lam = forces(self.res, self.model)
+        self.h = np.r_[np.nan, steps(self.res)]
+        self.t = np.r_[0.0, np.cumsum(steps(self.res))]  # node times with time scaling
+
+    def interval(self, y: np.ndarray, k: int) -> np.ndarray:
+        """Integrate over (k − 1, k] with node k's torques and forces, for h·s_k seconds: the
+        association of backward Euler (node k's dynamics row drives v_k − v_{k−1} = h_k a_k)."""
+        return dm(self.flow(y, self.res["u"][k], self.lam[k], self.h[k])).ravel()
+
+    def points(self, y: np.ndarray) -> np.ndarray:
+        nq = self.model.n_coordinates
+        return np.r_[y[:2], dm(self.position(y[:nq])).ravel()]
+
+    def drift(self, start: int, stop: int) -> float:
+        """Largest point distance between the simulation started at node ``start``'s state and
+        the solution at nodes start + 1 … stop."""
+        y, worst = self.y[start], 0.0
+        for k in range(start + 1, stop + 1):
+            y = self.interval(y, k)
+            worst = max(worst, np.max(np.abs(self.points(y) - self.points(self.y[k]))))
+        return worst
+
+    def local_errors(self) -> np.ndarray:
+        """Per interval: point distance after one interval simulated from the solution's own
+        state at its start (the one-step error of backward Euler, no error carried over)."""
+        return np.array([np.max(np.abs(self.points(self.interval(self.y[k - 1], k)) - self.points(self.y[k])))
+                         for k in range(1, len(self.y))])
+
+    def first_flight(self, min_intervals: int = 3) -> tuple[int, int]:
+        """(take-off node, last node) of the first run of ≥ ``min_intervals`` flight intervals."""
+        heights = self.res.constraint("contact").reshape(len(self.y), -1, 6)[:, :, 0]
+        airborne = (np.abs(self.lam).max(axis=1) < AIRBORNE_FORCE) & (heights.min(axis=1) > OFF_GROUND)
+        k = 1
+        while k < len(self.y):
+            end = k
+            while end < len(self.y) and airborne[end]:
+                end += 1
+            if end - k >= min_intervals:
+                return k - 1, end - 1
+            k = end + 1
+        raise AssertionError("no flight phase")
+
+    def nodes_before(self, T: float) -> int:
+        return int(np.searchsorted(self.t, T + 1e-12, side="right") - 1)
+
+
+FLIGHT_DRIFT = 0.6
+"""m: hop2d relative, 30 nodes, first flight phase (nodes 8 → 18, t = 0.29 → 0.58 s): measured
+0.30 m (the largest |Δx| or |Δz| of base or foot between simulation and solution; the foot,
+at the end of a swinging leg, drifts most)."""
+EARLY = 0.1
+"""s: the window of the refinement check, from the start at rest."""
+
+
+@pytest.mark.compile
+@pytest.mark.solve
+def test_forward_simulation_follows_the_first_flight(legged: Legged) -> None:
+    """RK4 of the continuous dynamics with the hop's torques and forces, piecewise constant.
+
+    Over the whole horizon the simulation does not follow the solution (measured: the points
+    part by 0.99 m, and by 1.0 m at 59 and 117 nodes too): in stance the forces are applied open
+    loop, and with u and λ held the linearised flow is unstable (its largest real eigenvalue is
+    35–165 /s at the stance nodes, e^1 to e^6 per interval; ≤ 20 /s in flight), so every
+    one-step error is amplified. One-step errors are large as well: the light leg's
+    accelerations reach 2000 rad/s² at h ≈ 0.03 s. In flight there are no forces, and from the
+    take-off state the simulation stays within a few cm of the solution; the RK4 reference is
+    converged (20 vs 80 substeps: 2e-9 m)."""
+    res = legged.cold("hop2d", "relative")
+    sim = Simulation(res, legged.model("hop2d"), "relative")
+    start, stop = sim.first_flight()
+    assert (start, stop) == (8, 18), "another optimum: measure its flight drift again"
+    drift = sim.drift(start, stop)
+    assert drift <= FLIGHT_DRIFT
+    assert drift > 1e-3  # it is the O(h) error of implicit Euler, not nothing
+    fine = Simulation(res, legged.model("hop2d"), "relative", substeps=4 * SUBSTEPS)
+    assert abs(fine.drift(start, stop) - drift) <= 1e-6
+    assert sim.drift(0, len(sim.y) - 1) > 0.5  # documented above: no open-loop agreement in stance
+
+
+@pytest.mark.compile
+@pytest.mark.solve
+def test_forward_simulation_converges_with_refinement(legged: Legged) -> None:
+    """Re-solved with twice the nodes and half the time step (59 nodes, h = 0.015 s), the
+    solution is closer to the continuous dynamics: the mean one-step error over all intervals
+    and the drift over the first 0.1 s both shrink.
+
+    Measured (30 → 59 nodes; 117 nodes, not run here, in brackets): mean one-step error
+    0.083 → 0.0095 m [0.0022], drift over 0.1 s 0.43 → 0.13 m [0.016]. The re-solved hops are
+    different local optima (objective 18.8 → 42.4 [60.9]: the coarse mesh lets the optimizer
+    take cheaper, unresolved motions), so the flight phases are not comparable between them
+    and are not used here."""
+    model = legged.model("hop2d")
+    coarse = Simulation(legged.cold("hop2d", "relative"), model, "relative")
+    fine = Simulation(legged.cold("hop2d", "relative", nodes=59), model, "relative")
+    assert fine.res.success
+    assert fine.res.param("h")[0] == pytest.approx(coarse.res.param("h")[0] / 2, rel=1e-12)
+    e_coarse, e_fine = coarse.local_errors().mean(), fine.local_errors().mean()
+    assert e_fine < 0.5 * e_coarse
+    d_coarse = coarse.drift(0, coarse.nodes_before(EARLY))
+    d_fine = fine.drift(0, fine.nodes_before(EARLY))
+    assert d_fine < d_coarse
+
+
+# ------------------------------------------------------- 5. generated solver vs CasADi nlpsol
+
+
+@dataclass
+class Oracle:
+    """CasADi's own view of one Problem: (x, p) → (f, g) and nlpsol with given Ipopt options."""
+
+    problem: Problem
+
+    def __post_init__(self) -> None:
+        self.x, self.p, self.f, self.g = self.problem.flat_nlp()
+        self.fg = ca.Function("fg", [self.x, self.p], [self.f, self.g])
+
+    def solve(self, x0: np.ndarray, options: dict) -> tuple[dict[str, np.ndarray], dict]:
+        opts = {**CASADI_OPTIONS, **{f"ipopt.{k}": v for k, v in options.items()}}
+        nlp = ca.nlpsol("oracle", "ipopt", {"x": self.x, "p": self.p, "f": self.f, "g": self.g}, opts)
+        lbx, ubx, lbg, ubg = self.problem.bounds()
+        sol = nlp(x0=x0, p=self.problem.param_defaults(), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        return {k: np.array(v, dtype=float).ravel() for k, v in sol.items()}, nlp.stats()
+
+
+def _dense(rows: np.ndarray, cols: np.ndarray, values: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    out = np.zeros(shape)
+    np.add.at(out, (rows, cols), values)
+    return out
+
+
+@pytest.mark.compile
+@pytest.mark.parametrize("formulation", ["relative", "absolute"])
+def test_hop_nlp_functions_match_casadi(legged: Legged, formulation: str) -> None:
+    """The generated f, g, constraint Jacobian and Lagrangian Hessian of hop2d equal CasADi's
+    derivatives of flat_nlp entry by entry at a random point: the two solvers below are given
+    the same NLP, so where their iterates part it is round-off, not a different problem."""
+    solver = legged.solver("hop2d", formulation)
+    prob = legged.problem("hop2d", formulation)
+    oracle = Oracle(prob)
+    lam, sigma = ca.SX.sym("lam", prob.n_g), ca.SX.sym("sigma")
+    jac = ca.Function("jac_g", [oracle.x, oracle.p], [ca.jacobian(oracle.g, oracle.x)])
+    hess = ca.Function("hess_l", [oracle.x, oracle.p, lam, sigma],
+                       [ca.tril(ca.hessian(sigma * oracle.f + ca.dot(lam, oracle.g), oracle.x)[0])])
+    rng = np.random.default_rng(5)
+    nodes = solver.initial_guess().reshape(prob.N, prob.nz) + rng.normal(0, 0.3, (prob.N, prob.nz))
+    x, lv, p = nodes.ravel(), rng.normal(size=prob.n_g), prob.param_defaults()
+    f, g = solver.evaluate(x)
+    f_ref, g_ref = (dm(v).ravel() for v in oracle.fg(x, p))
+    assert rel_close(f, float(f_ref[0]), 1e-12)
+    assert np.all(np.abs(g - g_ref) <= 1e-10 * np.maximum(1.0, np.abs(g_ref)))
+    np.testing.assert_allclose(_dense(*solver.jacobian(x), (prob.n_g, prob.n_x)), dm(jac(x, p)),
+                               rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(_dense(*solver.hessian(x, lv, sigma=0.7), (prob.n_x, prob.n_x)),
+                               dm(hess(x, p, lv, 0.7)), rtol=1e-10, atol=1e-9)
+
+
+PHYSICAL_BLOCKS = ("q", "v", "u", "s", "f_n", "f_pos", "f_neg")
+"""Blocks compared between solutions. Not compared: ``slip`` in flight, where no force and no
+cost bounds it from above (both solvers leave it near 1/μ_final ≈ 1.7e5, differing by 1.5e5),
+the penalties (all ≈ 0), and node 0's a and forces (only node 0's own dynamics row reads them)."""
+
+
+def physical_difference(x: np.ndarray, y: np.ndarray, layout: dict) -> float:
+    X, Y = x.reshape(layout["N"], -1), y.reshape(layout["N"], -1)
+    return max(np.max(np.abs(X[1:, block(layout, n)] - Y[1:, block(layout, n)])) for n in PHYSICAL_BLOCKS)
+
+
+SHORT = 20
+"""Iterations of the short comparison solve: both logs are equal to the printed digits up to
+iteration 28 of hop2d absolute (measured), so 20 is inside the part where they agree."""
+
+
+@pytest.mark.compile
+@pytest.mark.solve
+@pytest.mark.parametrize("formulation", ["relative", "absolute"])
+def test_generated_solver_and_casadi_agree_short_and_at_the_optimum(legged: Legged, formulation: str) -> None:
+    """A whole cold solve of ~400 iterations cannot be compared: round-off alone sends the two
+    solvers to different optima or statuses (measured: hop2d absolute from the straight line ends
+    Solve_Succeeded after 373 iterations in the generated solver but Restoration_Failed after
+    325 in CasADi's nlpsol (measured; the iteration logs agree to every printed digit up to
+    iteration 28, differ in the 8th digit of the objective at 29, and part from iteration 36
+    on; relative: objectives 29.84 vs 29.11 after the same start). So compare (1) a short
+    solve of SHORT iterations from the identical start: the same iterate, and (2) a start of
+    both from the generated optimum (primal only, RESTART options): both accept it within a few
+    iterations with the same objective."""
+    solver = legged.solver("hop2d", formulation)
+    oracle = Oracle(legged.problem("hop2d", formulation))
+    x0 = solver.initial_guess()
+    short = solver.solve(guess=x0, options={"max_iter": SHORT})
+    sol, stats = oracle.solve(x0, {"max_iter": SHORT})
+    assert short.status_name == stats["return_status"] == "Maximum_Iterations_Exceeded"
+    assert short.iterations == stats["iter_count"] == SHORT
+    assert rel_close(short.objective, float(sol["f"][0]), 1e-8)
+    assert np.max(np.abs(short.x - sol["x"])) <= 1e-6 * max(1.0, np.max(np.abs(sol["x"])))
+
+    res = legged.cold("hop2d", formulation)
+    assert res.success
+    again = solver.solve(guess=res.x, options={**OPTIONS, **RESTART})
+    sol, stats = oracle.solve(res.x, {**OPTIONS, **RESTART})
+    assert again.status_name == "Solve_Succeeded"
+    assert stats["return_status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    # the generated solver accepts its own optimum at once; CasADi's accepts it too, though on
+    # the relative hop it needed 65 iterations (measured; degenerate complementarity rows make
+    # these restarts sensitive to round-off), so only its verdict and objective are compared
+    assert again.iterations <= 12
+    assert rel_close(again.objective, res.objective, 1e-6)
+    assert rel_close(float(sol["f"][0]), res.objective, 1e-6)
+    # not x: with the contact penalties at zero the optimum is not unique (measured: CasADi's
+    # restart of the relative hop ends 0.19 away in a flat direction, at the same objective)
+
+
+# ------------------------------------------------------------- 6. solve_many and random_guess
+
+
+@pytest.mark.compile
+def test_random_guess_is_seeded_and_consistent(legged: Legged) -> None:
+    """Same seed, same guess; different seeds, different guesses. The guess is the straight
+    line with joint coordinates perturbed at interior nodes only, and its rates and
+    accelerations are backward differences (s = 1), so it satisfies the defects exactly."""
+    solver = legged.solver("hop2d", "absolute")
+    lay = solver.layout
+    N, h = lay["N"], solver.default_params()["h"][0]
+    guesses = [solver.random_guess(seed) for seed in (0, 1, 2)]
+    assert np.array_equal(guesses[0], solver.random_guess(0))
+    assert not np.array_equal(guesses[0], guesses[1]) and not np.array_equal(guesses[1], guesses[2])
+    line = solver.initial_guess().reshape(N, -1)
+    model = legged.model("hop2d")
+    for x in guesses:
+        nodes = x.reshape(N, -1)
+        for k in (0, N - 1):
+            np.testing.assert_array_equal(nodes[k, block(lay, "q")], line[k, block(lay, "q")])
+        q, v, a = (nodes[:, block(lay, n)] for n in ("q", "v", "a"))
+        np.testing.assert_allclose(q[1:] - q[:-1], h * v[1:], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(v[1:] - v[:-1], h * a[1:], rtol=0, atol=1e-9)
+        others = [n for n in (b["name"] for b in lay["node"]) if n not in ("q", "v", "a")]
+        for name in others:
+            np.testing.assert_array_equal(nodes[:, block(lay, name)], line[:, block(lay, name)])
+        # the perturbation is in joint space: joint angles (through the model's own L) move
+        theta = relative_q(model, q, "absolute")
+        assert np.abs(theta[1:-1] - relative_q(model, line[1:-1, block(lay, "q")], "absolute")).max() > 0.1
+    # params reach the guess: another h, other backward differences
+    other = solver.random_guess(0, params={"h": 2 * h}).reshape(N, -1)
+    np.testing.assert_array_equal(other[:, block(lay, "q")], guesses[0].reshape(N, -1)[:, block(lay, "q")])
+    np.testing.assert_allclose(other[1:, block(lay, "v")], guesses[0].reshape(N, -1)[1:, block(lay, "v")] / 2,
+                               rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.compile
+@pytest.mark.solve
+def test_solve_many_records_seeds_and_sorts_by_objective(legged: Legged) -> None:
+    """Real solves, kept short (SHORT iterations each, so all three stop at the limit and the
+    order is by objective alone; measured objectives 272, 436, 476 for seeds 2, 0, 1): each
+    result is the solve from random_guess(its seed), bit for bit."""
+    solver = legged.solver("hop2d", "absolute")
+    options = {"max_iter": SHORT}
+    many = solver.solve_many(range(3), options=options)
+    assert len(many) == 3
+    assert sorted(r.seed for r in many) == [0, 1, 2]
+    assert all(r.status_name == "Maximum_Iterations_Exceeded" for r in many)
+    objectives = [r.objective for r in many]
+    assert objectives == sorted(objectives) and len(set(objectives)) == 3
+    for r in many:
+        again = solver.solve(guess=solver.random_guess(r.seed), options=options)
+        assert np.array_equal(again.x, r.x) and again.objective == r.objective
+
+
+@pytest.mark.compile
+def test_solve_many_puts_successes_first(legged: Legged, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The ordering rule on chosen outcomes (full solves from random guesses take ~1000
+    iterations each, and whether one fails is not ours to choose): successful (status 0 or 1)
+    before failed, each group by objective. The solver's solve is replaced by one that returns
+    a canned result for the guess it is given, after checking that the guess is the seed's and
+    that params and options are passed on."""
+    solver = legged.solver("hop2d", "absolute")
+    params, options = {"h": 0.031}, {"max_iter": 7}
+    outcomes = {0: (-1, 1.0), 1: (0, 5.0), 2: (1, 3.0), 3: (-2, 0.5), 4: (0, 4.0)}
+    guesses = {seed: solver.random_guess(seed, params) for seed in outcomes}
+    template = Result(layout=solver.layout, x=np.zeros(solver.layout["n_x"]), g=np.zeros(solver.layout["n_g"]),
+                      lam_g=np.zeros(solver.layout["n_g"]), lam_x=np.zeros(solver.layout["n_x"]),
+                      params=solver.param_vector(params), status=0, status_name="", iterations=0,
+                      objective=0.0, constr_viol=0.0, dual_inf=0.0, solve_time=0.0, eval_time=0.0)
+
+    def fake(params=None, guess=None, options=None, warm_start=None):  # noqa: ANN001, ANN202
+        assert params == {"h": 0.031} and options == {"max_iter": 7}
+        seed = next(s for s, g in guesses.items() if np.array_equal(g, guess))
+        status, objective = outcomes[seed]
+        return Result(**{**template.__dict__, "status": status, "objective": objective, "x": guess})
+
+    monkeypatch.setattr(solver, "solve", fake)
+    many = solver.solve_many([3, 0, 1, 4, 2], params=params, options=options)
+    assert [r.seed for r in many] == [2, 4, 1, 3, 0]
+    assert [r.success for r in many] == [True, True, True, False, False]
+    for r in many:
+        np.testing.assert_array_equal(r.x, guesses[r.seed])
+
+
+@pytest.mark.compile
+@pytest.mark.solve
+def test_solve_many_full_solves(legged: Legged) -> None:
+    """Three full solves of hop2d absolute from random guesses: all succeed and come back best
+    first with their seeds, and the best beats the straight-line start's local optimum.
+    Measured: seeds 1, 0, 2 with objectives 17.9, 32.1, 42.2 (1018, 1176, 1315 iterations);
+    the straight line gives 32.98."""
+    solver = legged.solver("hop2d", "absolute")
+    many = solver.solve_many(range(3), options=OPTIONS)
+    assert sorted(r.seed for r in many) == [0, 1, 2]
+    assert all(r.success for r in many)
+    assert [r.objective for r in many] == sorted(r.objective for r in many)
+    assert many[0].objective < legged.cold("hop2d", "absolute").objective
+    assert all(np.array_equal(r.params, solver.param_vector()) for r in many)
