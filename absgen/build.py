@@ -102,7 +102,7 @@ def is_up_to_date(target: Path, digest: str) -> bool:
 def _build_into(target: Path, files: dict[str, bytes], digest: str, problem: Problem) -> None:
     created_parent = not target.parent.exists()
     target.parent.mkdir(parents=True, exist_ok=True)
-    stage = _staging_folder(target)
+    stage = staging_folder(target)
     try:
         for fname, data in files.items():
             (stage / fname).write_bytes(data)
@@ -110,7 +110,7 @@ def _build_into(target: Path, files: dict[str, bytes], digest: str, problem: Pro
         record = {"hash": digest, "absgen_version": __version__, "module": module.name,
                   "formulation": problem.formulation}
         (stage / BUILD_RECORD).write_text(json.dumps(record, indent=2) + "\n")
-        _replace(target, stage)
+        replace_folder(target, stage)
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         if created_parent and not any(target.parent.iterdir()):
@@ -118,10 +118,11 @@ def _build_into(target: Path, files: dict[str, bytes], digest: str, problem: Pro
         raise
 
 
-def _staging_folder(target: Path) -> Path:
-    """A new hidden folder beside ``target``, with the permissions a plain mkdir would give."""
-    stage = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".building", dir=target.parent))
-    umask = os.umask(0)
+def staging_folder(target: Path, suffix: str = ".building") -> Path:
+    """A new hidden folder beside ``target``, with the permissions a plain mkdir would give
+    (mkdtemp makes it private, but what lands at ``target`` is an ordinary shared folder)."""
+    stage = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=suffix, dir=target.parent))
+    umask = os.umask(0)  # reading the mask means setting it: set it back at once
     os.umask(umask)
     stage.chmod(0o777 & ~umask)
     return stage
@@ -147,7 +148,7 @@ def compile_module(folder: Path) -> Path:
         ) from exc
 
 
-def _replace(target: Path, stage: Path) -> None:
+def replace_folder(target: Path, stage: Path) -> None:
     """Move ``stage`` to ``target``, replacing an existing folder with two renames."""
     if not target.exists():
         stage.rename(target)

@@ -16,10 +16,8 @@ fast and absgen's core never needs it.
 from __future__ import annotations
 
 import inspect
-import os
 import shutil
 import sys
-import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator
@@ -133,36 +131,18 @@ def staging(out: Path) -> Iterator[Path]:
 
     A previous ``out/build/`` is copied in first so unchanged solvers are not recompiled.
     """
+    from absgen.build import replace_folder, staging_folder
+
     out.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
-    stage.chmod(0o777 & ~_umask())  # mkdtemp makes it private; the report is an ordinary folder
+    stage = staging_folder(out, suffix=".partial")
     try:
         if (out / "build").is_dir():
             shutil.copytree(out / "build", stage / "build", symlinks=True)
         yield stage
-        move_into_place(stage, out)
+        replace_folder(out, stage)
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         raise
-
-
-def _umask() -> int:
-    """The process's file-mode creation mask (reading it means setting it, so set it back)."""
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def move_into_place(stage: Path, out: Path) -> None:
-    """Replace ``out`` by ``stage`` with renames (the old folder is removed last)."""
-    if not out.exists():
-        stage.rename(out)
-        return
-    old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=out.parent))
-    old.rmdir()
-    out.rename(old)
-    stage.rename(out)
-    shutil.rmtree(old, ignore_errors=True)
 
 
 def run_comparison(model: Model, folder: Path, options: dict[str, Any]) -> None:
