@@ -264,7 +264,7 @@ def _print_results(results: list[tuple[Any, Any]]) -> None:
         ("function evaluations", lambda s, r: f"{100 * r.eval_time / max(r.solve_time, 1e-12):.0f} % of solve"),
         ("max violation", lambda s, r: f"{r.constr_viol:.1e}"),
         ("variables / constraints", lambda s, r: f"{s.layout['n_x']} / {s.layout['n_g']}"),
-        ("Jacobian / Hessian nnz", lambda s, r: f"{s.layout['nnz_jac']} / {s.layout['nnz_hess']}"),
+        ("Jacobian / Hessian nnz", lambda s, r: f"{s.layout['nnz_jac']} / {s.layout['nnz_hess_distinct']}"),
         ("final joint angles", lambda s, r: _final_joint_angles(s, r)),
     ]
     for label, cell in rows:

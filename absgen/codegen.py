@@ -27,7 +27,7 @@ import casadi as ca
 import jinja2
 
 from absgen import __version__
-from absgen.layout import layout_of
+from absgen.layout import kernel_nnz, layout_of  # kernel_nnz re-exported for analysis
 from absgen.problem import ConstraintBlock, CostBlock, Problem
 
 TEMPLATES: dict[str, str] = {
@@ -118,14 +118,6 @@ def kinematics_function(problem: Problem) -> ca.Function:
     return ca.Function(f"{problem.name}_body_points", [q], [ca.densify(f(q))], ["q"], ["points"], CSE)
 
 
-def kernel_nnz(functions: dict[str, dict[str, ca.Function]]) -> dict[str, dict[str, int]]:
-    """Jacobian (or gradient) and Hessian non-zeros of one instance of every block."""
-    return {
-        name: {"jac": fs["jac"].nnz_out(0), "hess": fs["hess"].nnz_out(0)}
-        for name, fs in functions.items()
-    }
-
-
 def casadi_sources(problem: Problem, functions: dict[str, dict[str, ca.Function]]) -> dict[str, str]:
     """``<name>_kernels.c`` and ``.h`` as CasADi writes them, made -Wextra clean."""
     stem = f"{problem.name}_kernels"
@@ -162,7 +154,7 @@ def mark_unused_parameters(c_source: str) -> str:
 
 def render_context(problem: Problem, functions: dict[str, dict[str, ca.Function]]) -> dict[str, Any]:
     """The one JSON-serialisable context every template is rendered from."""
-    layout = layout_of(problem, kernel_nnz(functions))
+    layout = layout_of(problem, functions)
     blocks = [
         {**c, "kind": "constraint", "value": functions[c["name"]]["value"].name(),
          "jac": functions[c["name"]]["jac"].name(), "hess": functions[c["name"]]["hess"].name()}

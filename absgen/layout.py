@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import casadi as ca
+
 from absgen import __version__
 from absgen.problem import Problem
 
@@ -21,12 +23,38 @@ def _finite_or_none(values: tuple[float, ...] | list[float]) -> list[float | Non
     return [None if math.isinf(v) else float(v) for v in values]
 
 
-def layout_of(problem: Problem, kernel_nnz: dict[str, dict[str, int]]) -> dict[str, Any]:
-    """The layout of ``problem``; ``kernel_nnz[block]`` gives that block's jac and hess non-zeros."""
+def kernel_nnz(functions: dict[str, dict[str, ca.Function]]) -> dict[str, dict[str, int]]:
+    """Jacobian (or gradient) and Hessian non-zeros of one instance of every block."""
+    return {
+        name: {"jac": fs["jac"].nnz_out(0), "hess": fs["hess"].nnz_out(0)}
+        for name, fs in functions.items()
+    }
+
+
+def distinct_hessian_entries(problem: Problem, functions: dict[str, dict[str, ca.Function]]) -> int:
+    """Positions of the Lagrangian Hessian that some block fills. Blocks at the same node
+    (dynamics, contact, clearance, ...) share positions, which the triplet count repeats."""
+    positions: set[tuple[int, int]] = set()
+    for block in (*problem.constraints, *problem.costs):
+        sp = functions[block.name]["hess"].sparsity_out(0)
+        rows, cols = sp.get_triplet()
+        for i in range(block.count):
+            base = (block.first + i) * problem.nz
+            positions.update(zip((base + r for r in rows), (base + c for c in cols)))
+    return len(positions)
+
+
+def layout_of(problem: Problem, functions: dict[str, dict[str, ca.Function]]) -> dict[str, Any]:
+    """The layout of ``problem`` whose blocks generate ``functions`` (codegen.kernel_functions).
+
+    nnz_jac and nnz_hess count the triplets the C driver hands to Ipopt (the array lengths);
+    nnz_hess_distinct counts distinct Hessian positions, the number to compare formulations by.
+    """
     model = problem.model
     dyn = problem.dynamics
-    nnz_jac = sum(c.count * kernel_nnz[c.name]["jac"] for c in problem.constraints)
-    nnz_hess = sum(c.count * kernel_nnz[c.name]["hess"] for c in (*problem.constraints, *problem.costs))
+    nnz = kernel_nnz(functions)
+    nnz_jac = sum(c.count * nnz[c.name]["jac"] for c in problem.constraints)
+    nnz_hess = sum(c.count * nnz[c.name]["hess"] for c in (*problem.constraints, *problem.costs))
     return {
         "format": LAYOUT_FORMAT,
         "absgen_version": __version__,
@@ -43,6 +71,7 @@ def layout_of(problem: Problem, kernel_nnz: dict[str, dict[str, int]]) -> dict[s
         "n_p": problem.n_p,
         "nnz_jac": nnz_jac,
         "nnz_hess": nnz_hess,
+        "nnz_hess_distinct": distinct_hessian_entries(problem, functions),
         "node": [
             {"name": b.name, "offset": b.offset, "size": b.size, "names": list(b.names)}
             for b in problem.node
@@ -55,12 +84,12 @@ def layout_of(problem: Problem, kernel_nnz: dict[str, dict[str, int]]) -> dict[s
         "constraints": [
             {"name": c.name, "arity": c.arity, "first": c.first, "count": c.count,
              "offset": c.offset, "rows": c.rows, "lower": _finite_or_none(c.lower),
-             "upper": _finite_or_none(c.upper), **kernel_nnz[c.name]}
+             "upper": _finite_or_none(c.upper), **nnz[c.name]}
             for c in problem.constraints
         ],
         "costs": [
             {"name": c.name, "arity": c.arity, "first": c.first, "count": c.count,
-             **kernel_nnz[c.name]}
+             **nnz[c.name]}
             for c in problem.costs
         ],
         "bounds": {"lower": _finite_or_none(problem.lower), "upper": _finite_or_none(problem.upper)},

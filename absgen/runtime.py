@@ -216,9 +216,11 @@ class Solver:
 
     def random_guess(self, seed: int, params: Mapping[str, Any] | None = None,
                      spread: float = 0.5) -> np.ndarray:
-        """A seeded random start: the straight-line guess with joint angles perturbed by
-        N(0, spread²) rad at interior nodes, rates and accelerations differentiated from them
-        (backward differences, as the collocation does), torques zero. Same seed, same guess."""
+        """A seeded random start: the straight-line guess with every joint coordinate perturbed
+        by N(0, spread²) at interior nodes (rad for angles, m for a floating base's x and z, so
+        a start may put the base below the ground; the solver restores feasibility), rates and
+        accelerations differentiated from them (backward differences, as the collocation does),
+        torques zero. Same seed, same guess, in either formulation."""
         lay = self.layout
         N, h = lay["N"], self.param_vector(params)[_find(lay["params"], "h", "parameter")["offset"]]
         to_q = np.array(lay["joint_to_q"], dtype=float).reshape(lay["nq"], -1)

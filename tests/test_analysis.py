@@ -24,7 +24,7 @@ from rich.progress import Progress
 
 from absgen.analysis import command, counts, figures, report, sparsity, timing
 from absgen.cli import main
-from absgen.codegen import kernel_functions, kernel_nnz
+from absgen.codegen import kernel_functions
 from absgen.dynamics import Dynamics, derive
 from absgen.layout import layout_of
 from absgen.model import chain_model, chain_yaml, load_model
@@ -183,7 +183,7 @@ def test_summary_sizes_equal_problem_and_layout(model: Any) -> None:
     data = report.summary(_symbolic(model, 12))
     for form in ("absolute", "relative"):
         problem = transcribe(model, form, 12)
-        layout = layout_of(problem, kernel_nnz(kernel_functions(problem)))
+        layout = layout_of(problem, kernel_functions(problem))
         got = data["sizes"][form]
         assert (got["variables"], got["constraints"]) == (problem.n_x, problem.n_g)
         assert (got["nnz_jac"], got["nnz_hess"]) == (layout["nnz_jac"], layout["nnz_hess"])

@@ -234,7 +234,7 @@ def measure_sweep(build_dir: Path, options: dict[str, Any], bar: Any) -> list[An
 def sweep_row(point: Any, nodes: int | None) -> Any:
     """Operation counts, sizes and Coriolis non-zeros of one sweep member, with its timing."""
     from absgen.analysis import counts, report, sparsity
-    from absgen.codegen import kernel_functions, kernel_nnz
+    from absgen.codegen import kernel_functions
     from absgen.layout import layout_of
     from absgen.problem import transcribe
 
@@ -246,7 +246,7 @@ def sweep_row(point: Any, nodes: int | None) -> Any:
         row["cv_ops"][form] = counts.count_expression("Cv", [dyn.q, dyn.v], dyn.Cv)[0]
         row["hess_ops"][form] = counts.count_function(functions["dynamics"]["hess"])[0]
         row["n_x"][form] = problem.n_x
-        row["nnz_hess"][form] = layout_of(problem, kernel_nnz(functions))["nnz_hess"]
+        row["nnz_hess"][form] = layout_of(problem, functions)["nnz_hess_distinct"]
         row["coriolis_nnz"][form] = report.coriolis_total(sparsity.coriolis_hessians(dyn))
     return report.SweepRow(n=point.n, stats=point.stats, **row)
 

@@ -19,7 +19,7 @@ import casadi as ca
 import numpy as np
 
 from absgen.analysis.sparsity import numeric_pattern
-from absgen.codegen import kernel_functions, kernel_nnz
+from absgen.codegen import kernel_functions
 from absgen.layout import layout_of
 from absgen.problem import Problem
 
@@ -70,7 +70,7 @@ class ProblemSize:
 def problem_size(problem: Problem, points: int = 3, seed: int = 0) -> ProblemSize:
     """Measure ``problem``: totals from its layout, and every block's non-zeros."""
     functions = kernel_functions(problem)
-    layout = layout_of(problem, kernel_nnz(functions))
+    layout = layout_of(problem, functions)
     rng = np.random.default_rng(seed)
     blocks = [_block_size(c.name, "constraint", c.count, c.rows, functions[c.name], points, rng)
               for c in problem.constraints]
@@ -78,7 +78,7 @@ def problem_size(problem: Problem, points: int = 3, seed: int = 0) -> ProblemSiz
                for c in problem.costs]
     return ProblemSize(
         formulation=problem.formulation, N=problem.N, nz=problem.nz, n_x=layout["n_x"],
-        n_g=layout["n_g"], nnz_jac=layout["nnz_jac"], nnz_hess=layout["nnz_hess"], blocks=tuple(blocks),
+        n_g=layout["n_g"], nnz_jac=layout["nnz_jac"], nnz_hess=layout["nnz_hess_distinct"], blocks=tuple(blocks),
     )
 
 
