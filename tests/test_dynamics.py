@@ -20,6 +20,8 @@ import pytest
 from absgen.dynamics import Dynamics, derive
 from absgen.model import WORLD, Model, chain_model, parse_model
 
+from pinocchio_models import pinocchio_model
+
 # Three links that differ in everything: masses, lengths, COM offsets (also off the link axis),
 # inertias, attachment points on the parent (not at its tip) and on the child (not at its
 # origin), non-default gravity. Joints are listed child-first to go through the loader's sort.
@@ -76,30 +78,6 @@ MODELS: dict[str, Callable[[], Model]] = {
 
 # --------------------------------------------------------------------------------------------
 # Oracles
-
-
-def pinocchio_model(model: Model) -> pin.Model:
-    """The same multibody system, built joint by joint in Pinocchio (joint frame = joint).
-
-    absgen puts a body's frame origin at ``-child_point`` from its joint (in the body's axes), so
-    in the Pinocchio joint frame every point of that body is shifted by ``-child_point``.
-    """
-    pm = pin.Model()
-    pm.gravity = pin.Motion(np.array([0.0, 0.0, -model.gravity]), np.zeros(3))
-    joint_id: dict[str, int] = {}
-    for joint in model.joints:
-        if joint.parent == WORLD:
-            parent, offset = 0, np.asarray(joint.parent_point)
-        else:
-            parent = joint_id[joint.parent]
-            offset = np.asarray(joint.parent_point) - np.asarray(model.joint_of(joint.parent).child_point)
-        jid = pm.addJoint(parent, pin.JointModelRY(), pin.SE3(np.eye(3), offset), joint.name)
-        body = model.body(joint.child)
-        com = np.asarray(body.com) - np.asarray(joint.child_point)
-        pm.appendBodyToJoint(jid, pin.Inertia(body.mass, com, np.diag(body.inertia)), pin.SE3.Identity())
-        joint_id[joint.child] = jid
-    assert [pm.joints[joint_id[j.child]].idx_q for j in model.joints] == list(range(model.n_joints))
-    return pm
 
 
 def pinocchio_points(model: Model, pm: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
@@ -175,7 +153,7 @@ def torques(nu: int) -> Callable[[float], np.ndarray]:
 def test_relative_mass_matrix_and_bias_match_pinocchio(name: str) -> None:
     model = MODELS[name]()
     fs = derive(model, "relative").functions()
-    pm = pinocchio_model(model)
+    pm, _ = pinocchio_model(model)
     data = pm.createData()
     rng = np.random.default_rng(1)
     for _ in range(20):
@@ -196,7 +174,7 @@ def test_relative_mass_matrix_and_bias_match_pinocchio(name: str) -> None:
 @pytest.mark.parametrize("name", sorted(MODELS))
 def test_body_points_match_pinocchio_kinematics(name: str) -> None:
     model = MODELS[name]()
-    pm = pinocchio_model(model)
+    pm, _ = pinocchio_model(model)
     data = pm.createData()
     L = ancestry(model)
     rel = derive(model, "relative").body_points()
@@ -259,7 +237,7 @@ def test_both_formulations_and_pinocchio_trace_the_same_motion(name: str) -> Non
     traj_rel = rk4(absgen_accel(rel), q0_rel, v0_rel, u)
     traj_abs = rk4(absgen_accel(ab), L @ q0_rel, L @ v0_rel, u)
 
-    pm = pinocchio_model(model)
+    pm, _ = pinocchio_model(model)
     data = pm.createData()
     traj_pin = rk4(lambda q, v, tau: pin.aba(pm, data, q, v, tau).copy(), q0_rel, v0_rel, u)
 

@@ -34,6 +34,8 @@ from absgen.model import WORLD, Model, load_model, parse_model
 from absgen.problem import Problem, transcribe
 from absgen.runtime import Result, Solver, load
 
+from pinocchio_models import pinocchio_model
+
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 OPTIONS = {"max_iter": 3000}
@@ -124,38 +126,6 @@ def relative_q(model: Model, q: np.ndarray, formulation: str) -> np.ndarray:
     """Rows of q (either formulation) as relative coordinates (= Pinocchio's q)."""
     q = np.atleast_2d(q)
     return q.copy() if formulation == "relative" else np.linalg.solve(ancestry(model), q.T).T
-
-
-def pinocchio_floating(model: Model) -> tuple[pin.Model, list[int]]:
-    """The same system in Pinocchio: the floating base is a composite joint PX·PZ·RY (config
-    x, z, pitch, velocity ẋ, ż, pitch rate: absgen's relative q and q̇), then RY joints. Joint
-    frames sit at the joints; a body's frame origin is −child_point in its joint frame.
-    Returns the model and one frame id per contact (the contact point)."""
-    pm = pin.Model()
-    pm.gravity = pin.Motion(np.array([0.0, 0.0, -model.gravity]), np.zeros(3))
-    joint_id: dict[str, int] = {}
-    for joint in model.joints:
-        if joint.type == "floating":
-            root = pin.JointModelComposite()
-            for sub in (pin.JointModelPX(), pin.JointModelPZ(), pin.JointModelRY()):
-                root.addJoint(sub)
-            jid = pm.addJoint(0, root, pin.SE3.Identity(), joint.name)
-        else:
-            parent = joint_id[joint.parent]
-            offset = np.asarray(joint.parent_point) - np.asarray(model.joint_of(joint.parent).child_point)
-            jid = pm.addJoint(parent, pin.JointModelRY(), pin.SE3(np.eye(3), offset), joint.name)
-        body = model.body(joint.child)
-        com = np.asarray(body.com) - np.asarray(joint.child_point)
-        pm.appendBodyToJoint(jid, pin.Inertia(body.mass, com, np.diag(body.inertia)), pin.SE3.Identity())
-        joint_id[joint.child] = jid
-    frames = []
-    for contact in model.contacts:
-        jid = joint_id[contact.body]
-        local = np.asarray(contact.point) - np.asarray(model.joint_of(contact.body).child_point)
-        frames.append(pm.addFrame(pin.Frame(contact.name, jid, pin.SE3(np.eye(3), local),
-                                            pin.FrameType.OP_FRAME)))
-    assert pm.nq == pm.nv == model.n_coordinates
-    return pm, frames
 
 
 def dm(x: ca.DM) -> np.ndarray:
@@ -251,7 +221,7 @@ def test_floating_base_dynamics_match_pinocchio(name: str) -> None:
     dyn = derive(model, "relative")
     fs = dynamics_functions(dyn)
     residual = ca.Function("r", [dyn.q, dyn.v, dyn.a, dyn.u, dyn.lam], [dyn.residual()])
-    pm, frames = pinocchio_floating(model)
+    pm, frames = pinocchio_model(model)
     data = pm.createData()
     nq, nu, nl = model.n_coordinates, dyn.nu, 2 * len(model.contacts)
     # Pinocchio's actuation: the actuated joints' own velocity columns (nq × nu)
@@ -300,7 +270,7 @@ def test_absolute_floating_base_is_the_same_system(name: str) -> None:
     L = ancestry(model)
     Li = np.linalg.inv(L)
     fs = dynamics_functions(derive(model, "absolute"))
-    pm, frames = pinocchio_floating(model)
+    pm, frames = pinocchio_model(model)
     data = pm.createData()
     nq = model.n_coordinates
     S = np.zeros((nq, len(model.actuated_joints)))
@@ -409,7 +379,7 @@ class Kinematics:
 
 
 def pinocchio_kinematics(model: Model, q_rel: np.ndarray, v_rel: np.ndarray) -> Kinematics:
-    pm, frames = pinocchio_floating(model)
+    pm, frames = pinocchio_model(model)
     data = pm.createData()
     names = [pm.names[i] for i in range(pm.njoints)]
     contact, velocity, origins = [], [], []
