@@ -27,7 +27,7 @@ import casadi as ca
 import jinja2
 
 from absgen import __version__
-from absgen.layout import kernel_nnz, layout_of  # kernel_nnz re-exported for analysis
+from absgen.layout import layout_of
 from absgen.problem import ConstraintBlock, CostBlock, Problem
 
 TEMPLATES: dict[str, str] = {
@@ -155,15 +155,12 @@ def mark_unused_parameters(c_source: str) -> str:
 def render_context(problem: Problem, functions: dict[str, dict[str, ca.Function]]) -> dict[str, Any]:
     """The one JSON-serialisable context every template is rendered from."""
     layout = layout_of(problem, functions)
-    blocks = [
-        {**c, "kind": "constraint", "value": functions[c["name"]]["value"].name(),
-         "jac": functions[c["name"]]["jac"].name(), "hess": functions[c["name"]]["hess"].name()}
-        for c in layout["constraints"]
-    ] + [
-        {**c, "kind": "cost", "offset": 0, "rows": 1, "value": functions[c["name"]]["value"].name(),
-         "jac": functions[c["name"]]["jac"].name(), "hess": functions[c["name"]]["hess"].name()}
-        for c in layout["costs"]
-    ]
+    def entry(block: dict[str, Any], kind: str) -> dict[str, Any]:
+        names = {role: functions[block["name"]][role].name() for role in ("value", "jac", "hess")}
+        return {"offset": 0, "rows": 1, **block, "kind": kind, **names}
+
+    blocks = [entry(c, "constraint") for c in layout["constraints"]] + \
+        [entry(c, "cost") for c in layout["costs"]]
     return {
         "name": problem.name,
         "NAME": problem.name.upper(),

@@ -111,7 +111,8 @@ def derive(model: Model, formulation: str) -> Dynamics:
     M = _mass_matrix(coords)
     kinetic = 0.5 * v.T @ M @ v
     potential = _potential(coords)
-    Cv = _coriolis(coords, v)
+    terms = _body_jacobians(coords, v)
+    Cv = _coriolis(terms, nq)
     G = ca.gradient(potential, q)
     B = _actuation(coords)
     Tc = ca.SX.sym("Tc", 0)
@@ -120,13 +121,17 @@ def derive(model: Model, formulation: str) -> Dynamics:
     return Dynamics(
         coords=coords, q=q, v=v, a=a, u=u, Tc=Tc, M=M, Cv=Cv, G=G, B=B,
         phi=phi, Jc=ca.SX(0, nq), kinetic=kinetic, potential=potential,
-        inverse=_inverse_dynamics(coords, v, a) + G,
+        inverse=_inverse_dynamics(terms, a, nq) + G,
         lam=ca.SX.sym("lam", position.numel()), JL=JL,
         contact_position=position, contact_velocity=velocity,
     )
 
 
-def _body_jacobians(coords: Coordinates, v: ca.SX) -> list[tuple[float, ca.SX, ca.SX]]:
+BodyTerm = tuple[float, ca.SX, ca.SX]
+"""(weight, J, J̇ q̇) of one inertia of one body: mass with the COM, or I_yy with the angle."""
+
+
+def _body_jacobians(coords: Coordinates, v: ca.SX) -> list[BodyTerm]:
     """Per body and per inertia (mass m at the COM, rotational inertia I_yy): (weight, J, J̇ q̇).
 
     J is the Jacobian of the COM's (x, z) or of the body angle with respect to q, and J̇ q̇ its
@@ -142,7 +147,7 @@ def _body_jacobians(coords: Coordinates, v: ca.SX) -> list[tuple[float, ca.SX, c
     return terms
 
 
-def _coriolis(coords: Coordinates, v: ca.SX) -> ca.SX:
+def _coriolis(terms: list[BodyTerm], nq: int) -> ca.SX:
     """C q̇ = Σ_b m_b J_bᵀ J̇_b q̇ + I_b J_ωᵀ J̇_ω q̇ (the Newton–Euler form of Lagrange's equation).
 
     Summing body terms, instead of differentiating ½ q̇ᵀ M q̇, creates no cross products
@@ -151,17 +156,16 @@ def _coriolis(coords: Coordinates, v: ca.SX) -> ca.SX:
     trigonometric identities: each row's own q̇_i² term in absolute coordinates, and the base
     angle's dependence in relative ones (tests/test_dynamics.py counts both).
     """
-    return sum((w * (J.T @ Jdv) for w, J, Jdv in _body_jacobians(coords, v)), ca.SX.zeros(coords.nq))
+    return sum((w * (J.T @ Jdv) for w, J, Jdv in terms), ca.SX.zeros(nq))
 
 
-def _inverse_dynamics(coords: Coordinates, v: ca.SX, a: ca.SX) -> ca.SX:
+def _inverse_dynamics(terms: list[BodyTerm], a: ca.SX, nq: int) -> ca.SX:
     """M q̈ + C q̇ = Σ_b m_b J_bᵀ (J_b q̈ + J̇_b q̇) + I_b J_ωᵀ (J_ω q̈ + J̇_ω q̇), without forming M.
 
     Equal to the explicit sum, but its graph grows with the number of bodies times the chain
     depth rather than with the entries of M, which is what the per-node kernels differentiate.
     """
-    terms = _body_jacobians(coords, v)
-    return sum((w * (J.T @ (J @ a + Jdv)) for w, J, Jdv in terms), ca.SX.zeros(coords.nq))
+    return sum((w * (J.T @ (J @ a + Jdv)) for w, J, Jdv in terms), ca.SX.zeros(nq))
 
 
 def _mass_matrix(coords: Coordinates) -> ca.SX:
@@ -196,7 +200,8 @@ def _actuation(coords: Coordinates) -> ca.SX:
 def _contact_kinematics(coords: Coordinates, v: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
     """World (x, z) of every contact point stacked (2·ncontact), their velocities, and J_L."""
     model = coords.model
-    points = [coords.frames[c.body].point(c.point)[[0, 2]] for c in model.contacts]
-    position = ca.vertcat(*points) if points else ca.SX(0, 1)
-    JL = ca.jacobian(position, coords.q) if points else ca.SX(0, coords.nq)
-    return position, JL @ v if points else ca.SX(0, 1), JL
+    if not model.contacts:
+        return ca.SX(0, 1), ca.SX(0, 1), ca.SX(0, coords.nq)
+    position = ca.vertcat(*[coords.frames[c.body].point(c.point)[[0, 2]] for c in model.contacts])
+    JL = ca.jacobian(position, coords.q)
+    return position, JL @ v, JL

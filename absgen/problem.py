@@ -2,21 +2,23 @@
 
 Decision vector (N nodes, nz variables per node, node-major)::
 
-    x = [z_0, z_1, ..., z_{N−1}],   z_k = [q_k (nq), v_k (nq), a_k (nq), u_k (nu), Tc_k (nc)]
+    x = [z_0, z_1, ..., z_{N−1}],   z_k = [q_k (nq), v_k (nq), a_k (nq), u_k (nu), Tc_k (nc), ...]
 
-so n_x = N · nz with nz = 3 nq + nu + nc. Constraint vector, block-major (all instances of one
-block, then the next)::
+where the dots are the time scale s_k and the per-contact variables when the task has them
+(collocation.node_sizes), so n_x = N · nz. Constraint vector, block-major (all instances of
+one block, then the next); for a fixed-base chain::
 
     g = [initial (2 nj) | final (2 nj) | dynamics (nq per node, N nodes)
          | defect (2 nq per interval, N − 1 intervals) | range_of_motion (nr per node, absolute only)]
 
 so n_g = 4 nj + N nq + 2 (N − 1) nq (+ N nr). Objective: Σ_k effort_weight · h · ‖u_k‖².
 Runtime parameters p = [h, q_init, v_init, q_final, v_final, effort_weight] (1 + 4 nj + 1).
+Legged tasks add blocks and parameters; docs/architecture.md tabulates all of them.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import casadi as ca
@@ -240,8 +242,8 @@ def _node_bounds(dyn: Dynamics, sizes: dict[str, int]) -> tuple[tuple[float, ...
     bounds["u"] = ([-t for t in limits], limits)
     if "s" in sizes:
         bounds["s"] = ([model.task.time_scaling[0]], [model.task.time_scaling[1]])
+    caps = {"f_n": collocation.MAX_NORMAL_FORCE, "slip": collocation.MAX_SLIP}
     for name in collocation.CONTACT_BLOCKS if model.contacts else ():
-        caps = {"f_n": collocation.MAX_NORMAL_FORCE, "slip": collocation.MAX_SLIP}
         upper = caps.get(name, 1.0 if name.startswith("pen_") else inf)
         bounds[name] = ([0.0] * sizes[name], [upper] * sizes[name])
     lo = [v for name in sizes for v in bounds[name][0]]
@@ -249,22 +251,21 @@ def _node_bounds(dyn: Dynamics, sizes: dict[str, int]) -> tuple[tuple[float, ...
     return tuple(map(float, lo)), tuple(map(float, hi))
 
 
-Spec = tuple[str, ca.Function, int, int, int, tuple[float, ...], tuple[float, ...]]
-
-
-def _equality(name: str, kernel: ca.Function, arity: int, first: int, count: int) -> Spec:
+def _equality(name: str, kernel: ca.Function, arity: int, first: int, count: int) -> ConstraintBlock:
+    """A block of equalities g = 0; its offset in g is set by ``_assign_offsets``."""
     zeros = (0.0,) * kernel.size1_out(0)
-    return (name, kernel, arity, first, count, zeros, zeros)
+    return ConstraintBlock(name, kernel, arity, first, count, 0, zeros, zeros)
 
 
 def _inequality(name: str, kernel: ca.Function, arity: int, first: int, count: int,
-                lower: float, upper: float) -> Spec:
+                lower: float, upper: float) -> ConstraintBlock:
+    """A block whose every row is bounded by the same ``lower`` ≤ g ≤ ``upper``."""
     rows = kernel.size1_out(0)
-    return (name, kernel, arity, first, count, (lower,) * rows, (upper,) * rows)
+    return ConstraintBlock(name, kernel, arity, first, count, 0, (lower,) * rows, (upper,) * rows)
 
 
 def _constraint_specs(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, ps: dict[str, ca.SX],
-                      N: int) -> list[Spec]:
+                      N: int) -> list[ConstraintBlock]:
     """All constraint blocks in g order (see module docstring)."""
     task = dyn.coords.model.task
     specs = [
@@ -283,7 +284,7 @@ def _constraint_specs(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, ps: dict[s
 
 
 def _boundary(name: str, dyn: Dynamics, sizes: dict[str, int], p: ca.SX, q_ref: ca.SX,
-              v_ref: ca.SX, state: State, node: int) -> Spec:
+              v_ref: ca.SX, state: State, node: int) -> ConstraintBlock:
     """Equalities for the given (non-free) entries of a boundary state."""
     q_rows = [i for i, value in enumerate(state.q) if value is not None]
     v_rows = [i for i, value in enumerate(state.v) if value is not None]
@@ -291,16 +292,17 @@ def _boundary(name: str, dyn: Dynamics, sizes: dict[str, int], p: ca.SX, q_ref: 
     return _equality(name, kernel, 1, node, 1)
 
 
-def _path_specs(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, N: int) -> list[Spec]:
+def _path_specs(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, N: int) -> list[ConstraintBlock]:
     """Range of motion (absolute formulation) and torque–speed limits, at every node."""
     model = dyn.coords.model
-    specs: list[Spec] = []
+    specs: list[ConstraintBlock] = []
     ranged = [j for j in model.joints if j.range is not None]
     if dyn.formulation == "absolute" and ranged:
         rows = [model.coordinate_slice(j.name).start for j in ranged]
         kernel = collocation.range_kernel(dyn, sizes, p, rows)
-        specs.append(("range_of_motion", kernel, 1, 0, N, tuple(float(j.range[0]) for j in ranged),
-                      tuple(float(j.range[1]) for j in ranged)))
+        specs.append(ConstraintBlock("range_of_motion", kernel, 1, 0, N, 0,
+                                     tuple(float(j.range[0]) for j in ranged),
+                                     tuple(float(j.range[1]) for j in ranged)))
     limits = [(ui, model.coordinate_slice(j.name).start, j.torque_limit, j.max_speed)
               for ui, j in enumerate(model.actuated_joints) if j.max_speed is not None]
     if limits:
@@ -310,26 +312,27 @@ def _path_specs(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, N: int) -> list[
 
 
 def _contact_specs(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, ps: dict[str, ca.SX],
-                   N: int) -> list[Spec]:
+                   N: int) -> list[ConstraintBlock]:
     """Per-node contact rows (four ≥ 0, two ≤ 0 per contact) and force–height complementarity."""
     inf = float("inf")
     ground = ps["ground_height"]
     kernel = collocation.contact_kernel(dyn, sizes, p, ground)
     per_contact_lo, per_contact_hi = (0.0, 0.0, 0.0, 0.0, -inf, -inf), (inf, inf, inf, inf, 0.0, 0.0)
     n = len(dyn.coords.model.contacts)
-    contact = ("contact", kernel, 1, 0, N, per_contact_lo * n, per_contact_hi * n)
+    contact = ConstraintBlock("contact", kernel, 1, 0, N, 0, per_contact_lo * n, per_contact_hi * n)
     complementarity = collocation.contact_complementarity_kernel(dyn, sizes, p, ground)
     clearance = collocation.clearance_kernel(dyn, sizes, p, ground)
     return [contact, _inequality("contact_complementarity", complementarity, 1, 0, N, -inf, 0.0),
             _inequality("clearance", clearance, 1, 0, N, 0.0, inf)]
 
 
-def _assign_offsets(specs: list[Spec]) -> tuple[ConstraintBlock, ...]:
-    blocks, offset = [], 0
-    for name, kernel, arity, first, count, lo, hi in specs:
-        blocks.append(ConstraintBlock(name, kernel, arity, first, count, offset, lo, hi))
-        offset += count * kernel.size1_out(0)
-    return tuple(blocks)
+def _assign_offsets(blocks: list[ConstraintBlock]) -> tuple[ConstraintBlock, ...]:
+    """The blocks with their first rows in g, in sequence."""
+    placed, offset = [], 0
+    for block in blocks:
+        placed.append(replace(block, offset=offset))
+        offset += block.count * block.rows
+    return tuple(placed)
 
 
 def _cost_blocks(model: Model, sizes: dict[str, int], p: ca.SX, ps: dict[str, ca.SX],

@@ -73,7 +73,7 @@ class Result:
     def t(self) -> np.ndarray:
         """Node times (N,), s: t_0 = 0 and t_k = t_{k−1} + h·s_k (s ≡ 1 without time scaling)."""
         h = self.param("h")[0]
-        if not any(b["name"] == "s" for b in self.layout["node"]):
+        if not _has_block(self.layout, "s"):
             return h * np.arange(self.layout["N"])
         steps = h * self["s"][1:, 0]
         return np.concatenate([[0.0], np.cumsum(steps)])
@@ -91,8 +91,7 @@ class Result:
     @property
     def joint_angles(self) -> np.ndarray:
         """Joint angles (N × nj), whatever the formulation: q mapped back through joint_to_q."""
-        to_q = np.array(self.layout["joint_to_q"], dtype=float).reshape(self.layout["nq"], -1)
-        return np.linalg.solve(to_q, self["q"].T).T
+        return np.linalg.solve(_joint_to_q(self.layout), self["q"].T).T
 
     def constraint(self, name: str) -> np.ndarray:
         """Values of constraint block ``name``, one row per instance (count × rows)."""
@@ -201,7 +200,7 @@ class Solver:
         lay = self.layout
         p = self.param_vector(params)
         block = {b["name"]: p[b["offset"]:b["offset"] + b["size"]] for b in lay["params"]}
-        to_q = np.array(lay["joint_to_q"], dtype=float).reshape(lay["nq"], -1)
+        to_q = _joint_to_q(lay)
         N, duration = lay["N"], block["h"][0] * (lay["N"] - 1)
         final = np.where(lay["boundary"]["final"]["q"], block["q_final"], block["q_init"])
         if "distance" in block:
@@ -210,7 +209,7 @@ class Solver:
         nodes = np.zeros((N, lay["nz"]))
         nodes[:, _slice(lay, "q")] = q
         nodes[:, _slice(lay, "v")] = (q[-1] - q[0]) / duration
-        if any(b["name"] == "s" for b in lay["node"]):
+        if _has_block(lay, "s"):
             nodes[:, _slice(lay, "s")] = 1.0
         return nodes.ravel()
 
@@ -223,7 +222,7 @@ class Solver:
         torques zero. Same seed, same guess, in either formulation."""
         lay = self.layout
         N, h = lay["N"], self.param_vector(params)[_find(lay["params"], "h", "parameter")["offset"]]
-        to_q = np.array(lay["joint_to_q"], dtype=float).reshape(lay["nq"], -1)
+        to_q = _joint_to_q(lay)
         nodes = self.initial_guess(params).reshape(N, lay["nz"])
         noise = np.random.default_rng(seed).normal(0.0, spread, size=(N, to_q.shape[1]))
         noise[[0, -1]] = 0.0
@@ -256,7 +255,7 @@ class Solver:
         x0, lam_g0, lam_x0 = self._start(guess, params, warm_start)
         merged = {**DEFAULT_OPTIONS, **(WARM_START_OPTIONS if lam_g0 is not None else {}), **(options or {})}
         self._set_options(merged)
-        self._fn["set_params"](self._handle, self._in(p, self.layout["n_p"], "params"))
+        self._set_params(p)
         self._fn["solve"](self._handle, self._in(x0, self.layout["n_x"], "guess"),
                           self._in(lam_g0, self.layout["n_g"], "lam_g"),
                           self._in(lam_x0, self.layout["n_x"], "lam_x"))
@@ -264,7 +263,7 @@ class Solver:
 
     def evaluate(self, x: np.ndarray, params: Mapping[str, Any] | None = None) -> tuple[float, np.ndarray]:
         """Objective and constraint values (f, g) of the generated NLP at ``x``."""
-        self._fn["set_params"](self._handle, self._in(self.param_vector(params), self.layout["n_p"], "params"))
+        self._set_params(self.param_vector(params))
         f = self._ffi.new("double *")
         g = np.zeros(self.layout["n_g"])
         if self._fn["eval"](self._handle, self._in(x, self.layout["n_x"], "x"), f, self._out(g)) != 0:
@@ -276,7 +275,7 @@ class Solver:
         """The constraint Jacobian at ``x`` as the triplets Ipopt receives: (rows, cols, values)."""
         rows, cols = self._structure("jacobian_structure", self.layout["nnz_jac"])
         values = np.zeros(self.layout["nnz_jac"])
-        self._fn["set_params"](self._handle, self._in(self.param_vector(params), self.layout["n_p"], "params"))
+        self._set_params(self.param_vector(params))
         if self._fn["eval_jacobian"](self._handle, self._in(x, self.layout["n_x"], "x"), self._out(values)):
             raise RuntimeError("evaluation of the constraint Jacobian failed")
         return rows, cols, values
@@ -287,12 +286,15 @@ class Solver:
         Entries may repeat (neighbouring blocks); they add up."""
         rows, cols = self._structure("hessian_structure", self.layout["nnz_hess"])
         values = np.zeros(self.layout["nnz_hess"])
-        self._fn["set_params"](self._handle, self._in(self.param_vector(params), self.layout["n_p"], "params"))
+        self._set_params(self.param_vector(params))
         rc = self._fn["eval_hessian"](self._handle, self._in(x, self.layout["n_x"], "x"), float(sigma),
                                       self._in(lam_g, self.layout["n_g"], "lam_g"), self._out(values))
         if rc:
             raise RuntimeError("evaluation of the Lagrangian Hessian failed")
         return rows, cols, values
+
+    def _set_params(self, p: np.ndarray) -> None:
+        self._fn["set_params"](self._handle, self._in(p, self.layout["n_p"], "params"))
 
     def _structure(self, which: str, nnz: int) -> tuple[np.ndarray, np.ndarray]:
         rows, cols = np.zeros(nnz, dtype=np.intc), np.zeros(nnz, dtype=np.intc)
@@ -380,6 +382,15 @@ class Solver:
 
     def _out(self, array: np.ndarray) -> Any:
         return self._ffi.from_buffer("double[]", array, require_writable=True)
+
+
+def _joint_to_q(layout: dict[str, Any]) -> np.ndarray:
+    """The (nq × nj) matrix that maps joint coordinates to the formulation's q."""
+    return np.array(layout["joint_to_q"], dtype=float).reshape(layout["nq"], -1)
+
+
+def _has_block(layout: dict[str, Any], name: str) -> bool:
+    return any(b["name"] == name for b in layout["node"])
 
 
 def _slice(layout: dict[str, Any], name: str) -> slice:

@@ -749,21 +749,27 @@ def header_text(env: dict[str, str], args: argparse.Namespace, load_now: str) ->
     ])
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the benchmark in ``--out-dir`` (or a temporary folder); exit status 0."""
-    args = parse_args(argv)
+def run_in_folder(args: argparse.Namespace, run_fn: Callable[[argparse.Namespace, Path], Any],
+                  prefix: str) -> int:
+    """Run ``run_fn`` in ``args.out_dir`` (kept) or a temporary folder (removed), then write
+    ``args.json`` if asked; exit status 0. Shared by the benchmark scripts."""
     if args.out_dir is not None:
         args.out_dir.mkdir(parents=True, exist_ok=True)
-        result = run(args, args.out_dir.resolve())
+        result = run_fn(args, args.out_dir.resolve())
     else:
-        folder = Path(tempfile.mkdtemp(prefix="absgen-bench-"))
+        folder = Path(tempfile.mkdtemp(prefix=prefix))
         try:
-            result = run(args, folder)
+            result = run_fn(args, folder)
         finally:
             shutil.rmtree(folder, ignore_errors=True)
     if args.json is not None:
         args.json.write_text(json.dumps(json_ready(result), indent=2, allow_nan=False) + "\n")
     return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the benchmark in ``--out-dir`` (or a temporary folder); exit status 0."""
+    return run_in_folder(parse_args(argv), run, "absgen-bench-")
 
 
 def json_ready(value: Any) -> Any:

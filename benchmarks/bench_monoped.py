@@ -27,13 +27,10 @@ options; docs/benchmarks.md ("Monoped sprint") records one full run.
 from __future__ import annotations
 
 import argparse
-import json
 import multiprocessing
 import os
-import shutil
 import subprocess
 import sys
-import tempfile
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -440,19 +437,8 @@ def run(args: argparse.Namespace, out: Path) -> dict[str, Any]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = parse_args(argv)
-    if args.out_dir is not None:
-        args.out_dir.mkdir(parents=True, exist_ok=True)
-        result = run(args, args.out_dir.resolve())
-    else:
-        folder = Path(tempfile.mkdtemp(prefix="absgen-bench-monoped-"))
-        try:
-            result = run(args, folder)
-        finally:
-            shutil.rmtree(folder, ignore_errors=True)
-    if args.json is not None:
-        args.json.write_text(json.dumps(bc.json_ready(result), indent=2, allow_nan=False) + "\n")
-    return 0
+    """Run the benchmark in ``--out-dir`` (or a temporary folder); exit status 0."""
+    return bc.run_in_folder(parse_args(argv), run, "absgen-bench-monoped-")
 
 
 if __name__ == "__main__":
