@@ -20,7 +20,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
-from .joints import JointType, joint_type
+from .joints import SPATIAL_ANGLE_NAMES, JointType, joint_type
 
 Vec3 = tuple[float, float, float]
 Mat3 = tuple[Vec3, Vec3, Vec3]
@@ -58,6 +58,8 @@ class Body:
     com: Vec3
     inertia: Vec3
     products: Vec3 = (0.0, 0.0, 0.0)
+    tip_point: Vec3 | None = None
+    """Where the link ends in the body frame, if not at (0, 0, −length) (e.g. a trunk along +x)."""
 
     def __post_init__(self) -> None:
         """Internal invariant (the loader checks user input first): a physical, PSD tensor."""
@@ -73,8 +75,9 @@ class Body:
 
     @property
     def tip(self) -> Vec3:
-        """The far end of the link in the body frame, where children attach by default."""
-        return (0.0, 0.0, -self.length)
+        """The far end of the link in the body frame, where children attach by default and to
+        which plots draw the link: ``tip_point``, else (0, 0, −length)."""
+        return self.tip_point if self.tip_point is not None else (0.0, 0.0, -self.length)
 
 
 @dataclass(frozen=True)
@@ -158,6 +161,27 @@ class Joint:
         """``(name,)`` for a revolute joint; ``(name.x, name.z, name.pitch)`` for a floating one."""
         return self.kind.coordinate_names(self.name)
 
+    @property
+    def coordinate_ranges(self) -> tuple[tuple[float, float] | None, ...]:
+        """(lower, upper) or None (unlimited) for each of the joint's own joint-space coordinates,
+        in ``coordinate_names`` order: ``range`` for a one-coordinate joint, ``base_range`` (one
+        entry per coordinate) for a joint with several."""
+        if self.kind.range_is_mapping:
+            return self.base_range or (None,) * self.dofs
+        return (self.range,) if self.dofs else ()
+
+    @property
+    def coordinate_torque_limits(self) -> tuple[float | None, ...]:
+        """|u| limit (N·m, N for a translation) or None per joint-space coordinate, for an
+        actuated joint (one control input per coordinate); () for an unactuated one."""
+        return (self.torque_limit,) * self.dofs if self.actuated else ()
+
+    @property
+    def coordinate_max_speeds(self) -> tuple[float | None, ...]:
+        """No-load speed ω_max of each coordinate's torque–speed line, or None, for an actuated
+        joint (``max_speed``); () for an unactuated one."""
+        return (self.max_speed,) * self.dofs if self.actuated else ()
+
 
 @dataclass(frozen=True)
 class Contact:
@@ -199,6 +223,12 @@ class Task:
     contact_penalties: relative weights (contact, friction, slip) of the three kinds of contact
     penalty inside that sum.
     ground_height: z of the flat ground the contacts touch, m.
+    final_joint_bounds: (coordinate name, lower, upper) inequalities on joint-space coordinates
+    at the last node (``Model.coordinate_names``; ±inf for an open side), e.g. the base at least
+    0.2 m up: ("base.z", 0.2, inf).
+    final_body_bounds: (body, angle, lower, upper) inequalities on a body's world Euler angle at
+    the last node, angle one of ``Model.world_angle_names`` (pitch in the plane; yaw, roll,
+    pitch in space), e.g. a thigh pitched forward: ("thigh", "pitch", 0.01, inf).
     """
 
     nodes: int
@@ -212,6 +242,8 @@ class Task:
     penalty_weight: float = 1000.0
     contact_penalties: tuple[float, float, float] = (1.0, 0.1, 0.1)
     ground_height: float = 0.0
+    final_joint_bounds: tuple[tuple[str, float, float], ...] = ()
+    final_body_bounds: tuple[tuple[str, str, float, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -245,6 +277,12 @@ class Model:
             for body in self.bodies:
                 if min(_symmetric_eigenvalues(body.inertia_matrix)) <= 0.0:
                     raise ValueError(f"body {body.name}: a spatial body's inertia must be positive definite")
+
+    @property
+    def world_angle_names(self) -> tuple[str, ...]:
+        """Names of a body's world Euler angles: ("pitch",) in the plane, ("yaw", "roll",
+        "pitch") in space (the ZXY sequence, ``absgen.model.joints.SPATIAL_ANGLE_NAMES``)."""
+        return SPATIAL_ANGLE_NAMES if self.dimension == 3 else ("pitch",)
 
     @property
     def n_joints(self) -> int:
