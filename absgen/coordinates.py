@@ -181,6 +181,8 @@ def _child_frame(joint: Joint, own: ca.SX, frames: dict[str, BodyFrame], formula
     point rotated into the world.
     """
     kind = joint.kind
+    if kind.translations and not kind.is_floating:
+        raise NotImplementedError(f"{joint.name}: planar {kind.name} joints are not derived yet")
     n_translations = len(kind.translations)
     sequence = rotations.sequence_about(tuple(c.axis for c in kind.rotations))
     if sequence is not rotations.PLANAR:

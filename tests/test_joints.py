@@ -77,7 +77,7 @@ def test_every_row_is_consistent(name: str) -> None:
 
 def test_schema_enum_is_the_registry() -> None:
     joint = schema()["$defs"]["joint"]["properties"]["type"]
-    assert joint["enum"] == list(JOINT_TYPES) == ["revolute", "floating"]
+    assert joint["enum"] == list(JOINT_TYPES) == ["revolute", "floating", "prismatic"]
     assert joint["default"] == DEFAULT_JOINT_TYPE
 
 
@@ -102,14 +102,14 @@ def test_schema_range_mapping_keys_are_the_floating_rows_coordinates() -> None:
 
 
 def test_unknown_types_are_refused_with_the_allowed_list() -> None:
-    with pytest.raises(ValueError, match=r"unknown joint type 'ball' \(allowed: revolute, floating\)"):
+    with pytest.raises(ValueError, match=r"unknown joint type 'ball' \(allowed: revolute, floating, prismatic\)"):
         joint_type("ball")
     with pytest.raises(ValueError, match=r"no joint types for dimension 4 \(allowed dimensions: 2, 3\)"):
         joint_type("revolute", 4)
     assert dict(joint_types(4)) == {}
     with pytest.raises(ValueError, match="unknown joint type 'hooke'"):
         Joint("hip", "hooke", "world", "thigh", (0, 0, 0), (0, 0, 0), True, None, None)
-    with pytest.raises(ModelError, match=r"joints.hip.type: unknown value 'ball' \(allowed: revolute, floating\)"):
+    with pytest.raises(ModelError, match=r"joints.hip.type: unknown value 'ball' \(allowed: revolute, floating, prismatic\)"):
         parse_model(HOPPER.replace("hip: {parent", "hip: {type: ball, parent"))
 
 

@@ -569,7 +569,7 @@ def test_contacts_without_a_floating_base_are_allowed() -> None:
      "task.time_scaling: expected [lower, upper] with 0 < lower <= 1 <= upper, got [0, 1]"),
     (("distance: 1.0", "distance: -1.0"), "task.distance: expected a number >= 0, got -1.0"),
     (("foot: {body: shank}", "foot: {bdy: shank}"), "contacts.foot.bdy: unknown field 'bdy' (allowed: body, point, friction)"),
-    (("type: floating", "type: ball"), "joints.base.type: unknown value 'ball' (allowed: revolute, floating)"),
+    (("type: floating", "type: ball"), "joints.base.type: unknown value 'ball' (allowed: revolute, floating, prismatic)"),
 ])
 def test_new_field_mistakes(replace: tuple[str, str], expected: str) -> None:
     assert any(expected in str(p) for p in _problems(HOPPER.replace(*replace)))

@@ -43,7 +43,7 @@ Z_AXIS: Axis = (0.0, 0.0, 1.0)
 
 CoordinateKind = Literal["translation", "rotation"]
 
-ConstraintRule = Literal["none", "axis", "perpendicular", "weld"]
+ConstraintRule = Literal["none", "axis", "perpendicular", "weld", "same_angle"]
 """How a joint holds its child's world angles in the absolute formulation, with a the joint
 axis and (a, b, c) a right-handed orthonormal triad in the joint frame, each vector in the world
 as carried by the parent's joint frame (ᵖ) or by the child's body frame (ᶜ):
@@ -52,9 +52,11 @@ as carried by the parent's joint frame (ᵖ) or by the child's body frame (ᶜ):
 - ``axis``: aᵖ·bᶜ = 0, aᵖ·cᶜ = 0 (2 rows, seed eq. 3.2 with the axis as x̂, b as ŷ, c as ẑ);
 - ``perpendicular``: a1ᵖ·a2ᶜ = 0, the parent's first axis ⟂ the child's second (1 row, eq. 3.3);
 - ``weld``: aᵖ·bᶜ = 0, aᵖ·cᶜ = 0, bᵖ·cᶜ = 0 with (a, b, c) = (x̂, ŷ, ẑ) (3 rows: ``axis`` plus
-  no turning about the axis)."""
+  no turning about the axis);
+- ``same_angle``: θ_child − θ_parent = 0 (1 row; the plane's weld, of a planar prismatic joint)."""
 
-CONSTRAINT_ROWS: Mapping[str, int] = MappingProxyType({"none": 0, "axis": 2, "perpendicular": 1, "weld": 3})
+CONSTRAINT_ROWS: Mapping[str, int] = MappingProxyType({"none": 0, "axis": 2, "perpendicular": 1, "weld": 3,
+                                                        "same_angle": 1})
 """Rows φ(q) = 0 of each ConstraintRule."""
 
 COMMON_FIELDS: tuple[str, ...] = ("type", "parent", "child")
@@ -207,6 +209,18 @@ PLANAR_FLOATING = JointType(
 """The planar free base: world x, z of the child's frame origin and its world pitch, which are
 the same variables in both formulations (the parent is the world)."""
 
+PLANAR_PRISMATIC = JointType(
+    name="prismatic", dimension=2,
+    coordinates=(JointCoordinate("", "translation", X_AXIS),),
+    absolute_coordinates=2, absolute_constraints=1, constraint="same_angle",
+    fields=OPTIONAL_FIELDS, actuatable=True, actuated_by_default=True, is_floating=False,
+    range_as_bounds=FORMULATION_NAMES,
+)
+"""Slider along an axis in the x–z plane (default +x: a cart-pole's cart); the child keeps its
+parent's angle. Absolute: the translation, then the child's world angle held to the parent's by
+one row (a constraint torque, as a spatial weld). Its range bounds the translation, the same
+variable in both formulations."""
+
 SPATIAL_ANGLE_NAMES: tuple[str, ...] = ("yaw", "roll", "pitch")
 """A spatial body's world angles, the ZXY sequence ``absgen.rotations.SPATIAL`` (about z, x, y)."""
 SPATIAL_FIELDS: tuple[str, ...] = OPTIONAL_FIELDS
@@ -281,7 +295,7 @@ SPATIAL_FLOATING = JointType(
 same variables in both formulations (the parent is the world)."""
 
 _TYPES_BY_DIMENSION: Mapping[int, Mapping[str, JointType]] = MappingProxyType({
-    2: MappingProxyType({t.name: t for t in (PLANAR_REVOLUTE, PLANAR_FLOATING)}),
+    2: MappingProxyType({t.name: t for t in (PLANAR_REVOLUTE, PLANAR_FLOATING, PLANAR_PRISMATIC)}),
     3: MappingProxyType({t.name: t for t in (SPATIAL_REVOLUTE, SPATIAL_HOOKE, SPATIAL_BALL, SPATIAL_PRISMATIC,
                                              SPATIAL_FIXED, SPATIAL_FLOATING)}),
 })
