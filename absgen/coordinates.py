@@ -11,6 +11,24 @@ In both, positions are built recursively from the base: a child's origin is its 
 attachment point minus the child's own attachment point, both rotated into the world frame.
 So links stay joined without positional constraints; only orientation changes representation.
 
+Planar prismatic joints (``type: prismatic``, ``_slider_frame``): the joint owns one
+translation d (m) along a unit axis a in the x–z plane (default +x, or ``Joint.axes[0]``),
+fixed in the parent's frame, and the child keeps the parent's angle. Its child's origin is
+
+    parent attachment + R_parent a d − R_child child_point
+
+(R_parent = I on the world). Relative: q holds d, and the child's world angle is the parent's
+(0 on the world). Absolute: q holds d, then the child's own world angle θ_child like any other
+body's, and the joint's ``same_angle`` rule adds one row φ = θ_child − θ_parent = 0 (θ_parent = 0
+on the world; named ``<joint>.0`` like the spatial rows) with one constraint torque T_c, a torque
+about +y between parent and child: so the absolute formulation has one more coordinate and one
+constraint row per planar prismatic joint, and its dynamics are an index-reduced DAE
+(``Dynamics.functions()['forward']``). In both, the joint's joint-space coordinate (its entry of
+``joint_angle``) is d, which is also the same variable of q in both (``q_of_joints``), so its
+``range`` is a bound on q and a motor on it pushes with a force u along a (B = J_θᵀ, virtual
+work u·δd). A cart-pole is a cart on a prismatic joint on the world carrying a pendulum
+(examples/cartpole.yaml).
+
 Spatial models (dimension 3; ``_spatial_child``, the per-joint maths in
 ``absgen.joint_kinematics``): relative q are the joints' own coordinates (translations, then
 angles about the joints' axes); absolute q give each joint its translations and its child's
@@ -91,13 +109,15 @@ class BodyFrame:
 class Coordinates:
     """Generalised coordinates q (nq × 1) of one model in one formulation.
 
-    Joint i owns ``joints[i].dofs`` consecutive coordinates (one for a revolute joint, three
-    for a planar floating base) in joint space; in absolute spatial coordinates it owns
-    ``kind.absolute_coordinates`` (its translations and its child's three world angles).
+    Joint i owns ``joints[i].dofs`` consecutive coordinates (one for a revolute or prismatic
+    joint, three for a planar floating base) in joint space; in absolute coordinates it owns
+    ``kind.absolute_coordinates`` (its translations and its child's world angles: one in the
+    plane, three in space; so a planar prismatic joint owns two).
     joint_angle is the vector of joint-space coordinates (``model.n_coordinates`` × 1, in
     ``model.coordinate_names`` order) as a function of q: for a revolute joint its angle (child
-    minus parent world angle), for a floating base its child's world x, z and pitch. In the plane
-    it is linear in q: the identity for ``relative``, a difference matrix for ``absolute``; in
+    minus parent world angle), for a prismatic joint its translation, for a floating base its
+    child's world x, z and pitch. In the plane it is linear in q: the identity for ``relative``,
+    a difference and selection matrix for ``absolute``; in
     space it is the identity for ``relative`` and, for ``absolute``, atan2 expressions of the
     joints' relative rotations (``joint_kinematics.rotation_coordinates``; angles in (−π, π]).
     joint_rates: J_θ (model.n_coordinates × nq), the joint-space rates θ̇ = J_θ q̇: ∂joint_angle/∂q,
@@ -105,8 +125,10 @@ class Coordinates:
     velocity about their axes (``joint_kinematics.rotation_rates``; equal on the constraint
     manifold φ = 0, and much smaller than the derivative of atan2). The actuation map B is the
     actuated rows of J_θ transposed (virtual work).
-    constraints: φ(q) (nc × 1), the absolute spatial joints' orientation constraints, one name
-    per row in constraint_names (``<joint>.<k>``, k from 0 in the rule's order); empty otherwise.
+    constraints: φ(q) (nc × 1), the absolute formulation's orientation constraints (the spatial
+    joints' rules; in the plane one same-angle row per prismatic joint), one name per row in
+    constraint_names (``<joint>.<k>``, k from 0 in the rule's order); empty otherwise (always
+    in the relative formulation).
     """
 
     model: Model
@@ -125,8 +147,9 @@ class Coordinates:
 
     def coordinate_slice(self, joint_name: str) -> slice:
         """The entries of q that joint ``joint_name`` owns in this formulation (its joint-space
-        slice, ``Model.coordinate_slice``, except in absolute spatial coordinates, where it owns
-        its translations and its child's three world angles); KeyError if there is no such joint."""
+        slice, ``Model.coordinate_slice``, except in absolute coordinates, where it owns its
+        translations and its child's world angles: these differ for a planar prismatic joint and
+        every spatial joint but the floating base); KeyError if there is no such joint."""
         return _slice_in(self.model, self.formulation, joint_name)
 
 
@@ -134,8 +157,9 @@ def coordinate_names(model: Model, formulation: str) -> tuple[str, ...]:
     """Names of q: joint coordinates (relative), or the world angle's body name (absolute).
 
     The joint table names them (``JointType.absolute_coordinate_names``): a floating base's x
-    and z keep their joint-coordinate names in both formulations; its pitch is a world angle in
-    both, named after the body in the absolute formulation.
+    and z, and a prismatic joint's translation, keep their joint-coordinate names in both
+    formulations; the base's pitch is a world angle in both, named after the body in the
+    absolute formulation, where a prismatic joint's child's angle is named after the child.
     """
     if formulation == "relative":
         return model.coordinate_names
@@ -151,13 +175,22 @@ def build_coordinates(model: Model, formulation: str) -> Coordinates:
         return _build_spatial(model, formulation)
     if model.dimension != 2:
         raise NotImplementedError(f"dimension {model.dimension}: only planar (2) and spatial (3) models")
-    q = ca.SX.sym("q", model.n_coordinates)
+    return _build_planar(model, formulation)
+
+
+def _build_planar(model: Model, formulation: str) -> Coordinates:
+    """World poses of a planar model's bodies, its joint-space coordinates and (absolute
+    formulation, prismatic joints only) its same-angle constraints."""
+    q = ca.SX.sym("q", sum(_owned(formulation, j) for j in model.joints))
     frames: dict[str, BodyFrame] = {}
-    parts = []
+    parts, rows, row_names = [], [], []
     for joint in model.joints:
-        own = q[model.coordinate_slice(joint.name)]
+        own = q[_slice_in(model, formulation, joint.name)]
         frames[joint.child] = _child_frame(joint, own, frames, formulation, q)
         parts.append(_joint_coordinates(joint, own, frames))
+        phi = _planar_constraint(joint, frames, formulation)
+        rows.append(phi)
+        row_names += [f"{joint.name}.{k}" for k in range(phi.numel())]
     joint_angle = ca.vertcat(*parts)
     return Coordinates(
         model=model,
@@ -167,20 +200,25 @@ def build_coordinates(model: Model, formulation: str) -> Coordinates:
         frames=frames,
         joint_angle=joint_angle,
         joint_rates=ca.jacobian(joint_angle, q),
+        constraints=_stacked(rows),
+        constraint_names=tuple(row_names),
     )
 
 
 def _child_frame(joint: Joint, own: ca.SX, frames: dict[str, BodyFrame], formulation: str,
                  q: ca.SX) -> BodyFrame:
     """The child's pose, from the joint table's coordinates of ``joint``: its translations
-    (along world axes; only the floating base has them, and its parent is the world) and its
-    rotations, the child's world angles (absolute) or the parent's plus the joint's (relative).
+    (along world axes for the floating base, whose parent is the world; a prismatic joint's in
+    ``_slider_frame``) and its rotations, the child's world angles (absolute) or the parent's
+    plus the joint's (relative).
 
     In the plane every rotation is about +y, so composing rotations adds angles. The origin is
     the parent's attachment point moved by the translations, minus the child's attachment
     point rotated into the world.
     """
     kind = joint.kind
+    if kind.constraint == "same_angle":
+        return _slider_frame(joint, own, frames.get(joint.parent), formulation, q)
     if kind.translations and not kind.is_floating:
         raise NotImplementedError(f"{joint.name}: planar {kind.name} joints are not derived yet")
     n_translations = len(kind.translations)
@@ -203,6 +241,42 @@ def _child_frame(joint: Joint, own: ca.SX, frames: dict[str, BodyFrame], formula
     return BodyFrame(joint.child, orientation, origin)
 
 
+def _slider_frame(joint: Joint, own: ca.SX, parent: BodyFrame | None, formulation: str,
+                  q: ca.SX) -> BodyFrame:
+    """The child of a planar prismatic joint: own = (d,) (relative) or (d, θ_child) (absolute).
+
+    The child does not turn relative to its parent: its world angle is the parent's (0 on the
+    world) in relative coordinates, its own coordinate θ_child in absolute ones (held to the
+    parent's by ``_planar_constraint``). Its origin is the parent's attachment point moved by d
+    along the joint's axis a (x–z plane) turned with the parent, minus the child's attachment
+    point turned with the child: anchor + R_parent a d − R_child child_point.
+    """
+    axis = joint.joint_axes[0]
+    if axis[1] != 0.0:
+        raise ValueError(f"joint {joint.name}: a planar prismatic axis lies in the x-z plane, got {axis}")
+    if formulation == "absolute":
+        angles = own[1:]
+    else:
+        angles = ca.SX.zeros(rotations.PLANAR.size) if parent is None else parent.orientation.angles
+    orientation = _orientation(rotations.PLANAR, angles, q)
+    slide = joint_kinematics.translation((axis,), own[:1])
+    if parent is None:
+        moved = ca.DM(joint.parent_point) + slide
+    else:
+        moved = parent.point(joint.parent_point) + parent.rotation @ slide
+    return BodyFrame(joint.child, orientation, moved - orientation.matrix @ ca.DM(joint.child_point))
+
+
+def _planar_constraint(joint: Joint, frames: dict[str, BodyFrame], formulation: str) -> ca.SX:
+    """φ of a planar joint in ``formulation``: for a prismatic joint in absolute coordinates its
+    ``same_angle`` row θ_child − θ_parent (θ of the world is 0); no rows otherwise (a planar
+    revolute joint or floating base needs none, seed §3.2.2)."""
+    if formulation != "absolute" or joint.kind.constraint != "same_angle":
+        return ca.SX(0, 1)
+    child = frames[joint.child].orientation.angles
+    return child if joint.parent == WORLD else child - frames[joint.parent].orientation.angles
+
+
 def _orientation(sequence: EulerSequence, angles: ca.SX, q: ca.SX) -> Orientation:
     """Rotation matrix and world angular-velocity Jacobian of world Euler angles ``angles``(q)."""
     E = rotations.angular_velocity_map(sequence, angles, "world")
@@ -223,10 +297,13 @@ def _translated(translations: tuple[JointCoordinate, ...], values: ca.SX) -> ca.
 
 def _joint_coordinates(joint: Joint, own: ca.SX, frames: dict[str, BodyFrame]) -> ca.SX:
     """The joint-space coordinates of ``joint`` as functions of q: a floating base's own (its
-    parent is the world, so its pitch is its world angle in both formulations), a revolute
-    joint's child world angle minus its parent's (the world has angle zero)."""
+    parent is the world, so its pitch is its world angle in both formulations), a prismatic
+    joint's translation (its first own coordinate in both), a revolute joint's child world angle
+    minus its parent's (the world has angle zero)."""
     if joint.kind.is_floating:
         return own
+    if joint.kind.translations:
+        return own[:len(joint.kind.translations)]
     child = frames[joint.child].orientation.angles
     return child - (0 if joint.parent == WORLD else frames[joint.parent].orientation.angles)
 
@@ -309,8 +386,8 @@ def _slice_in(model: Model, formulation: str, joint_name: str) -> slice:
 
 def _owned(formulation: str, joint: Joint) -> int:
     """How many entries of q ``joint`` owns: its joint-space dofs (relative), or the joint table's
-    ``absolute_coordinates`` (absolute: the same in the plane, translations plus the child's three
-    world angles in space)."""
+    ``absolute_coordinates`` (absolute: its translations plus its child's world angles, one in the
+    plane (the dofs again, but for a prismatic joint's two) and three in space)."""
     return joint.kind.absolute_coordinates if formulation == "absolute" else joint.dofs
 
 
@@ -326,8 +403,9 @@ def q_of_joints(model: Model, formulation: str) -> ca.Function:
     and ``v`` (nq each), so that ``Coordinates.joint_angle`` of q gives the joints back.
 
     Relative: the identity. Absolute: each joint's translations, then its child's world angles
-    read off the relative formulation's world rotation (the planar angle; ``rotations.euler_angles``
-    in space, valid away from roll ±π/2); v = ∂q/∂joints · joint_rates.
+    read off the relative formulation's world rotation (the planar angle, a prismatic child's
+    being its parent's; ``rotations.euler_angles`` in space, valid away from roll ±π/2);
+    v = ∂q/∂joints · joint_rates.
     """
     relative = build_coordinates(model, "relative")
     joints, rates = relative.q, ca.SX.sym("joint_rates", relative.nq)

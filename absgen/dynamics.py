@@ -3,15 +3,18 @@
     M(q) q̈ + C(q, q̇) q̇ + G(q) = B u + J_Lᵀ λ + J_cᵀ T_c
 
 derived with the Lagrangian method in CasADi SX, body by body. Point contacts give J_L (the
-Jacobian of the contact points' world x and z in the plane, x, y, z in space); planar models
-need no joint constraints (a planar revolute joint in absolute angles needs none, seed §3.2.2),
-so J_c is empty (0 rows) but present. Spatial models (dimension 3) take φ(q) from the
-coordinates (the absolute joints' orientation constraints, seed eqs. 3.2, 3.3), J_c = ∂φ/∂q,
-and each body's full inertia tensor with its gyroscopic torque ω × Iω in the bias
-(``_spatial_rotation``); the planar terms are the special case ω = (0, θ̇, 0).
+Jacobian of the contact points' world x and z in the plane, x, y, z in space). φ(q) comes from
+the coordinates (``Coordinates.constraints``) and J_c = ∂φ/∂q: the absolute formulation's
+orientation constraints. A planar revolute joint or floating base needs none in either
+formulation (seed §3.2.2), so J_c of such a planar model is empty (0 rows) but present; a planar
+prismatic joint adds one same-angle row in absolute coordinates; spatial models (dimension 3)
+add the rows of their joints' rules (seed eqs. 3.2, 3.3). Spatial bodies carry their full
+inertia tensor with its gyroscopic torque ω × Iω in the bias (``_spatial_rotation``); the planar
+terms are the special case ω = (0, θ̇, 0).
 
 Sizes: nq coordinates, nu actuator inputs (one per coordinate of each actuated joint: one per
-planar joint), nc joint constraints (0 in 2D), 2·ncontact (3·ncontact in space) forces.
+planar joint), nc joint constraints (0 in the relative formulation; in the absolute one the
+planar prismatic joints' rows, or the spatial joints'), 2·ncontact (3·ncontact in space) forces.
 """
 
 from __future__ import annotations
