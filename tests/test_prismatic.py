@@ -13,6 +13,9 @@ Oracles nobody here wrote, and counts derived from the model:
 - forward simulation of both formulations (the absolute one through the index-reduced DAE of
   ``Dynamics.functions()['forward']``) and of Pinocchio's ABA from equivalent states under the
   same inputs: the same body points, with φ staying at zero;
+- examples/cartpole.yaml: the file is the model built here in Python; its swing-up solved by
+  CasADi's nlpsol on ``Problem.flat_nlp()`` in both formulations reaches the same optimum, whose
+  steps Pinocchio replays, and the pole ends upright.
 """
 
 from __future__ import annotations
@@ -23,12 +26,14 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import EXAMPLES
 from pinocchio_models import pinocchio_model
 
 from absgen.coordinates import build_coordinates, q_of_joints
 from absgen.dynamics import Dynamics, derive
-from absgen.model import WORLD, Body, Joint, Model, State, Task
+from absgen.model import WORLD, Body, Joint, Model, State, Task, load_model
 from absgen.model.joints import PLANAR_PRISMATIC, X_AXIS, Z_AXIS, joint_type
+from absgen.problem import Problem, transcribe
 
 # --------------------------------------------------------------------------------------------
 # Counts by hand
@@ -387,3 +392,166 @@ def test_the_unforced_absolute_dae_conserves_energy() -> None:
     x0 = np.concatenate([q, v])
     drift = max(abs(total(x) - total(x0)) for x in rk4(absgen_rate(dyn, np.zeros(dyn.nu)), x0, 1e-3, 300))
     assert drift < 1e-9 * max(1.0, abs(total(x0)))
+
+
+# --------------------------------------------------------------------------------------------
+# The cart-pole example
+
+
+def cartpole() -> Model:
+    """examples/cartpole.yaml written in Python: a 1 kg cart on a +x rail (20 N, ±1 m), a 0.3 kg,
+    0.5 m uniform pole on a free hinge at the cart's origin; 50 nodes of 0.04 s from hanging at
+    rest to upright at rest, minimum effort."""
+    rod = 0.3 * 0.5**2 / 12  # the format's default inertia m l²/12 (about x and y in the plane)
+    cart = Body("cart", 1.0, 0.1, (0.0, 0.0, 0.0), (0.001, 0.001, 0.0))
+    pole = Body("pole", 0.3, 0.5, (0.0, 0.0, -0.25), (rod, rod, 0.0))
+    rail = Joint("rail", "prismatic", WORLD, "cart", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), True, 20.0, (-1.0, 1.0))
+    pin_joint = Joint("hinge", "revolute", "cart", "pole", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), False, None, None)
+    task = Task(50, 0.04, State((0.0, 0.0), (0.0, 0.0)), State((0.0, np.pi), (0.0, 0.0)), effort_weight=1.0)
+    return Model("cartpole", 2, "relative", 9.81, (cart, pole), (rail, pin_joint), task)
+
+
+def test_the_cartpole_file_is_the_model_built_here() -> None:
+    loaded = load_model(EXAMPLES / "cartpole.yaml")
+    built = cartpole()
+    assert loaded.joints == built.joints and loaded.task == built.task
+    for a, b in zip(loaded.bodies, built.bodies, strict=True):
+        assert (a.name, a.mass, a.length, a.com) == (b.name, b.mass, b.length, b.com)
+        np.testing.assert_allclose(a.inertia, b.inertia, rtol=1e-15)
+    assert (loaded.name, loaded.dimension, loaded.gravity) == (built.name, built.dimension, built.gravity)
+
+
+def test_cartpole_counts_by_hand() -> None:
+    """Relative q = (cart position, hinge angle); absolute q = (cart position, cart's world
+    angle, pole's world angle) with one row, the cart's angle (its parent is the world), whose
+    gradient picks the cart's angle: J_c = (0, 1, 0); one input, the force on the cart along x."""
+    relative, absolute = derive(cartpole(), "relative"), derive(cartpole(), "absolute")
+    assert (relative.nq, relative.nc, relative.nu, relative.coords.names) == (2, 0, 1, ("rail", "hinge"))
+    assert (absolute.nq, absolute.nc, absolute.nu, absolute.coords.names) == (3, 1, 1, ("rail", "cart", "pole"))
+    assert absolute.coords.constraint_names == ("rail.0",)
+    np.testing.assert_array_equal(np.array(ca.DM(absolute.Jc)), [[0.0, 1.0, 0.0]])
+    np.testing.assert_array_equal(np.array(ca.DM(relative.B)), [[1.0], [0.0]])
+    np.testing.assert_array_equal(np.array(ca.DM(absolute.B)), [[1.0], [0.0], [0.0]])
+
+
+def constrained_nlp(problem: Problem) -> tuple[dict, np.ndarray, np.ndarray]:
+    """({x, p, f, g}, lbg, ubg) of ``Problem.flat_nlp()``. If the problem has constraint torques
+    but no ``joint_constraint`` block (h/problem adds it), this test adds what such a block must
+    hold: φ(q_k) = 0 at every node, and J_c q̇_0 = 0 at the first node — backward Euler ties
+    q̇_k to q_k only for k ≥ 1, so without that row the first node's velocity may leave the
+    constraint manifold and the absolute problem gets a free initial pole velocity."""
+    x, p, f, g = problem.flat_nlp()
+    _, _, lbg, ubg = problem.bounds()
+    dyn = problem.dynamics
+    if dyn.nc and "joint_constraint" not in {c.name for c in problem.constraints}:
+        nz, q, v = problem.nz, problem.node_block("q").slice, problem.node_block("v").slice
+        phi = ca.Function("phi", [dyn.q], [dyn.phi])
+        rate = ca.Function("rate", [dyn.q, dyn.v], [dyn.Jc @ dyn.v])
+        node = [x[k * nz:(k + 1) * nz] for k in range(problem.N)]
+        rows = [phi(z[q]) for z in node] + [rate(node[0][q], node[0][v])]
+        g = ca.vertcat(g, *rows)
+        added = np.zeros(sum(r.numel() for r in rows))
+        lbg, ubg = np.concatenate([lbg, added]), np.concatenate([ubg, added])
+    return {"x": x, "p": p, "f": f, "g": g}, lbg, ubg
+
+
+def straight_line_guess(problem: Problem, model: Model) -> np.ndarray:
+    """Joint coordinates from the initial to the final state at constant rates, mapped to the
+    problem's q and q̇ by this test's ``absolute_state`` (the identity for relative)."""
+    task, N, nz = model.task, problem.N, problem.nz
+    start, end = np.array(task.initial.q, float), np.array(task.final.q, float)
+    rates = (end - start) / ((N - 1) * task.time_step)
+    x = np.zeros((N, nz))
+    for k in range(N):
+        joints = start + (end - start) * k / (N - 1)
+        q, v = (absolute_state(model, joints, rates) if problem.formulation == "absolute" else (joints, rates))
+        x[k, problem.node_block("q").slice], x[k, problem.node_block("v").slice] = q, v
+    return x.ravel()
+
+
+def solve_with_nlpsol(model: Model, formulation: str) -> tuple[Problem, np.ndarray, float]:
+    """(problem, N × nz solution, objective) from CasADi's Ipopt on the flat NLP, to 1e-10."""
+    problem = transcribe(model, formulation)
+    nlp, lbg, ubg = constrained_nlp(problem)
+    lbx, ubx, _, _ = problem.bounds()
+    solver = ca.nlpsol("cartpole", "ipopt", nlp, {"ipopt.print_level": 0, "print_time": False, "ipopt.tol": 1e-10,
+                                                   "ipopt.sb": "yes"})
+    solution = solver(x0=straight_line_guess(problem, model), p=problem.param_defaults(),
+                      lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    assert solver.stats()["success"], (formulation, solver.stats()["return_status"])
+    return problem, np.array(solution["x"]).reshape(problem.N, problem.nz), float(solution["f"])
+
+
+def joints_of(problem: Problem, solution: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Joint coordinates and rates at every node, by this test's rule (absolute: the cart's
+    position, and the pole's world angle minus the cart's)."""
+    q, v = solution[:, problem.node_block("q").slice], solution[:, problem.node_block("v").slice]
+    if problem.formulation == "relative":
+        return q, v
+    return np.stack([q[:, 0], q[:, 2] - q[:, 1]], axis=1), np.stack([v[:, 0], v[:, 2] - v[:, 1]], axis=1)
+
+
+def backward_euler_step(pm: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                        h: float) -> tuple[np.ndarray, np.ndarray]:
+    """One step of the transcription's scheme, with Pinocchio's ABA for q̈: the a with
+    a = ABA(q + h(v + h a), v + h a, τ), by Newton's method on finite differences."""
+    def residual(a: np.ndarray) -> np.ndarray:
+        return a - pin.aba(pm, data, q + h * (v + h * a), v + h * a, tau)
+
+    a = pin.aba(pm, data, q, v, tau)
+    for _ in range(20):
+        r = residual(a)
+        if np.abs(r).max() < 1e-13:
+            break
+        J = np.column_stack([(residual(a + 1e-7 * e) - r) / 1e-7 for e in np.eye(a.size)])
+        a = a - np.linalg.solve(J, r)
+    return q + h * (v + h * a), v + h * a
+
+
+@pytest.fixture(scope="module")
+def swing_ups() -> dict[str, tuple[Problem, np.ndarray, float]]:
+    model = cartpole()
+    return {f: solve_with_nlpsol(model, f) for f in ("relative", "absolute")}
+
+
+def test_cartpole_swing_up_has_the_same_optimum_in_both_formulations(swing_ups) -> None:
+    """The same objective to 1e-6 relative, the same joint trajectory and forces (1e-5), the
+    cart's angle at zero in the absolute one, the force and track limits respected and used."""
+    (rel, x_rel, f_rel), (ab, x_abs, f_abs) = swing_ups["relative"], swing_ups["absolute"]
+    hint = "absolute below relative: does the problem hold J_c q̇ = 0 at the first node?"
+    assert abs(f_abs - f_rel) <= 1e-6 * abs(f_rel), (f_rel, f_abs, hint)
+    q_rel, v_rel = joints_of(rel, x_rel)
+    q_abs, v_abs = joints_of(ab, x_abs)
+    np.testing.assert_allclose(q_abs, q_rel, atol=1e-5)
+    np.testing.assert_allclose(v_abs, v_rel, atol=1e-5)
+    u_rel, u_abs = x_rel[:, rel.node_block("u").slice], x_abs[:, ab.node_block("u").slice]
+    np.testing.assert_allclose(u_abs, u_rel, atol=1e-5)
+    assert np.abs(x_abs[:, ab.node_block("q").slice][:, 1]).max() < 1e-9
+    assert np.abs(u_rel).max() <= 20.0 + 1e-6 and np.abs(u_rel).max() > 19.9  # the force limit is reached
+    assert np.abs(q_rel[:, 0]).max() <= 1.0 + 1e-6
+
+
+@pytest.mark.parametrize("formulation", ["relative", "absolute"])
+def test_pinocchio_replays_the_swing_up(swing_ups, formulation: str) -> None:
+    """Each step of the solution is Pinocchio's own backward-Euler step under the solved force
+    (to 1e-8), and replaying all steps from the initial state (errors grow near the upright
+    equilibrium, so 1e-5) ends with the pole's tip straight above the hinge, at rest."""
+    problem, solution, _ = swing_ups[formulation]
+    model = cartpole()
+    pm, _ = pinocchio_model(model)
+    data = pm.createData()
+    q, v = joints_of(problem, solution)
+    u = solution[:, problem.node_block("u").slice]
+    h = model.task.time_step
+    for k in range(1, problem.N):
+        q_next, v_next = backward_euler_step(pm, data, q[k - 1], v[k - 1], joint_forces(model, u[k]), h)
+        np.testing.assert_allclose(np.concatenate([q_next, v_next]), np.concatenate([q[k], v[k]]), atol=1e-8)
+    qk, vk = np.array(model.task.initial.q), np.array(model.task.initial.v)
+    for k in range(1, problem.N):
+        qk, vk = backward_euler_step(pm, data, qk, vk, joint_forces(model, u[k]), h)
+    np.testing.assert_allclose(np.concatenate([qk, vk]), np.concatenate([q[-1], v[-1]]), atol=1e-5)
+    pin.forwardKinematics(pm, data, qk)
+    hinge_at, tip = data.oMi[2].translation, data.oMi[2].act(np.array(model.body("pole").tip))
+    np.testing.assert_allclose(tip - hinge_at, [0.0, 0.0, 0.5], atol=1e-4)
+    pin.forwardKinematics(pm, data, np.zeros(2))
+    assert data.oMi[2].act(np.array(model.body("pole").tip))[2] == pytest.approx(-0.5)  # it started hanging
