@@ -432,6 +432,25 @@ def test_cartpole_counts_by_hand() -> None:
     np.testing.assert_array_equal(np.array(ca.DM(absolute.Jc)), [[0.0, 1.0, 0.0]])
     np.testing.assert_array_equal(np.array(ca.DM(relative.B)), [[1.0], [0.0]])
     np.testing.assert_array_equal(np.array(ca.DM(absolute.B)), [[1.0], [0.0], [0.0]])
+    # per node: q, v, a (nq each), u (1) and T_c (nc): 4 more variables in absolute coordinates
+    assert (transcribe(cartpole(), "relative").nz, transcribe(cartpole(), "absolute").nz) == (3 * 2 + 1, 3 * 3 + 1 + 1)
+
+
+@pytest.mark.xfail(strict=True, reason="problem._node_bounds places a joint's q bounds at its joint-space offset "
+                   "(Model.coordinate_slice), not at its offset in the absolute q (Coordinates.coordinate_slice); "
+                   "h/problem owns the fix")
+def test_absolute_range_bounds_sit_on_the_sliders_translation() -> None:
+    """Two sliders in series, each with a range: in absolute coordinates (r1, c1, r2, c2) the
+    ranges bound r1 and r2, and leave the carts' world angles c1, c2 free."""
+    carts = [Body(f"c{i}", 1.0, 0.1, (0.0, 0.0, 0.0), (0.01, 0.01, 0.0)) for i in (1, 2)]
+    joints = [dataclasses.replace(slider("r1", WORLD, "c1"), range=(-1.0, 1.0)),
+              dataclasses.replace(slider("r2", "c1", "c2"), range=(-0.5, 0.5))]
+    problem = transcribe(model_of("twocarts", carts, joints), "absolute")
+    q = problem.node_block("q")
+    assert q.names == ("r1", "c1", "r2", "c2")
+    inf = float("inf")
+    assert problem.lower[q.slice] == (-1.0, -inf, -0.5, -inf)
+    assert problem.upper[q.slice] == (1.0, inf, 0.5, inf)
 
 
 def constrained_nlp(problem: Problem) -> tuple[dict, np.ndarray, np.ndarray]:
