@@ -225,3 +225,91 @@ def test_filmstrip_overlays_fading_poses_at_spread_nodes(moving, tmp_path: Path)
         np.testing.assert_allclose(drawn.reshape(6, 3), expected[k], atol=1e-12)
     labels = [t.get_text() for t in ax.texts]
     assert labels == [f"{res.t[k]:.2f} s" for k in (0, 2, 5, 7)]
+
+
+# --------------------------------------------------------------------------------------------
+# plot_result for spatial results
+
+
+def named(res: Result, block: str, names: list[str]) -> Result:
+    """``res`` with the entries of node block ``block`` renamed (as the 3D problem names them:
+    u by actuated coordinate, Tc ``<joint>.<k>``)."""
+    layout = {**res.layout, "node": [{**b, "names": names} if b["name"] == block else b
+                                     for b in res.layout["node"]]}
+    return Result(**{**res.__dict__, "layout": layout})
+
+
+def legend_labels(ax: Any) -> list[str]:
+    return [t.get_text() for t in ax.get_legend().get_texts()]
+
+
+def line_by_label(ax: Any, label: str) -> Any:
+    return next(line for line in ax.get_lines() if line.get_label() == label)
+
+
+def test_spatial_trajectories_group_coordinates_by_joint() -> None:
+    from absgen.plot import plot_result
+
+    model = spatial_monoped("relative")
+    q = joint_motion()
+    res = named(result_of(model, q, normal=0.4), "u", ["hip.roll", "hip.pitch", "knee"])
+    fig = plot_result(res)
+    assert [ax.get_ylabel() for ax in fig.axes] == [
+        "joint angle [rad]", "base position [m]", "base angle [rad]", "joint torque [N·m]",
+        "contact force [N]"]
+    angles, base, turn, torques, forces = fig.axes
+    assert legend_labels(angles) == ["hip.roll", "hip.pitch", "knee"]
+    assert legend_labels(base) == ["base.x", "base.y", "base.z"]
+    assert legend_labels(turn) == ["base.yaw", "base.roll", "base.pitch"]
+    np.testing.assert_allclose(line_by_label(base, "base.y").get_ydata(), q[:, 1])
+    np.testing.assert_allclose(line_by_label(turn, "base.yaw").get_ydata(), q[:, 3])
+    np.testing.assert_allclose(line_by_label(angles, "hip.pitch").get_ydata(), q[:, 7])
+    roll, pitch, knee = (line_by_label(angles, n) for n in ("hip.roll", "hip.pitch", "knee"))
+    assert roll.get_color() == pitch.get_color() != knee.get_color()  # one colour per joint
+    assert roll.get_linestyle() != pitch.get_linestyle()               # told apart by style
+    for name in ("hip.roll", "hip.pitch", "knee"):  # a torque wears its coordinate's colour and style
+        t, a = line_by_label(torques, name), line_by_label(angles, name)
+        assert (t.get_color(), t.get_linestyle()) == (a.get_color(), a.get_linestyle())
+    # the foot: normal 0.4 weight, tangential |0.5 · 0.4 weight · d_1| = 0.2 weight
+    weight = sum(b.mass for b in model.bodies) * 9.81
+    np.testing.assert_allclose(line_by_label(forces, "foot normal").get_ydata(), 0.4 * weight)
+    np.testing.assert_allclose(line_by_label(forces, "foot tangential").get_ydata(), 0.2 * weight)
+
+
+def test_absolute_spatial_result_shows_constraint_torques_by_joint_and_axis() -> None:
+    from absgen.plot import plot_result
+
+    model = spatial_monoped("absolute")
+    res = result_of(model, absolute_motion(model, joint_motion()))
+    names = ["hip.0", "knee.0", "knee.1"]
+    res = named(res, "Tc", names)
+    nodes = res.x.reshape(res.layout["N"], res.layout["nz"])
+    tc = next(b for b in res.layout["node"] if b["name"] == "Tc")
+    nodes[:, tc["offset"]:tc["offset"] + 3] = [1.0, 2.0, 3.0]
+    fig = plot_result(res)
+    labels = [ax.get_ylabel() for ax in fig.axes]
+    assert labels[0].startswith("world angle [rad]")  # no solver to map to joint space
+    assert "constraint torque [N·m]" in labels and "base angle [rad]" in labels
+    constraints = fig.axes[labels.index("constraint torque [N·m]")]
+    assert legend_labels(constraints) == names
+    k0, k1 = line_by_label(constraints, "knee.0"), line_by_label(constraints, "knee.1")
+    assert k0.get_color() == k1.get_color() != line_by_label(constraints, "hip.0").get_color()
+    np.testing.assert_allclose(k1.get_ydata(), 3.0)
+    base = fig.axes[1]
+    assert legend_labels(base) == ["base.x", "base.y", "base.z"]
+    # the world angles of the three bodies (9) after the base translations
+    assert len(legend_labels(fig.axes[0])) + len(legend_labels(fig.axes[2])) == 9
+
+
+def test_spatial_joint_space_names_of_an_absolute_layout() -> None:
+    """Rebuilt from the floating base and the actuated coordinates' names (u), which are the
+    rest of joint space for the monoped; q1 … when they are not all of it."""
+    from absgen.plot import joint_space_names
+
+    model = spatial_monoped("absolute")
+    res = named(result_of(model, absolute_motion(model, joint_motion())), "u", ["hip.roll", "hip.pitch", "knee"])
+    assert joint_space_names(res.layout) == (
+        "base.x", "base.y", "base.z", "base.yaw", "base.roll", "base.pitch", "hip.roll", "hip.pitch", "knee")
+    assert joint_space_names({**res.layout, "nj": 10})[0] == "q1"
+    given = [f"c{i}" for i in range(9)]
+    assert joint_space_names({**res.layout, "joint_coordinates": given}) == tuple(given)
