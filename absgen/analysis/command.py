@@ -54,8 +54,9 @@ def compare(model: str, out_dir: str, seeds: int, jobs: int, sweep: str | None, 
       3. NLP variables, constraints, Jacobian/Hessian non-zeros       figures/problem_sizes.png
       4. solve time from K random starts, median and IQR              figures/solve_times.png
       5. (--sweep chain) the same for n-link chains                   figures/sweep_times.png
-      6. one solve per formulation: trajectories and a GIF            figures/trajectories.png,
-                                                                      figures/motion.gif
+      6. one solve per formulation: trajectories, a GIF and poses     figures/trajectories.png,
+                                                                      figures/motion.gif,
+                                                                      figures/filmstrip.png
       7. (models with contacts) J_L and contact-height Hessians       figures/contact_spy.png
     and writes report.md (figures, tables, machine, versions and, last, the answer with the
     rule behind its verdict) and summary.json (every number). Solvers are built into
@@ -83,8 +84,6 @@ def compare(model: str, out_dir: str, seeds: int, jobs: int, sweep: str | None, 
         raise UsageProblem("--sweep times solves, so it cannot be combined with --skip-solve")
     require_matplotlib("absgen compare draws its figures")
     loaded = load_model_file(model)
-    if loaded.dimension != 2:
-        raise UsageProblem(f"{model}: only planar (dimension 2) models can be compared so far")
     out = Path(out_dir)
     if not is_replaceable(out):
         raise UsageProblem(f"--out {out}: exists and is not an absgen compare report (no "
@@ -188,7 +187,8 @@ def measure_symbolic(model: Model, options: dict[str, Any], bar: Any) -> Any:
 
     task = bar.add_task("symbolic measurements", total=len(FORMULATIONS))
     found: dict[str, dict[str, Any]] = {
-        k: {} for k in ("terms", "kernels", "hessians", "contact_patterns", "sizes", "coordinates")}
+        k: {} for k in ("terms", "kernels", "hessians", "contact_patterns", "sizes", "coordinates",
+                        "variables")}
     for form in FORMULATIONS:
         problem = transcribe(model, form, options["nodes"])
         found["terms"][form] = counts.term_counts(problem.dynamics)
@@ -197,11 +197,10 @@ def measure_symbolic(model: Model, options: dict[str, Any], bar: Any) -> Any:
         found["contact_patterns"][form] = sparsity.contact_patterns(problem.dynamics)
         found["sizes"][form] = sizes.problem_size(problem)
         found["coordinates"][form] = list(problem.dynamics.coords.names)
+        found["variables"][form] = sparsity.variable_names(problem.dynamics)
         bar.advance(task)
-    dyn = problem.dynamics
     return report.Comparison(
-        model=model, variables=sparsity.variable_names(dyn),
-        contact_note=sparsity.contact_note(dyn),
+        model=model, contact_note=sparsity.contact_note(problem.dynamics),
         run={"machine": report.machine(), "versions": {}, "options": options}, **found)
 
 
@@ -280,4 +279,5 @@ def draw_figures(c: Any, folder: Path) -> dict[str, str]:
     if c.motions:
         paths["trajectories"] = motion.plot_trajectories(c.motions, d / "trajectories.png")
         paths["animation"] = motion.write_animation(c.motions, d / "motion.gif")
+        paths["filmstrip"] = motion.write_filmstrip(c.motions, d / "filmstrip.png")
     return {k: p.relative_to(folder).as_posix() for k, p in paths.items()}

@@ -96,16 +96,21 @@ def term_counts(dyn: Dynamics) -> list[OpCount]:
 
 
 def contact_jacobian(dyn: Dynamics) -> ca.SX:
-    """J_L of the model's contacts (2·ncontact × nq), empty when it has none (or the dynamics
-    predate contacts)."""
+    """J_L of the model's contacts (2·ncontact × nq in the plane, 3·ncontact × nq in space),
+    empty when it has none (or the dynamics predate contacts)."""
     JL = getattr(dyn, "JL", None)
     return JL if JL is not None else ca.SX(0, dyn.nq)
 
 
 def _empty_note(key: str, dyn: Dynamics) -> str:
-    """Why an empty term does not apply (planar joints need no constraints, seed §3.2.2)."""
+    """Why an empty term does not apply (planar joints need no constraints, seed §3.2.2; nor
+    does any joint in relative coordinates, nor ball and free joints in absolute ones)."""
     if key in ("phi", "Jc") and dyn.coords.model.dimension == 2:
         return "n/a: planar revolute joints need no joint constraints in either formulation"
+    if key in ("phi", "Jc") and dyn.formulation == "relative":
+        return "n/a: joint coordinates satisfy every joint by construction (no constraints)"
+    if key in ("phi", "Jc"):
+        return "n/a: ball and floating joints need no constraints in absolute coordinates"
     if key == "JL":
         return "n/a: the model has no contacts"
     return "n/a: the expression is empty for this model"

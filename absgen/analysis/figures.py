@@ -104,26 +104,103 @@ def spy_legend(fig: Figure) -> None:
     fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=7, frameon=False)
 
 
-def coriolis_spy(patterns: Mapping[str, list[HessianPattern]], names: Sequence[str],
-                 path: Path, coordinates: Mapping[str, Sequence[str]] | None = None) -> Path:
-    """Fig. 3.2 style: ∇²_(q,q̇) (C q̇)_i per row i of C q̇ (rows), absolute beside relative.
+PAIRED_MAX = 6
+"""Up to this many rows of C q̇ (the same number in both formulations) the Coriolis figure pairs
+absolute and relative row by row; beyond it (or when the sizes differ, as in 3D) each
+formulation gets its own grid of panels."""
+LABELLED_MAX = 16
+"""Spy panels label every row and column up to this many; beyond it only the q | q̇ halves (or
+nothing), which stay readable for nq ≈ 12–40."""
 
-    coordinates: formulation → the names of q (row i of C q̇ belongs to coordinate i); without
-    them rows are called "link i" (true for a fixed-base chain only).
+
+def coriolis_spy(patterns: Mapping[str, list[HessianPattern]],
+                 names: Sequence[str] | Mapping[str, Sequence[str]], path: Path,
+                 coordinates: Mapping[str, Sequence[str]] | None = None) -> Path:
+    """Fig. 3.2 style: ∇²_(q,q̇) (C q̇)_i per row i of C q̇, absolute beside relative.
+
+    names: the labels of z = (q, q̇) (``sparsity.variable_names``), one list for both
+    formulations or one per formulation. coordinates: formulation → the names of q (row i of
+    C q̇ belongs to coordinate i); without them rows are called "link i" (true for a fixed-base
+    chain only). Small models of equal size get one row of panels per coordinate, absolute
+    (left) beside relative (right); larger or unequal ones (3D) a grid per formulation.
     """
+    labels = {f: list(names[f]) if isinstance(names, Mapping) else list(names) for f in ORDER}
+    n = {f: len(patterns[f]) for f in ORDER}
+    if n["absolute"] == n["relative"] <= PAIRED_MAX:
+        return _paired_coriolis(patterns, labels, path, coordinates)
+    return _grid_coriolis(patterns, labels, path, coordinates)
+
+
+def _row_title(form: str, i: int, coordinates: Mapping[str, Sequence[str]] | None) -> str:
+    """``q3 = base.pitch`` (with coordinates) or ``link 3``."""
+    return f"q{i + 1} = {coordinates[form][i]}" if coordinates else f"link {i + 1}"
+
+
+def _paired_coriolis(patterns: Mapping[str, list[HessianPattern]], names: Mapping[str, list[str]],
+                     path: Path, coordinates: Mapping[str, Sequence[str]] | None) -> Path:
+    """One row per coordinate, absolute (left) beside relative (right), every tick labelled."""
     n = len(patterns["absolute"])
     fig = new_figure(5.0, 2.2 * n + 0.8)
     axes = np.atleast_2d(fig.subplots(n, 2))
-    labels = [math_label(v) for v in names]
     for col, form in enumerate(ORDER):
+        labels = [math_label(v) for v in names[form]]
         for i, pat in enumerate(patterns[form]):
             ax = axes[i, col]
             ax.imshow(_spy_image(pat), cmap=SPY_COLORS, vmin=0, vmax=2, interpolation="nearest")
-            ax.set_xticks(range(len(names)), labels, fontsize=6)
-            ax.set_yticks(range(len(names)), labels, fontsize=6)
-            row = f"q{i + 1} = {coordinates[form][i]}" if coordinates else f"link {i + 1}"
-            ax.set_title(f"{form}, {row}: {pat.nnz_numeric} nz ({pat.nnz_structural} structural)",
-                         fontsize=7)
+            ax.set_xticks(range(len(labels)), labels, fontsize=6)
+            ax.set_yticks(range(len(labels)), labels, fontsize=6)
+            ax.set_title(f"{form}, {_row_title(form, i, coordinates)}: {pat.nnz_numeric} nz "
+                         f"({pat.nnz_structural} structural)", fontsize=7)
+    spy_legend(fig)
+    return save(fig, path)
+
+
+def grid_shape(count: int) -> tuple[int, int]:
+    """(rows, columns) of a grid of ``count`` panels: 6 columns, 8 beyond 24 panels."""
+    columns = min(count, 8 if count > 24 else 6)
+    return -(-count // columns), columns
+
+
+def _halves(ax: Any, nq: int, labels: Sequence[str]) -> None:
+    """Ticks of a (q, q̇) Hessian panel: every label when small, else the q | q̇ halves split by
+    a thin line."""
+    if 2 * nq <= LABELLED_MAX:
+        ticks = [math_label(v) for v in labels]
+        ax.set_xticks(range(2 * nq), ticks, fontsize=5)
+        ax.set_yticks(range(2 * nq), ticks, fontsize=5)
+        return
+    middle = [(nq - 1) / 2, nq + (nq - 1) / 2]
+    ax.set_xticks(middle, ["$q$", "$\\dot{q}$"], fontsize=7)
+    ax.set_yticks(middle, ["$q$", "$\\dot{q}$"], fontsize=7)
+    for line in (ax.axhline, ax.axvline):
+        line(nq - 0.5, color="C0", lw=0.5, alpha=0.6)
+
+
+def _grid_coriolis(patterns: Mapping[str, list[HessianPattern]], names: Mapping[str, list[str]],
+                   path: Path, coordinates: Mapping[str, Sequence[str]] | None) -> Path:
+    """A grid of panels per formulation (absolute above relative), each titled by its
+    coordinate and its numeric non-zeros; the section title gives the totals."""
+    shapes = {f: grid_shape(len(patterns[f])) for f in ORDER}
+    columns = max(c for _, c in shapes.values())
+    rows = [shapes[f][0] for f in ORDER]
+    fig = new_figure(1.55 * columns + 0.4, 1.75 * sum(rows) + 1.3)
+    sections = fig.subfigures(2, 1, height_ratios=rows)
+    for section, form in zip(sections, ORDER):
+        pats = patterns[form]
+        nq = len(pats)
+        r, c = shapes[form]
+        axes = np.atleast_2d(section.subplots(r, columns, squeeze=False))
+        for k, ax in enumerate(axes.flat):
+            if k >= nq:
+                ax.set_visible(False)
+                continue
+            ax.imshow(_spy_image(pats[k]), cmap=SPY_COLORS, vmin=0, vmax=2, interpolation="nearest")
+            _halves(ax, nq, names[form])
+            ax.set_title(f"{_row_title(form, k, coordinates)}: {pats[k].nnz_numeric} nz", fontsize=6)
+        total = sum(p.nnz_numeric for p in pats)
+        section.suptitle(f"{form}: ∇²(C q̇)_i w.r.t. (q, q̇), {2 * nq} × {2 * nq} per row i of C q̇; "
+                         f"{total} numeric non-zeros in all ({sum(p.nnz_structural for p in pats)} "
+                         "structural)", fontsize=8)
     spy_legend(fig)
     return save(fig, path)
 
@@ -134,23 +211,93 @@ def _spy(ax: Any, pattern: Pattern, title: str, rows: Sequence[str], cols: Seque
     ax.set_xticks(range(len(cols)), cols, fontsize=6)
     ax.set_yticks(range(len(rows)), rows, fontsize=6)
     ax.set_title(f"{title}: {pattern.nnz_numeric} nz", fontsize=7)
+    cell_grid(ax, pattern.numeric.shape)
+
+
+def cell_grid(ax: Any, shape: tuple[int, ...]) -> None:
+    """Thin light lines between the cells of a spy panel, so entries can be counted."""
+    ax.set_xticks(np.arange(shape[1] + 1) - 0.5, minor=True)
+    ax.set_yticks(np.arange(shape[0] + 1) - 0.5, minor=True)
+    ax.grid(which="minor", color="0.65", lw=0.3)
+    ax.tick_params(which="minor", length=0)
 
 
 def contact_spy(patterns: Mapping[str, list[ContactPattern]], path: Path,
                 coordinates: Mapping[str, Sequence[str]] | None = None) -> Path:
-    """Fig. 3.3 style: per contact (rows) J_L (rows x, z; columns q) and ∇²_q z_c, absolute
-    beside relative; tick labels q1 … qn are each formulation's own coordinates."""
+    """Fig. 3.3 style: the contact Jacobian J_L and ∇²_q z_c per contact, absolute beside or
+    above relative.
+
+    Planar models with few coordinates: one row per contact, J_L (rows x, z; columns q) and
+    ∇²z_c of each formulation, tick labels q1 … qn (each formulation's own coordinates, listed
+    in the title). Spatial models (three rows per contact) or more than ``LABELLED_MAX``
+    coordinates: ``_stacked_contact_spy``.
+    """
+    first = patterns["absolute"][0].jacobian.numeric
+    nq = max(p[0].jacobian.numeric.shape[1] for p in patterns.values())
+    if first.shape[0] == 3 or nq > LABELLED_MAX:
+        return _stacked_contact_spy(patterns, path, coordinates)
     n = len(patterns["absolute"])
     fig = new_figure(8.0, 2.3 * n + 0.9)
     axes = np.atleast_2d(fig.subplots(n, 4))
     for i, (a, r) in enumerate(zip(patterns["absolute"], patterns["relative"])):
-        q = [math_label(f"q{j + 1}") for j in range(a.jacobian.numeric.shape[1])]
         for col, (form, p) in enumerate((("absolute", a), ("relative", r))):
+            q = [math_label(f"q{j + 1}") for j in range(p.jacobian.numeric.shape[1])]
             _spy(axes[i, col], p.jacobian, f"{a.name}, {form}: J_L", ["$x_c$", "$z_c$"], q)
             _spy(axes[i, 2 + col], p.height_hessian, f"{a.name}, {form}: ∇²z_c", q, q)
     if coordinates:
         fig.suptitle("\n".join(f"{form}: q = ({', '.join(coordinates[form])})" for form in ORDER),
                      fontsize=7)
+    spy_legend(fig)
+    return save(fig, path)
+
+
+CELL_MAX = 0.32
+"""Largest spy cell drawn, inches (a small J_L would otherwise fill the page)."""
+
+
+def stacked_jacobian(contacts: Sequence[ContactPattern]) -> tuple[Pattern, list[str]]:
+    """All contacts' J_L stacked (rows: contact by contact, its world axes) and the row labels
+    ``<contact> x`` …: the whole contact Jacobian of the model, seed fig. 3.3's picture."""
+    structural = np.vstack([c.jacobian.structural for c in contacts])
+    numeric = np.vstack([c.jacobian.numeric for c in contacts])
+    axes = ("x", "y", "z") if contacts[0].jacobian.numeric.shape[0] == 3 else ("x", "z")
+    return Pattern(structural, numeric), [f"{c.name} {a}" for c in contacts for a in axes]
+
+
+def _stacked_contact_spy(patterns: Mapping[str, list[ContactPattern]], path: Path,
+                         coordinates: Mapping[str, Sequence[str]] | None) -> Path:
+    """Spatial / large models: per formulation the stacked J_L (columns named by coordinate),
+    absolute above relative; below, ∇²z_c per contact (columns) and formulation (rows)."""
+    width = 10.0
+    nq = {f: patterns[f][0].jacobian.numeric.shape[1] for f in ORDER}
+    rows = sum(p.jacobian.numeric.shape[0] for p in patterns["absolute"])
+    cell = min(CELL_MAX, (width - 1.6) / max(nq.values()))
+    n_contacts = len(patterns["absolute"])
+    square = min(2.4, (width - 0.5) / n_contacts - 0.4)
+    top_height = 2 * (cell * rows + 1.3)
+    fig = new_figure(width, top_height + 2 * (square + 0.5) + 0.6)
+    top, bottom = fig.subfigures(2, 1, height_ratios=[top_height, 2 * (square + 0.5)])
+    for ax, form in zip(top.subplots(2, 1), ORDER):
+        stacked, labels = stacked_jacobian(patterns[form])
+        names = list(coordinates[form]) if coordinates else [f"q{j + 1}" for j in range(nq[form])]
+        _spy(ax, stacked, f"{form}: contact Jacobian J_L ({len(labels)} × {nq[form]})", labels, names)
+        ax.tick_params(axis="x", labelrotation=90)
+        for k in range(1, n_contacts):  # a thin line between contacts
+            ax.axhline(k * len(labels) / n_contacts - 0.5, color="C0", lw=0.5, alpha=0.6)
+    hess = np.atleast_2d(bottom.subplots(2, n_contacts, squeeze=False))
+    for row, form in enumerate(ORDER):
+        for col, contact in enumerate(patterns[form]):
+            ax = hess[row, col]
+            pattern = contact.height_hessian
+            names = list(coordinates[form]) if coordinates else [f"q{j + 1}" for j in range(nq[form])]
+            _spy(ax, pattern, "", names, names)
+            if nq[form] > LABELLED_MAX:
+                ax.set_xticks([])
+                ax.set_yticks([])
+            ax.tick_params(axis="both", labelsize=5)
+            ax.tick_params(axis="x", labelrotation=90)
+            ax.set_title(f"{contact.name}, {form}: ∇²z_c ({nq[form]} × {nq[form]}): "
+                         f"{pattern.nnz_numeric} nz", fontsize=7)
     spy_legend(fig)
     return save(fig, path)
 

@@ -25,9 +25,11 @@ from absgen.runtime import load
 class Motion:
     """One solve as trajectories. Sizes: N nodes, nj joints, nu actuators, np body points.
 
-    t (N,) s; joint_angles (N × nj) rad; torques (N × nu) N·m; points (N × np × 2) world (x, z)
-    of every body's origin and tip (np = 2·nbodies); trunk: the floating base's body index;
-    ground: the ground height (None without contacts).
+    t (N,) s; joint_angles (N × nj) rad; torques (N × nu) N·m; points (N × np × d) world (x, z)
+    — (x, y, z) for a spatial model — of every body's origin and tip (np = 2·nbodies); trunk:
+    the floating base's body index; ground: the ground height (None without contacts);
+    contacts (N × ncontact × d) m and forces (N × ncontact × d) N, weight m·g₀ N: the feet and
+    their forces, when the body points came from the model.
     """
 
     formulation: str
@@ -45,6 +47,19 @@ class Motion:
     trunk: int | None = None
     ground: float | None = None
     name: str = ""
+    contacts: np.ndarray | None = None
+    forces: np.ndarray | None = None
+    weight: float | None = None
+
+    @property
+    def dimension(self) -> int:
+        """2 (planar: x, z) or 3 (spatial: x, y, z)."""
+        return int(self.points.shape[-1])
+
+    @property
+    def base_coordinates(self) -> int:
+        """How many leading joint coordinates are the floating base's translations (0 without)."""
+        return 0 if self.trunk is None else self.dimension
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready: scalars, names and the plotted trajectories (not the body points)."""
@@ -71,10 +86,17 @@ def solve_motion(folder: Path, options: Mapping[str, Any], model: Any = None) ->
         iterations=int(res.iterations), objective=float(res.objective),
         solve_time=float(res.solve_time), t=res.t,
         joint_angles=res.joint_angles, torques=np.array(res["u"]),
-        points=stick.segments.reshape(len(res.t), -1, 2), joint_names=joint_space_names(lay),
-        actuator_names=tuple(u_block["names"]), trunk=stick.trunk, ground=stick.ground,
-        name=solver.name,
+        points=stick.segments.reshape(len(res.t), -1, stick.dimension),
+        joint_names=joint_space_names(lay), actuator_names=actuator_names(u_block),
+        trunk=stick.trunk, ground=stick.ground, name=solver.name, contacts=stick.contacts,
+        forces=stick.forces, weight=stick.weight,
     )
+
+
+def actuator_names(block: Mapping[str, Any]) -> tuple[str, ...]:
+    """The u block's entry names, or u1 … when the layout does not name every entry."""
+    names = list(block.get("names") or ())
+    return tuple(names) if len(names) == block["size"] else tuple(f"u{j + 1}" for j in range(block["size"]))
 
 
 LINE_STYLES = {"absolute": "-", "relative": "--"}
@@ -82,8 +104,9 @@ LINE_STYLES = {"absolute": "-", "relative": "--"}
 
 
 def plot_trajectories(motions: Mapping[str, Motion], path: Path, dpi: int = 100) -> Path:
-    """Joint angles, the floating base's position (if any) and torques against time, both
-    formulations on one axis each (solid: absolute, dashed: relative), one colour per joint."""
+    """Joint angles, the floating base's position (if any: x, z in the plane, x, y, z in space)
+    and torques against time, both formulations on one axis each (solid: absolute, dashed:
+    relative), one colour per coordinate."""
     from absgen.analysis.figures import new_figure, save
 
     floating = any(m.trunk is not None for m in motions.values())
@@ -92,7 +115,7 @@ def plot_trajectories(motions: Mapping[str, Motion], path: Path, dpi: int = 100)
     top, bottom = axes[0], axes[-1]
     for form, m in motions.items():
         style = LINE_STYLES.get(form, "-")
-        n_base = 2 if m.trunk is not None else 0
+        n_base = m.base_coordinates
         colour = {name: f"C{j % 10}" for j, name in enumerate(m.joint_names[n_base:])}
         for j, name in enumerate(m.joint_names):
             ax, c = (axes[1], "0.2") if j < n_base else (top, colour[name])
@@ -114,11 +137,28 @@ def plot_trajectories(motions: Mapping[str, Motion], path: Path, dpi: int = 100)
 
 def write_animation(motions: Mapping[str, Motion], path: Path, fps: int | None = None) -> Path:
     """An animated GIF of the stick figure, one panel per formulation, one frame per node
-    (``absgen.plot.write_gif``: ground, time stamp, ≈ 800 pixels wide)."""
-    from absgen.plot import StickMotion, write_gif
+    (``absgen.plot.write_gif``: ground, time stamp, ≈ 800 pixels wide; 3D axes for a spatial
+    model)."""
+    from absgen.plot import write_gif
 
-    panels = [StickMotion(t=m.t, segments=m.points.reshape(len(m.t), -1, 2, 2), trunk=m.trunk,
-                          ground=m.ground, title=f"{form} ({m.status_name})",
-                          colour="C0" if form == "absolute" else "C1")
-              for form, m in motions.items()]
-    return write_gif(panels, path, fps)
+    return write_gif(stick_panels(motions), path, fps)
+
+
+def stick_panels(motions: Mapping[str, Motion]) -> list[Any]:
+    """One ``absgen.plot.StickMotion`` per formulation (absolute blue, relative orange)."""
+    from absgen.plot import StickMotion
+
+    return [StickMotion(t=m.t, segments=m.points.reshape(len(m.t), -1, 2, m.dimension), trunk=m.trunk,
+                        ground=m.ground, title=f"{form} ({m.status_name})",
+                        colour="C0" if form == "absolute" else "C1", contacts=m.contacts,
+                        forces=m.forces, weight=m.weight)
+            for form, m in motions.items()]
+
+
+def write_filmstrip(motions: Mapping[str, Motion], path: Path, dpi: int = 100) -> Path:
+    """The static filmstrip of both solutions side by side (``absgen.plot.filmstrip_figure``:
+    poses overlaid, the earliest faintest)."""
+    from absgen.analysis.figures import save
+    from absgen.plot import filmstrip_figure
+
+    return save(filmstrip_figure(stick_panels(motions)), path, dpi)

@@ -53,7 +53,8 @@ class Comparison:
     kernels: dict[str, list[OpCount]]
     hessians: dict[str, list[HessianPattern]]
     contact_patterns: dict[str, list[ContactPattern]]
-    variables: list[str]
+    variables: dict[str, list[str]]
+    """Formulation → the labels of z = (q, q̇) (their sizes differ in 3D)."""
     contact_note: str
     sizes: dict[str, ProblemSize]
     run: dict[str, Any]
@@ -393,24 +394,45 @@ def _row_name(c: Comparison, i: int) -> str:
     return f"q{i + 1}: {a}" if a == r else f"q{i + 1}: {a} / {r}"
 
 
+def _sparsity_tables(c: Comparison) -> list[str]:
+    """The Coriolis table: absolute beside relative row by row when both have the same
+    coordinates' count, else one table per formulation (3D: absolute has more rows)."""
+    A, R = c.hessians["absolute"], c.hessians["relative"]
+    if len(A) == len(R):
+        rows = [[_row_name(c, a.link), a.nnz_numeric, r.nnz_numeric, a.nnz_structural, r.nnz_structural,
+                 a.n_dependencies, r.n_dependencies, a.mean_row_nnz, r.mean_row_nnz]
+                for a, r in zip(A, R)]
+        return [md_table(["row of C q̇ (absolute / relative coordinate)", "nz abs", "nz rel",
+                          "structural abs", "structural rel", "depends on abs", "depends on rel",
+                          "per row abs", "per row rel"], rows)]
+    tables = []
+    for form, pats in (("absolute", A), ("relative", R)):
+        names = c.coordinates.get(form) or [str(p.link + 1) for p in pats]
+        rows = [[f"q{p.link + 1}: {names[p.link]}", p.nnz_numeric, p.nnz_structural, p.n_dependencies,
+                 p.mean_row_nnz] for p in pats]
+        rows.append(["all rows", sum(p.nnz_numeric for p in pats), sum(p.nnz_structural for p in pats),
+                     None, None])
+        tables += [f"{form.capitalize()} ({len(pats)} coordinates, Hessians {2 * len(pats)} × "
+                   f"{2 * len(pats)}):", "",
+                   md_table([f"row of C q̇ ({form})", "nz", "structural", "depends on", "per row"], rows), ""]
+    return tables
+
+
 def section_sparsity(c: Comparison) -> str:
     """Per-link Coriolis Hessian patterns: numeric and structural non-zeros, dependencies."""
-    rows = [[_row_name(c, a.link), a.nnz_numeric, r.nnz_numeric, a.nnz_structural, r.nnz_structural,
-             a.n_dependencies, r.n_dependencies, a.mean_row_nnz, r.mean_row_nnz]
-            for a, r in zip(c.hessians["absolute"], c.hessians["relative"])]
-    n = 2 * len(c.hessians["absolute"])
+    sizes = sorted({2 * len(c.hessians[f]) for f in ORDER})
+    n = " or ".join(f"{k} × {k}" for k in sizes)
     return "\n".join([
         "## 2. Sparsity of the Coriolis Hessians (seed fig. 3.2)", "",
-        f"For each row i of C q̇ (one per coordinate q_i; a link's angle in a chain), the {n} × {n} Hessian of (C q̇)_i with respect to (q, q̇). "
+        f"For each row i of C q̇ (one per coordinate q_i; a link's angle in a chain), the {n} Hessian of (C q̇)_i with respect to (q, q̇). "
         "*numeric*: entries of the exact Hessian that are non-zero at random states; "
         "*structural*: CasADi's sparsity pattern, which is what generated code carries "
         "(it also keeps entries that are identically zero). *depends on*: how many of the "
-        f"{n} variables (C q̇)_i itself depends on. *per row*: mean numeric non-zeros per "
+        "variables (q, q̇) (C q̇)_i itself depends on. *per row*: mean numeric non-zeros per "
         "Hessian row.", "",
-        md_table(["row of C q̇ (absolute / relative coordinate)", "nz abs", "nz rel", "structural abs", "structural rel",
-                  "depends on abs", "depends on rel", "per row abs", "per row rel"], rows), "",
-        _figure(c, "coriolis_spy", "Hessian of (C q̇)_i per coordinate q_i (rows), absolute (left) beside "
-                "relative (right). Black: numerically non-zero; grey: structurally present but "
+        *_sparsity_tables(c), "",
+        _figure(c, "coriolis_spy", "Hessian of (C q̇)_i per coordinate q_i, absolute beside (or above) "
+                "relative. Black: numerically non-zero; grey: structurally present but "
                 "identically zero."),
         section_contacts(c),
     ])
@@ -426,10 +448,10 @@ def section_contacts(c: Comparison) -> str:
             for a, r in zip(c.contact_patterns["absolute"], c.contact_patterns["relative"])]
     return "\n".join([head, md_table(["contact", "J_L nz abs", "J_L nz rel", "∇²z_c nz abs",
                                       "∇²z_c nz rel"], rows), "",
-                      _figure(c, "contact_spy", "Contact Jacobian J_L (rows: the contact's x and z; "
-                              "columns: q) and Hessian of the contact height z_c per contact, "
-                              "absolute beside relative; q1 … qn are each formulation's own "
-                              "coordinates, listed at the top.")])
+                      _figure(c, "contact_spy", "Contact Jacobian J_L (rows: the contact's world "
+                              f"{'x, y and z' if c.model.dimension == 3 else 'x and z'}; columns: q) "
+                              "and Hessian of the contact height z_c per contact, absolute beside "
+                              "(or above) relative; each formulation's own coordinates.")])
 
 
 def section_sizes(c: Comparison) -> str:
@@ -531,6 +553,7 @@ def section_motion(c: Comparison) -> str:
         _figure(c, "trajectories", "Joint angles and torques against time; solid absolute, "
                 "dashed relative (joint angles in joint space for both)."),
         _figure(c, "animation", "Stick figure of both solutions, one frame per node."),
+        _figure(c, "filmstrip", "Poses of both solutions overlaid, the earliest faintest."),
     ])
 
 
@@ -599,6 +622,11 @@ def caveats(c: Comparison) -> list[str]:
                      "λᵀg summed over all rows of the dynamics, whose numeric non-zeros per node "
                      f"are {da.hess_numeric} (absolute) vs {dr.hess_numeric} (relative), "
                      f"structurally {da.hess} vs {dr.hess}; its Jacobian has {da.jac} vs {dr.jac}.")
+    if c.model.dimension == 3:
+        notes.append("In 3D the absolute formulation pays for its simpler dynamics with more "
+                     f"variables (n_x ratio {_fmt(a['n_x_ratio'])}) and constraints (n_g ratio "
+                     f"{_fmt(a['n_g_ratio'])}): three world angles per body, held together by "
+                     "joint constraint rows and their constraint torques (seed §3.2.2).")
     if c.model.dimension == 2:
         notes.append("In 2D the absolute formulation adds no variables (n_x ratio "
                      f"{_fmt(a['n_x_ratio'])}) and only range-of-motion constraints where joints "

@@ -12,8 +12,9 @@ numeric ⊆ structural always. The test suite checks ``numeric`` against central
 differences of the evaluated C q̇, an oracle that uses no derivatives at all.
 
 For models with contacts, ``contact_patterns`` gives the same two patterns of each contact's
-Jacobian J_L (its world x and z w.r.t. q) and of the Hessian of its height z_c w.r.t. q (seed
-fig. 3.3); for models without, ``contact_note`` says why there is nothing to show.
+Jacobian J_L (its world x and z w.r.t. q in the plane, x, y and z in space) and of the Hessian
+of its height z_c w.r.t. q (seed fig. 3.3); for models without, ``contact_note`` says why there
+is nothing to show.
 """
 
 from __future__ import annotations
@@ -49,7 +50,8 @@ class Pattern:
 
 @dataclass(frozen=True)
 class ContactPattern:
-    """Contact ``name``: its Jacobian J_L (2 × nq: x and z rows) and ∇²_q z_c (nq × nq)."""
+    """Contact ``name``: its Jacobian J_L (2 × nq: x and z rows in the plane; 3 × nq: x, y, z in
+    space) and ∇²_q z_c (nq × nq)."""
 
     name: str
     jacobian: Pattern
@@ -92,6 +94,8 @@ def numeric_pattern(f: ca.Function, points: int, rng: np.random.Generator,
     array of the output's full shape.
     """
     found = np.zeros(f.sparsity_out(0).shape, dtype=bool)
+    if found.size == 0:  # an empty block (e.g. a boundary with nothing fixed) has no entries
+        return found
     for _ in range(points):
         args = [rng.uniform(-2.0, 2.0, f.size_in(i)) for i in range(f.n_in())]
         value = np.array(ca.densify(f(*args)).full())
@@ -128,6 +132,12 @@ def pattern_of(expr: ca.SX, inputs: list[ca.SX], points: int, rng: np.random.Gen
     return Pattern(structural_pattern(expr), numeric_pattern(f, points, rng))
 
 
+def contact_rows(dyn: Dynamics) -> tuple[str, ...]:
+    """The world axes of one contact's rows of J_L: ("x", "z") in the plane, ("x", "y", "z")
+    in space (the last is always the height z_c)."""
+    return ("x", "y", "z") if dyn.coords.model.dimension == 3 else ("x", "z")
+
+
 def contact_patterns(dyn: Dynamics, points: int = 5, seed: int = 0) -> list[ContactPattern]:
     """J_L and ∇²_q z_c of every contact (empty list for a model without contacts)."""
     position = getattr(dyn, "contact_position", None)
@@ -135,13 +145,14 @@ def contact_patterns(dyn: Dynamics, points: int = 5, seed: int = 0) -> list[Cont
     if position is None or not contacts:
         return []
     rng = np.random.default_rng(seed)
+    d = len(contact_rows(dyn))
     out = []
     for k, contact in enumerate(contacts):
-        xz = position[2 * k:2 * k + 2]
+        point = position[d * k:d * k + d]
         out.append(ContactPattern(
             name=contact.name,
-            jacobian=pattern_of(ca.jacobian(xz, dyn.q), [dyn.q], points, rng),
-            height_hessian=pattern_of(ca.hessian(xz[1], dyn.q)[0], [dyn.q], points, rng),
+            jacobian=pattern_of(ca.jacobian(point, dyn.q), [dyn.q], points, rng),
+            height_hessian=pattern_of(ca.hessian(point[d - 1], dyn.q)[0], [dyn.q], points, rng),
         ))
     return out
 
@@ -149,6 +160,7 @@ def contact_patterns(dyn: Dynamics, points: int = 5, seed: int = 0) -> list[Cont
 def contact_note(dyn: Dynamics) -> str:
     """What the contact patterns show, or why there are none for this model."""
     if getattr(dyn.coords.model, "contacts", ()):
-        return "shown per contact: J_L (x and z rows) and the Hessian of the contact height z_c"
+        rows = " and ".join(contact_rows(dyn)) if len(contact_rows(dyn)) == 2 else "x, y and z"
+        return f"shown per contact: J_L ({rows} rows) and the Hessian of the contact height z_c"
     return ("skipped: the model has no contacts, so there is no contact Jacobian J_L or contact "
             "height z_c to differentiate (seed fig. 3.3)")
