@@ -19,12 +19,12 @@ from typing import Any
 
 import numpy as np
 import pytest
+from test_plot3d import absolute_motion, joint_motion, result_of, spatial_monoped
 
 from absgen.analysis import command, counts, figures, motion, report, sizes, sparsity
 from absgen.dynamics import derive
 from absgen.plot import stick_motion
 from absgen.problem import transcribe
-from test_plot3d import absolute_motion, joint_motion, result_of, spatial_monoped
 
 pytest.importorskip("matplotlib")
 
@@ -98,7 +98,7 @@ def test_operation_counts_apply_the_spatial_terms(dyn) -> None:
 
 
 def test_coriolis_hessians_have_one_2nq_square_per_coordinate(dyn) -> None:
-    for form, d in dyn.items():
+    for d in dyn.values():
         found = sparsity.coriolis_hessians(d, points=2)
         assert len(found) == d.nq
         assert all(p.structural.shape == (2 * d.nq, 2 * d.nq) for p in found)

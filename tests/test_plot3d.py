@@ -15,6 +15,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 import pytest
+from test_spatial_dynamics import absolute_state
 
 from absgen.dynamics import derive
 from absgen.kernels import kernel_functions
@@ -22,7 +23,6 @@ from absgen.layout import layout_of
 from absgen.model import WORLD, Body, Contact, Joint, Model, State, Task
 from absgen.problem import transcribe
 from absgen.runtime import Result
-from test_spatial_dynamics import absolute_state
 
 pytest.importorskip("matplotlib")
 
@@ -72,6 +72,8 @@ def result_of(model: Model, q: np.ndarray, normal: float = 0.0) -> Result:
     nodes = np.zeros((layout["N"], layout["nz"]))
     blocks = {b["name"]: b for b in layout["node"]}
     nodes[:, blocks["q"]["offset"]:blocks["q"]["offset"] + layout["nq"]] = q
+    if "s" in blocks:  # time scaling: the nominal steps
+        nodes[:, blocks["s"]["offset"]] = 1.0
     nodes[:, blocks["f_n"]["offset"]] = normal
     first = layout["friction_basis"]["blocks"][0]
     nodes[:, blocks[first]["offset"]] = 0.5 * normal
@@ -153,7 +155,7 @@ def test_animation_frames_draw_the_body_points_feet_and_forces(moving) -> None:
 
 def test_the_view_box_holds_the_whole_motion_with_equal_scales(moving) -> None:
     from absgen.plot import _new_figure, stick_motion
-    from absgen.plot3d import ELEVATION, AZIMUTH, MIN_SIDE_SHARE, Panel3D
+    from absgen.plot3d import AZIMUTH, ELEVATION, MIN_SIDE_SHARE, Panel3D
 
     model, res, _ = moving
     motion = stick_motion(res, model)
@@ -313,3 +315,28 @@ def test_spatial_joint_space_names_of_an_absolute_layout() -> None:
     assert joint_space_names({**res.layout, "nj": 10})[0] == "q1"
     given = [f"c{i}" for i in range(9)]
     assert joint_space_names({**res.layout, "joint_coordinates": given}) == tuple(given)
+
+
+def test_plot_command_writes_a_filmstrip(tmp_path: Path) -> None:
+    """`absgen plot --filmstrip` (here for the planar monoped file: spatial model files come
+    with h/model's format) writes the still, and refuses without the body geometry."""
+    from click.testing import CliRunner
+    from conftest import EXAMPLES
+
+    from absgen.cli import main
+    from absgen.model import load_model
+
+    model = load_model(EXAMPLES / "monoped2d.yaml")
+    s = np.linspace(0, 1, NODES)[:, None]
+    q = np.array([0.0, 0.6, 0.0, 0.3, -0.6]) + s * np.array([0.4, 0.0, 0.1, -0.3, 0.6])
+    saved = tmp_path / "hop.npz"
+    result_of(model, q).save(saved)
+    strip = tmp_path / "poses.png"
+    run = CliRunner().invoke(main, ["plot", str(saved), "--model", str(EXAMPLES / "monoped2d.yaml"),
+                                    "--filmstrip", str(strip)], catch_exceptions=False)
+    assert run.exit_code == 0, run.output
+    assert strip.read_bytes()[:4] == b"\x89PNG" and (tmp_path / "hop.png").exists()
+    assert f"and {strip}" in run.output
+    run = CliRunner().invoke(main, ["plot", str(saved), "--filmstrip", str(tmp_path / "x.png")])
+    assert run.exit_code == 1 and "--filmstrip needs the body geometry" in run.output
+    assert not (tmp_path / "x.png").exists()

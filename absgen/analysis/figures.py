@@ -188,7 +188,7 @@ def _grid_coriolis(patterns: Mapping[str, list[HessianPattern]], names: Mapping[
     for section, form in zip(sections, ORDER):
         pats = patterns[form]
         nq = len(pats)
-        r, c = shapes[form]
+        r = shapes[form][0]
         axes = np.atleast_2d(section.subplots(r, columns, squeeze=False))
         for k, ax in enumerate(axes.flat):
             if k >= nq:
