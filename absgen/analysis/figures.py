@@ -183,7 +183,7 @@ def _grid_coriolis(patterns: Mapping[str, list[HessianPattern]], names: Mapping[
     shapes = {f: grid_shape(len(patterns[f])) for f in ORDER}
     columns = max(c for _, c in shapes.values())
     rows = [shapes[f][0] for f in ORDER]
-    fig = new_figure(1.55 * columns + 0.4, 1.75 * sum(rows) + 1.3)
+    fig = new_figure(1.55 * columns + 0.4, 1.6 * sum(rows) + 1.0)
     sections = fig.subfigures(2, 1, height_ratios=rows)
     for section, form in zip(sections, ORDER):
         pats = patterns[form]
