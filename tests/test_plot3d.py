@@ -340,3 +340,25 @@ def test_plot_command_writes_a_filmstrip(tmp_path: Path) -> None:
     run = CliRunner().invoke(main, ["plot", str(saved), "--filmstrip", str(tmp_path / "x.png")])
     assert run.exit_code == 1 and "--filmstrip needs the body geometry" in run.output
     assert not (tmp_path / "x.png").exists()
+
+
+class KinematicsStub:
+    """A stand-in for a loaded Solver of a spatial problem: its layout and a ``kinematics`` that
+    returns (rows × 2·nb × 3) points, as Solver.kinematics must for a layout with dimension 3."""
+
+    def __init__(self, layout: dict[str, Any], dyn: Any, columns: int = 3) -> None:
+        self.layout, self.dyn, self.columns = {**layout, "dimension": 3}, dyn, columns
+
+    def kinematics(self, q: np.ndarray) -> np.ndarray:
+        return dynamics_points(self.dyn, q)[..., :self.columns]
+
+
+def test_a_solvers_spatial_kinematics_place_the_bodies(moving) -> None:
+    from absgen.plot import body_segments, stick_motion
+
+    _, res, dyn = moving
+    segments = body_segments(res, KinematicsStub(res.layout, dyn))
+    np.testing.assert_allclose(segments.reshape(NODES, 6, 3), dynamics_points(dyn, res["q"]), atol=1e-12)
+    assert stick_motion(res, KinematicsStub(res.layout, dyn)).contacts is None  # feet need the model
+    with pytest.raises(ValueError, match=r"x, y, z"):  # a planar-shaped answer is refused
+        body_segments(res, KinematicsStub(res.layout, dyn, columns=2))

@@ -4,9 +4,12 @@
   kernel, absolute beside relative;
 - ``coriolis_spy``: seed fig. 3.2 style — one row per coordinate (link), absolute beside
   relative, the numerically non-zero Hessian entries black and the structural-only (identically
-  zero) ones light grey, with a legend saying so;
+  zero) ones light grey, with a legend saying so; for more than ``PAIRED_MAX`` coordinates or
+  unequal sizes (3D) a grid of panels per formulation;
 - ``contact_spy``: seed fig. 3.3 style — per contact, J_L and the Hessian of the contact height,
-  absolute beside relative, labelled; only for models with contacts;
+  absolute beside relative, labelled; only for models with contacts. Spatial (or large) models
+  get the whole contact Jacobian, every contact's x, y, z rows stacked, columns named by
+  coordinate, absolute above relative;
 - ``problem_sizes``: variables, constraints and Jacobian / Hessian non-zeros of the NLP;
 - ``solve_times``: seed fig. 3.5 style — circle = median, bar = interquartile range, faint dots =
   individual solves, per formulation; ``sweep_times`` the same per n of a sweep.
