@@ -1,23 +1,18 @@
-"""Pictures of one solve: trajectories against time, and an animated stick figure.
+"""Pictures of one solve: trajectories against time (here) and the stick figure (``absgen.stick``,
+re-exported: ``animate_result``, ``stick_motion``, ``write_gif``, ``filmstrip``, ``body_segments``).
 
 ``plot_result(result, path=None)`` draws, against the real node times ``Result.t`` (time-scaled
 steps included): joint angles [rad] (through the result's solver; a loaded absolute result
-without one shows its world angles, labelled so); the floating base's position [m] on its own axis; joint
-torques [N·m] with a legend by joint name, each joint in the colour of its angle (an unactuated
-joint has no torque line); and, for legged models, the normal and tangential contact force of
-every contact [N] beside the body weight m·g₀.
+without one shows its world angles, labelled so); the floating base's position [m] on its own
+axis (x, z in the plane; x, y, z in space) and a spatial base's yaw, roll and pitch on another;
+joint torques [N·m] with a legend by actuated coordinate, each in the colour and line style of
+its coordinate (one colour per joint, one style per axis: hip.roll solid, hip.pitch dashed; an
+unactuated joint has no torque line); constraint torques [N·m] by joint and axis (node block
+``Tc``, entries ``<joint>.<k>``) when the result has them; and, for legged models, the normal and
+tangential contact force of every contact [N] (the tangential magnitude in space) beside the
+body weight m·g₀.
 
-``animate_result(result, source, path)`` writes a GIF (matplotlib's PillowWriter; Pillow comes
-with matplotlib) of about 800 × 450 pixels with the ground, a time stamp and every body as a
-segment from its origin (parent joint) to its tip. ``source`` gives the body points:
-
-- a loaded ``Solver`` of the same problem (its compiled ``kinematics``), or
-- a ``Model`` (points computed here from the model, and the floating base's trunk drawn as
-  the rod through its centre of mass, i.e. where its mass is: a trunk whose legs hang from its
-  origin, like examples/monoped2d.yaml's, has its mass above the hip, not along −z), or
-- an array (N × 2·nbodies × 2) of world (x, z) points, origin and tip per body.
-
-matplotlib is the ``plot`` extra; it is imported only here, inside the functions.
+matplotlib is the ``plot`` extra; it is imported only inside the functions.
 """
 
 from __future__ import annotations
@@ -28,10 +23,29 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from absgen.stick import (  # noqa: F401
+    GIF_DPI,
+    GIF_SIZE,
+    PLANAR_BASIS,
+    StickMotion,
+    _new_figure,
+    _Panel,
+    animate_result,
+    body_segments,
+    contact_force_vectors,
+    filmstrip,
+    filmstrip_figure,
+    filmstrip_nodes,
+    layout_dimension,
+    model_kinematics,
+    model_points,
+    real_time_fps,
+    stick_motion,
+    write_gif,
+)
+
 FIGSIZE_WIDTH = 8.0
 """Inches; figures are drawn at 100 dpi (800 pixels wide)."""
-GIF_SIZE = (8.0, 4.5)
-GIF_DPI = 100
 
 
 # --------------------------------------------------------------------------------------------
@@ -39,27 +53,55 @@ GIF_DPI = 100
 
 
 def joint_space_names(layout: dict[str, Any]) -> tuple[str, ...]:
-    """Names of ``Result.joint_angles``' columns: the relative coordinates (joint space).
+    """Names of ``Result.joint_angles``' columns: the joint-space coordinates.
 
-    For the absolute formulation they are rebuilt from the joints: a floating base gives
-    ``<base>.x, <base>.z, <base>.pitch``, a revolute joint its own name.
+    From the layout's ``joint_coordinates`` when it has them, the relative coordinates for the
+    relative formulation; for the absolute formulation they are rebuilt from the joints: a planar
+    floating base gives ``<base>.x, <base>.z, <base>.pitch`` and a revolute joint its own name; a
+    spatial floating base ``<base>.x, y, z, yaw, roll, pitch`` and the rest the actuated
+    coordinates' names (``u``), when those are all of them. Else ``q1 … q<nj>``.
     """
     nj = layout["nj"]
+    given = layout.get("joint_coordinates")
+    if given and len(given) == nj:
+        return tuple(given)
     if layout.get("formulation") == "relative" and len(layout.get("coordinates", ())) == nj:
         return tuple(layout["coordinates"])
     joints = list(layout["joints"])
+    axes = BASE_AXES[layout_dimension(layout)]
+    base: list[str] = []
     if layout.get("floating_base") and joints:
-        base = joints.pop(0)
-        names = (f"{base}.x", f"{base}.z", f"{base}.pitch", *joints)
+        head = joints.pop(0)
+        base = [f"{head}.{a}" for a in axes]
+    if layout_dimension(layout) == 3:
+        rest = [n for n in _names(layout, "u") if n is not None]
+        names = (*base, *rest)
     else:
-        names = tuple(joints)
+        names = (*base, *joints)
     return names if len(names) == nj else tuple(f"q{i + 1}" for i in range(nj))
+
+
+BASE_AXES = {2: ("x", "z", "pitch"), 3: ("x", "y", "z", "yaw", "roll", "pitch")}
+"""A floating base's coordinates, by dimension: translations first, then its angles."""
+
+
+def _names(layout: dict[str, Any], block: str) -> list[str | None]:
+    """The entry names of node block ``block`` (None for each entry when they are missing or
+    do not match its size, e.g. a layout older than per-coordinate names)."""
+    found = next((b for b in layout["node"] if b["name"] == block), None)
+    if found is None:
+        return []
+    names = list(found.get("names") or ())
+    return names if len(names) == found["size"] else [None] * found["size"]
 
 
 @dataclass(frozen=True)
 class Trajectories:
-    """One solve as plotted. N nodes; t (N,) s; angles (N × na) rad; base (N × 2) m or None;
-    torques (N × nu) N·m; normal / tangential (N × nc) N; weight m·g₀ in N (contacts only)."""
+    """One solve as plotted. N nodes; t (N,) s; angles (N × na) rad; base (N × nt) m or None
+    (nt = 2 translations in the plane, 3 in space); base_angles (N × 3) rad or None (a spatial
+    floating base's yaw, roll, pitch; a planar base's pitch stays with the angles); torques
+    (N × nu) N·m; constraint torques (N × nc) N·m or None; normal / tangential (N × ncontact) N;
+    weight m·g₀ in N (contacts only)."""
 
     t: np.ndarray
     angle_names: tuple[str, ...]
@@ -73,33 +115,58 @@ class Trajectories:
     tangential: np.ndarray | None
     weight: float | None
     angle_label: str = "joint angle [rad]"
+    base_angle_names: tuple[str, ...] = ()
+    base_angles: np.ndarray | None = None
+    constraint_names: tuple[str, ...] = ()
+    constraint_torques: np.ndarray | None = None
 
 
 def trajectories(result: Any) -> Trajectories:
-    """Split a Result into angles, base position, torques and contact forces (SI units)."""
+    """Split a Result into angles, base position (and a spatial base's angles), torques,
+    constraint torques and contact forces (SI units)."""
     lay = result.layout
     if getattr(result, "solver", None) is not None or lay.get("joints_are_q"):
         names, joint, label = joint_space_names(lay), result.joint_angles, "joint angle [rad]"
     else:  # a loaded result without its solver has no joint-space map: its own coordinates
         names, joint = tuple(lay["coordinates"]), result["q"]
         label = "world angle [rad] (give the solver for joint angles)"
-    n_base = 2 if lay.get("floating_base") else 0
-    u_block = next(b for b in lay["node"] if b["name"] == "u")
+    spatial = layout_dimension(lay) == 3
+    n_base = (3 if spatial else 2) if lay.get("floating_base") else 0
+    n_turn = 3 if spatial and n_base else 0  # a spatial base's angles get their own panel
+    u_names = tuple(n if n is not None else f"u{j + 1}" for j, n in enumerate(_names(lay, "u")))
+    tc = _names(lay, "Tc")
     contacts = tuple(lay.get("contacts") or ())
     normal = tangential = weight = None
     if contacts:
         weight = float(lay["force_scale"])
         normal = weight * result["f_n"]
         tangential = tangential_force(result)
+    rest = slice(n_base + n_turn, None)
     return Trajectories(
-        t=np.asarray(result.t), angle_names=names[n_base:], angles=joint[:, n_base:],
+        t=np.asarray(result.t), angle_names=names[rest], angles=joint[:, rest],
         base_names=names[:n_base], base=joint[:, :n_base] if n_base else None,
-        actuator_names=tuple(u_block["names"]), torques=np.asarray(result["u"]),
-        contact_names=contacts, normal=normal, tangential=tangential, weight=weight, angle_label=label)
+        actuator_names=u_names, torques=np.asarray(result["u"]),
+        contact_names=contacts, normal=normal, tangential=tangential, weight=weight, angle_label=label,
+        base_angle_names=names[n_base:n_base + n_turn],
+        base_angles=joint[:, n_base:n_base + n_turn] if n_turn else None,
+        constraint_names=tuple(n if n is not None else f"Tc{j + 1}" for j, n in enumerate(tc)),
+        constraint_torques=np.asarray(result["Tc"]) if tc else None)
 
 
-PLANAR_BASIS = {"directions": [[1.0], [-1.0]], "labels": ["+x", "-x"], "blocks": ["f_pos", "f_neg"]}
-"""The friction basis of a layout written before layout.json carried ``friction_basis``."""
+LINE_STYLES = ("-", "--", ":", "-.")
+"""Line style of a joint's first, second, … coordinate (or constraint torque)."""
+
+
+def line_styles(names: Sequence[str], joints: Sequence[str]) -> dict[str, tuple[str, str]]:
+    """name → (colour, line style): one colour per joint (a coordinate ``<joint>.<axis>`` or
+    ``<joint>.<k>`` belongs to ``<joint>``; any other name is its own group), and the joint's
+    coordinates told apart by style in order (solid, dashed, dotted, dash-dotted)."""
+    groups: dict[str, list[str]] = {}
+    for name in names:
+        head = name.rsplit(".", 1)[0]
+        groups.setdefault(head if "." in name and head in joints else name, []).append(name)
+    return {name: (f"C{g % 10}", LINE_STYLES[k % len(LINE_STYLES)])
+            for g, members in enumerate(groups.values()) for k, name in enumerate(members)}
 
 
 def tangential_force(result: Any) -> np.ndarray:
@@ -113,38 +180,41 @@ def tangential_force(result: Any) -> np.ndarray:
     return vector[..., 0] if directions.shape[1] == 1 else np.linalg.norm(vector, axis=-1)
 
 
-def _new_figure(width: float, height: float, layout: str | None = "constrained") -> Any:
-    """A Figure on its own Agg canvas, independent of any pyplot backend."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width, height), layout=layout)
-    FigureCanvasAgg(fig)
-    return fig
-
-
 def plot_result(result: Any, path: str | Path | None = None) -> Any:
     """The trajectories of ``result`` as a matplotlib Figure; written as PNG when ``path`` is given.
 
-    Panels (top to bottom): joint angles, base position (floating base only), torques,
-    contact forces (contacts only); time on the shared x-axis.
+    Panels (top to bottom): joint angles, base position (floating base only; x, z in the plane,
+    x, y, z in space), base angles (a spatial floating base's yaw, roll, pitch), torques,
+    constraint torques (when the result has any: absolute spatial joints), contact forces
+    (contacts only); time on the shared x-axis. A joint's coordinates share its colour and
+    differ by line style (hip.roll solid, hip.pitch dashed); its torques and constraint torques
+    wear the same colours.
     """
     tr = trajectories(result)
-    colour = {name: f"C{i % 10}" for i, name in enumerate(tr.angle_names)}
-    panels = ["angles", *(["base"] if tr.base is not None else []), "torques",
+    joints = list(result.layout.get("joints", ()))
+    style = line_styles([*tr.angle_names, *[n for n in tr.actuator_names if n not in tr.angle_names]], joints)
+    panels = ["angles", *(["base"] if tr.base is not None else []),
+              *(["base_angles"] if tr.base_angles is not None else []), "torques",
+              *(["constraints"] if tr.constraint_torques is not None else []),
               *(["forces"] if tr.normal is not None else [])]
     fig = _new_figure(FIGSIZE_WIDTH, 1.0 + 2.1 * len(panels))
     axes = dict(zip(panels, np.atleast_1d(fig.subplots(len(panels), 1, sharex=True))))
-    for j, name in enumerate(tr.angle_names):
-        axes["angles"].plot(tr.t, tr.angles[:, j], color=colour[name], label=name)
+    _lines(axes["angles"], tr.t, tr.angle_names, tr.angles, style)
     axes["angles"].set_ylabel(tr.angle_label)
     if tr.base is not None:
-        for j, (name, style) in enumerate(zip(tr.base_names, ("-", "--"))):
-            axes["base"].plot(tr.t, tr.base[:, j], style, color="0.2", label=name)
+        for j, (name, dash) in enumerate(zip(tr.base_names, LINE_STYLES)):
+            axes["base"].plot(tr.t, tr.base[:, j], dash, color="0.2", label=name)
         axes["base"].set_ylabel("base position [m]")
-    for j, name in enumerate(tr.actuator_names):
-        axes["torques"].plot(tr.t, tr.torques[:, j], color=colour.get(name, f"C{j}"), label=name)
+    if tr.base_angles is not None:
+        for j, (name, dash) in enumerate(zip(tr.base_angle_names, LINE_STYLES)):
+            axes["base_angles"].plot(tr.t, tr.base_angles[:, j], dash, color="0.35", label=name)
+        axes["base_angles"].set_ylabel("base angle [rad]")
+    _lines(axes["torques"], tr.t, tr.actuator_names, tr.torques, style)
     axes["torques"].set_ylabel("joint torque [N·m]")
+    if tr.constraint_torques is not None:
+        _lines(axes["constraints"], tr.t, tr.constraint_names, tr.constraint_torques,
+               line_styles(tr.constraint_names, joints))
+        axes["constraints"].set_ylabel("constraint torque [N·m]")
     if tr.normal is not None:
         _contact_panel(axes["forces"], tr)
     for ax in axes.values():
@@ -160,8 +230,17 @@ def plot_result(result: Any, path: str | Path | None = None) -> Any:
     return fig
 
 
+def _lines(ax: Any, t: np.ndarray, names: Sequence[str], values: np.ndarray,
+           style: dict[str, tuple[str, str]]) -> None:
+    """One line per column of ``values``, labelled by name, in its (colour, style)."""
+    for j, name in enumerate(names):
+        colour, dash = style.get(name, (f"C{j % 10}", "-"))
+        ax.plot(t, values[:, j], dash, color=colour, label=name)
+
+
 def _contact_panel(ax: Any, tr: Trajectories) -> None:
-    """Normal (solid) and tangential (dashed) force per contact, and the weight for scale."""
+    """Normal (solid) and tangential (dashed; its magnitude in space) force per contact, and
+    the weight for scale."""
     for i, name in enumerate(tr.contact_names):
         ax.plot(tr.t, tr.normal[:, i], "-", color=f"C{(i + 6) % 10}", label=f"{name} normal")
         ax.plot(tr.t, tr.tangential[:, i], "--", color=f"C{(i + 6) % 10}", label=f"{name} tangential")
@@ -169,165 +248,3 @@ def _contact_panel(ax: Any, tr: Trajectories) -> None:
     ax.set_ylabel("contact force [N]")
 
 
-# --------------------------------------------------------------------------------------------
-# Body points
-
-
-def model_points(model: Any, formulation: str, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(points, centres): world (x, z) of every body's origin and tip (N × 2·nb × 2) and of
-    every body's centre of mass (N × nb × 2), from the model's own kinematics."""
-    import casadi as ca
-
-    from absgen.coordinates import build_coordinates
-
-    coords = build_coordinates(model, formulation)
-    pts, coms = [], []
-    for body in model.bodies:
-        frame = coords.frames[body.name]
-        pts += [frame.origin[[0, 2]], frame.point(body.tip)[[0, 2]]]
-        coms.append(frame.point(body.com)[[0, 2]])
-    fn = ca.Function("points", [coords.q], [ca.horzcat(*pts), ca.horzcat(*coms)])
-    q = np.atleast_2d(q)
-    both = [fn(row) for row in q]
-    return (np.array([np.array(p).T for p, _ in both]), np.array([np.array(c).T for _, c in both]))
-
-
-def body_segments(result: Any, source: Any) -> np.ndarray:
-    """Per node, one (start, end) world segment per body: (N × nb × 2 × 2).
-
-    See the module docstring for ``source``. With a Model, the floating base's trunk is the rod
-    from its origin through its centre of mass to twice that distance.
-    """
-    q = result["q"]
-    nb = len(result.layout["bodies"])
-    if hasattr(source, "kinematics"):
-        if source.layout.get("formulation") != result.layout.get("formulation") or \
-                source.layout["nq"] != result.layout["nq"]:
-            raise ValueError(f"the solver ({source.layout.get('name')}, {source.layout.get('formulation')}) "
-                             f"is not the one of this result ({result.layout.get('name')}, "
-                             f"{result.layout.get('formulation')})")
-        points = source.kinematics(q)
-    elif hasattr(source, "bodies"):
-        points, coms = model_points(source, result.layout["formulation"], q)
-        if result.layout.get("floating_base"):
-            points = points.copy()
-            points[:, 1] = 2 * coms[:, 0] - points[:, 0]
-    else:
-        points = np.asarray(source, dtype=float)
-    if points.shape != (q.shape[0], 2 * nb, 2):
-        raise ValueError(f"body points: expected shape {(q.shape[0], 2 * nb, 2)} (nodes × "
-                         f"origin and tip of {nb} bodies × x, z), got {points.shape}")
-    return points.reshape(q.shape[0], nb, 2, 2)
-
-
-# --------------------------------------------------------------------------------------------
-# Animation
-
-
-@dataclass(frozen=True)
-class StickMotion:
-    """What one animation panel shows: t (N,) s, segments (N × nb × 2 × 2) m, the index of the
-    trunk (drawn thick, None for a fixed base), the ground height (None: no contacts, no
-    ground drawn) and a title."""
-
-    t: np.ndarray
-    segments: np.ndarray
-    trunk: int | None
-    ground: float | None
-    title: str
-    colour: str = "C0"
-
-
-def stick_motion(result: Any, source: Any, colour: str = "C0") -> StickMotion:
-    """The animation panel of ``result`` with body points from ``source``."""
-    lay = result.layout
-    ground = None
-    if lay.get("contacts"):
-        has_height = any(p["name"] == "ground_height" for p in lay["params"])
-        ground = float(result.param("ground_height")[0]) if has_height else 0.0
-    return StickMotion(t=np.asarray(result.t), segments=body_segments(result, source),
-                       trunk=0 if lay.get("floating_base") else None, ground=ground,
-                       title=f"{lay.get('name', '?')} ({lay.get('formulation', '?')}): "
-                             f"{result.status_name}", colour=colour)
-
-
-def animate_result(result: Any, solver_or_points: Any, path: str | Path,
-                   fps: int | None = None) -> Path:
-    """Write the stick-figure GIF of ``result`` to ``path`` (one frame per node, real time)."""
-    return write_gif([stick_motion(result, solver_or_points)], Path(path), fps)
-
-
-def real_time_fps(t: np.ndarray) -> int:
-    """Frames per second that play one frame per node in about the motion's real duration."""
-    duration = float(t[-1] - t[0]) if len(t) > 1 else 0.0
-    return int(np.clip(round((len(t) - 1) / duration), 5, 50)) if duration > 0 else 10
-
-
-def write_gif(motions: Sequence[StickMotion], path: Path, fps: int | None = None) -> Path:
-    """An animated GIF, one panel per motion side by side (≈ 800 × 450 pixels in all)."""
-    from matplotlib.animation import PillowWriter
-
-    width, height = GIF_SIZE
-    fig = _new_figure(width, height, layout=None)
-    axes = np.atleast_1d(fig.subplots(1, len(motions)))
-    fig.subplots_adjust(left=0.1, right=0.98, bottom=0.12, top=0.92, wspace=0.25)
-    panels = [_Panel(ax, m) for ax, m in zip(axes, motions)]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    writer = PillowWriter(fps=fps or real_time_fps(motions[0].t))
-    with writer.saving(fig, str(path), GIF_DPI):
-        for k in range(max(len(m.t) for m in motions)):
-            for panel in panels:
-                panel.draw(k)
-            writer.grab_frame()
-    return path
-
-
-class _Panel:
-    """One animated axis: ground, segments, time stamp; the view follows a travelling robot."""
-
-    def __init__(self, ax: Any, motion: StickMotion) -> None:
-        self.ax, self.m = ax, motion
-        pts = motion.segments.reshape(-1, 2)
-        lo, hi = pts.min(axis=0), pts.max(axis=0)
-        if motion.ground is not None:
-            lo[1], hi[1] = min(lo[1], motion.ground), max(hi[1], motion.ground)
-        pad = 0.15 * float(hi[1] - lo[1]) + 0.1
-        self.z_range = (lo[1] - pad, hi[1] + pad)
-        box = ax.get_position()
-        fig_w, fig_h = ax.figure.get_size_inches()
-        aspect = (box.width * fig_w) / (box.height * fig_h)
-        self.half = max(0.5 * aspect * (self.z_range[1] - self.z_range[0]), 0.5 * (hi[0] - lo[0]) + pad
-                        if hi[0] - lo[0] < 3.0 * (hi[1] - lo[1]) else 0.0)
-        self.follow = (hi[0] - lo[0]) + 2 * pad > 2 * self.half
-        ax.set_xlim(0.5 * (lo[0] + hi[0]) - self.half, 0.5 * (lo[0] + hi[0]) + self.half)
-        ax.set_ylim(*self.z_range)
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("z [m]")
-        ax.set_title(motion.title, fontsize=10)
-        if motion.ground is not None:
-            ax.axhline(motion.ground, color="0.35", lw=1.5, zorder=1)
-            marks = np.arange(np.floor(lo[0]) - 2 * self.half, hi[0] + 2 * self.half, 0.25)
-            ax.vlines(marks, motion.ground - 0.04 * (self.z_range[1] - self.z_range[0]),
-                      motion.ground, color="0.6", lw=0.8)
-        else:  # a fixed base: mark the pivot
-            pivot = motion.segments[0, 0, 0]
-            ax.plot([pivot[0]], [pivot[1]], "^", color="0.3", ms=10, zorder=2)
-        self.lines = [ax.plot([], [], "-", solid_capstyle="round", color=motion.colour,
-                              lw=6 if b == motion.trunk else 3, zorder=3)[0]
-                      for b in range(motion.segments.shape[1])]
-        self.joints = ax.plot([], [], "o", color="0.15", ms=4, zorder=4)[0]
-        self.stamp = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top", fontsize=10,
-                             family="monospace")
-
-    def draw(self, k: int) -> None:
-        k = min(k, len(self.m.t) - 1)
-        seg = self.m.segments[k]
-        for line, (start, end) in zip(self.lines, seg):
-            line.set_data([start[0], end[0]], [start[1], end[1]])
-        ends = seg.reshape(-1, 2)
-        self.joints.set_data(ends[:, 0], ends[:, 1])
-        self.stamp.set_text(f"t = {self.m.t[k]:5.2f} s")
-        if self.follow:
-            centre = float(seg[self.m.trunk or 0, 0, 0])
-            self.ax.set_xlim(centre - self.half, centre + self.half)
