@@ -210,14 +210,47 @@ def boundary_kernel(name: str, dyn: Dynamics, sizes: dict[str, int], p: ca.SX, q
 
     Boundary states are given in joint space in both formulations, so the same parameters
     mean the same physical state whichever coordinates the problem uses; free entries have
-    no row.
+    no row. Rates are ``joint_rate_expression`` (in absolute spatial coordinates the relative
+    angular velocity about the joint axes, equal to the rate of the atan2 joint angles where
+    φ(q) = 0, which the joint_constraint rows hold at every node).
     """
     k = node_symbols(sizes, "")
     theta = dyn.coords.joint_angle
-    rate = ca.jtimes(theta, dyn.q, dyn.v)
+    rate = joint_rate_expression(dyn)
     q_res = _at(dyn, theta, k) - q_ref
     v_res = _at(dyn, rate, k) - v_ref
     return kernel(name, [k], p, ca.vertcat(q_res[q_rows], v_res[v_rows]))
+
+
+def joint_rate_expression(dyn: Dynamics) -> ca.SX:
+    """Joint-space rates θ̇ (model.n_coordinates × 1) in the dynamics' q, v: in the plane the
+    derivative of the (linear) joint angles, ∂θ/∂q · v; in space ``Coordinates.joint_rates`` @ v
+    (the relative angular velocity about each joint axis in absolute coordinates: far smaller
+    than differentiating the atan2 joint angles, and equal to it on φ(q) = 0)."""
+    coords = dyn.coords
+    if coords.model.dimension == 2:
+        return ca.jtimes(coords.joint_angle, dyn.q, dyn.v)
+    return coords.joint_rates @ dyn.v
+
+
+def joint_constraint_kernel(dyn: Dynamics, sizes: dict[str, int], p: ca.SX) -> ca.Function:
+    """The joint constraints φ(q_k) (nc rows, equalities) at one node: absolute spatial joints'
+    orientation rows (seed eqs. 3.2, 3.3), held at every node, not only through J_cᵀ T_c."""
+    k = node_symbols(sizes, "")
+    return kernel("joint_constraint", [k], p, _at(dyn, dyn.phi, k))
+
+
+def final_bounds_kernel(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, joint_rows: list[int],
+                        body_angles: list[tuple[str, int]]) -> ca.Function:
+    """At one node (the last): the joint-space coordinates ``joint_rows`` (``joint_angle``
+    rows), then the world Euler angle ``index`` of each (body, index) in ``body_angles``
+    (``Orientation.angles``: q entries in absolute coordinates, expressions of q in relative
+    ones), to be bounded."""
+    k = node_symbols(sizes, "")
+    frames = dyn.coords.frames
+    parts = [dyn.coords.joint_angle[i] for i in joint_rows]
+    parts += [frames[body].orientation.angles[i] for body, i in body_angles]
+    return kernel("final_bounds", [k], p, _at(dyn, ca.vertcat(*parts), k))
 
 
 def range_kernel(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, rows: list[int]) -> ca.Function:
@@ -234,10 +267,12 @@ def torque_speed_kernel(dyn: Dynamics, sizes: dict[str, int], p: ca.SX,
                         limits: list[tuple[int, int, float, float]]) -> ca.Function:
     """Motor torque–speed limits, two rows ≥ 0 per (u index, joint row, τ_max, ω_max):
 
-    τ_max(1 − ω/ω_max) − u ≥ 0 and u + τ_max(1 + ω/ω_max) ≥ 0, ω the joint rate.
+    τ_max(1 − ω/ω_max) − u ≥ 0 and u + τ_max(1 + ω/ω_max) ≥ 0, ω the joint rate
+    (``joint_rate_expression``). In space "joint" means one coordinate of an actuated joint
+    (u index and joint-space row of that coordinate).
     """
     k = node_symbols(sizes, "")
-    omega = _at(dyn, ca.jtimes(dyn.coords.joint_angle, dyn.q, dyn.v), k)
+    omega = _at(dyn, joint_rate_expression(dyn), k)
     rows = []
     for ui, row, tau, w_max in limits:
         u, w = k["u"][ui], omega[row]

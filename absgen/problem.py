@@ -262,8 +262,8 @@ def _node_blocks(dyn: Dynamics, sizes: dict[str, int]) -> tuple[Block, ...]:
     model = dyn.coords.model
     entry_names = {
         "q": dyn.coords.names, "v": dyn.coords.names, "a": dyn.coords.names,
-        "u": tuple(j.name for j in model.actuated_joints),
-        "Tc": tuple(f"Tc{i}" for i in range(dyn.nc)), "s": ("s",),
+        "u": actuated_coordinates(model),
+        "Tc": dyn.coords.constraint_names, "s": ("s",),
     }
     contacts = tuple(c.name for c in model.contacts)
     blocks, offset = [], 0
@@ -277,18 +277,22 @@ def _node_blocks(dyn: Dynamics, sizes: dict[str, int]) -> tuple[Block, ...]:
 def _node_bounds(dyn: Dynamics, sizes: dict[str, int]) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """Per-node variable bounds: torque limits on u; joint ranges on q in relative coordinates;
     a floating base's ranges on its q in both (x, z, pitch are the same variables in both);
+    constraint torques within ``constraint_torque_limits``;
     time scale within its range; contact forces and slip ≥ 0; penalties in [0, 1]."""
     model = dyn.coords.model
     inf = float("inf")
     bounds: dict[str, tuple[list[float], list[float]]] = {
         name: ([-inf] * size, [inf] * size) for name, size in sizes.items()}
     for joint in model.joints:
-        start = model.coordinate_slice(joint.name).start
+        start = dyn.coords.coordinate_slice(joint.name).start
         for i, limits in enumerate(_q_bounds(joint, dyn.formulation), start):
             if limits is not None:
                 bounds["q"][0][i], bounds["q"][1][i] = limits
-    limits = [j.torque_limit if j.torque_limit is not None else inf for j in model.actuated_joints]
+    limits = [inf if t is None else t for j in model.actuated_joints for t in j.coordinate_torque_limits]
     bounds["u"] = ([-t for t in limits], limits)
+    if dyn.nc:
+        caps = list(constraint_torque_limits(dyn))
+        bounds["Tc"] = ([-c for c in caps], caps)
     if "s" in sizes:
         bounds["s"] = ([model.task.time_scaling[0]], [model.task.time_scaling[1]])
     caps = {"f_n": collocation.MAX_NORMAL_FORCE, "slip": collocation.MAX_SLIP}
@@ -305,11 +309,50 @@ def _q_bounds(joint: Joint, formulation: str) -> tuple[tuple[float, float] | Non
     """(lower, upper) or None for each of ``joint``'s own coordinates as variable bounds, in the
     formulations where the joint table says its q is its joint coordinate (a floating base's
     x, z, pitch in both; a revolute joint's angle in relative ones only: an absolute q is a
-    world angle, and range_of_motion rows bound the joint angle there)."""
-    kind = joint.kind
-    if formulation not in kind.range_as_bounds:
+    world angle, and range_of_motion rows bound the joint angle there). In such a formulation
+    the joint's q entries are its joint-space coordinates (``Joint.coordinate_ranges`` order),
+    except a prismatic joint's absolute q, whose translation comes first (its ranges are the
+    translation's), followed by the child's world angles (unbounded)."""
+    if formulation not in joint.kind.range_as_bounds:
         return ()
-    return joint.base_range if kind.range_is_mapping else (joint.range,)
+    return joint.coordinate_ranges
+
+
+def actuated_coordinates(model: Model) -> tuple[str, ...]:
+    """Names of the control inputs u: every coordinate of every actuated joint, in joint order
+    (``hip.roll``, ``hip.pitch``; a one-coordinate joint's is the joint's name)."""
+    return tuple(name for j in model.actuated_joints for name in j.coordinate_names)
+
+
+CONSTRAINT_TORQUE_WEIGHTS = 2.0
+"""Constraint torques are bounded by this many model weights times a lever arm (see
+``constraint_torque_limits``)."""
+
+
+def subtree_length(model: Model, body: str) -> float:
+    """Σ of the lengths of ``body`` and every body below it in the tree, m (> 0: every body has
+    a positive length): an upper bound on the lever arm of any force on that subtree about the
+    joint above it."""
+    children = {j.child for j in model.joints if j.parent == body}
+    return model.body(body).length + sum(subtree_length(model, c) for c in children)
+
+
+def constraint_torque_limits(dyn: Dynamics) -> tuple[float, ...]:
+    """|T_c| bound of every joint-constraint row (``Coordinates.constraint_names`` order), N·m:
+    CONSTRAINT_TORQUE_WEIGHTS × the model's weight (``Model.force_scale``, m·g₀) × the length of
+    the constrained joint's child subtree (``subtree_length``). The issue's "±2 body weights ×
+    m·g·l of the child", with the whole model's weight and the subtree's length so that a
+    constraint torque can always carry every body below the joint and a landing on it; finite
+    and never 0 (positive masses and lengths)."""
+    model = dyn.coords.model
+    limits = []
+    for joint in model.joints:
+        rows = sum(1 for name in dyn.coords.constraint_names if name.rsplit(".", 1)[0] == joint.name)
+        limit = CONSTRAINT_TORQUE_WEIGHTS * model.force_scale * subtree_length(model, joint.child)
+        limits += [limit] * rows
+    if len(limits) != dyn.nc:
+        raise RuntimeError(f"{len(limits)} constraint-torque limits for nc = {dyn.nc}")
+    return tuple(limits)
 
 
 def _equality(name: str, kernel: ca.Function, arity: int, first: int, count: int,
@@ -339,13 +382,48 @@ def _constraint_specs(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, ps: dict[s
         _equality("defect", collocation.defect_kernel(sizes, p, ps["h"]), 2, 0, N - 1,
                   (*(f"q.{c}" for c in coords), *(f"v.{c}" for c in coords))),
     ]
+    if dyn.nc:
+        specs.append(_equality(JOINT_CONSTRAINT, collocation.joint_constraint_kernel(dyn, sizes, p), 1, 0, N,
+                               dyn.coords.constraint_names))
     specs += _path_specs(dyn, sizes, p, N)
     if dyn.coords.model.contacts:
         specs += _contact_specs(dyn, sizes, p, ps, N)
     if task.distance is not None:
         kernel = collocation.distance_kernel(dyn, sizes, p, ps["q_init"][0], ps["distance"])
         specs.append(_inequality("distance", kernel, 1, N - 1, 1, 0.0, float("inf"), ("distance",)))
+    if task.final_joint_bounds or task.final_body_bounds:
+        specs.append(_final_bounds(dyn, sizes, p, N))
     return specs
+
+
+JOINT_CONSTRAINT = "joint_constraint"
+"""Name of the block φ(q_k) = 0 (``consistency.JOINT_CONSTRAINT_BLOCK`` reads it by this name)."""
+
+
+def _final_bounds(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, N: int) -> ConstraintBlock:
+    """The task's final-node inequalities (``Task.final_joint_bounds`` then ``final_body_bounds``)
+    at the last node: rows ``q.<coordinate>`` on joint-space coordinates and ``<body>.<angle>``
+    on bodies' world Euler angles, each with its own (lower, upper), ±inf for an open side."""
+    model = dyn.coords.model
+    task = model.task
+    joint_space, angle_names = model.coordinate_names, model.world_angle_names
+    body_names = {b.name for b in model.bodies}
+    for name, *_ in task.final_joint_bounds:
+        if name not in joint_space:
+            raise ValueError(f"final bound on {name!r}: not a joint coordinate (known: {', '.join(joint_space)})")
+    for body, angle, *_ in task.final_body_bounds:
+        if body not in body_names or angle not in angle_names:
+            raise ValueError(f"final bound on {body!r} {angle!r}: expected a body and one of "
+                             f"{', '.join(angle_names)}")
+    joint_rows = [joint_space.index(name) for name, _, _ in task.final_joint_bounds]
+    body_angles = [(body, angle_names.index(angle)) for body, angle, _, _ in task.final_body_bounds]
+    kernel = collocation.final_bounds_kernel(dyn, sizes, p, joint_rows, body_angles)
+    bounds = [(lo, hi) for _, lo, hi in task.final_joint_bounds] + \
+        [(lo, hi) for _, _, lo, hi in task.final_body_bounds]
+    names = (*(f"q.{name}" for name, _, _ in task.final_joint_bounds),
+             *(f"{body}.{angle}" for body, angle, _, _ in task.final_body_bounds))
+    return ConstraintBlock("final_bounds", kernel, 1, N - 1, 1, 0, tuple(float(lo) for lo, _ in bounds),
+                           tuple(float(hi) for _, hi in bounds), names)
 
 
 def _boundary(name: str, dyn: Dynamics, sizes: dict[str, int], p: ca.SX, q_ref: ca.SX,
@@ -361,26 +439,34 @@ def _boundary(name: str, dyn: Dynamics, sizes: dict[str, int], p: ca.SX, q_ref: 
 
 
 def _path_specs(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, N: int) -> list[ConstraintBlock]:
-    """Range of motion (absolute formulation; rows named by joint) and torque–speed limits, at
-    every node: τ_max(1 − ω/ω_max) − u ≥ 0 is row ``<joint>.upper``, u + τ_max(1 + ω/ω_max) ≥ 0
-    ``<joint>.lower``."""
+    """Range of motion and torque–speed limits at every node, per joint-space coordinate.
+
+    range_of_motion: ``Joint.coordinate_ranges`` of the joints whose q is not their joint
+    coordinate in this formulation (``JointType.range_as_bounds``; there the ranges are q
+    bounds), on the ``Coordinates.joint_angle`` rows, one row per ranged coordinate named after
+    it. torque_speed, per actuated coordinate with a no-load speed
+    (``Joint.coordinate_max_speeds``): τ_max(1 − ω/ω_max) − u ≥ 0 is row ``<coordinate>.upper``,
+    u + τ_max(1 + ω/ω_max) ≥ 0 ``<coordinate>.lower``."""
     model = dyn.coords.model
     specs: list[ConstraintBlock] = []
-    ranged = [j for j in model.joints if j.range is not None]
-    if dyn.formulation == "absolute" and ranged:
-        rows = [model.coordinate_slice(j.name).start for j in ranged]
-        kernel = collocation.range_kernel(dyn, sizes, p, rows)
+    names = model.coordinate_names
+    ranged = [(model.coordinate_slice(j.name).start + i, limits)
+              for j in model.joints if dyn.formulation not in j.kind.range_as_bounds
+              for i, limits in enumerate(j.coordinate_ranges) if limits is not None]
+    if ranged:
+        kernel = collocation.range_kernel(dyn, sizes, p, [row for row, _ in ranged])
         specs.append(ConstraintBlock("range_of_motion", kernel, 1, 0, N, 0,
-                                     tuple(float(j.range[0]) for j in ranged),
-                                     tuple(float(j.range[1]) for j in ranged),
-                                     tuple(j.name for j in ranged)))
-    limited = [(ui, j) for ui, j in enumerate(model.actuated_joints) if j.max_speed is not None]
-    if limited:
-        limits = [(ui, model.coordinate_slice(j.name).start, j.torque_limit, j.max_speed)
-                  for ui, j in limited]
+                                     tuple(float(lo) for _, (lo, _) in ranged),
+                                     tuple(float(hi) for _, (_, hi) in ranged),
+                                     tuple(names[row] for row, _ in ranged)))
+    inputs = [(model.coordinate_slice(j.name).start + i, tau, w_max)
+              for j in model.actuated_joints
+              for i, (tau, w_max) in enumerate(zip(j.coordinate_torque_limits, j.coordinate_max_speeds))]
+    limits = [(ui, row, tau, w_max) for ui, (row, tau, w_max) in enumerate(inputs) if w_max is not None]
+    if limits:
         kernel = collocation.torque_speed_kernel(dyn, sizes, p, limits)
-        names = tuple(f"{j.name}.{side}" for _, j in limited for side in ("upper", "lower"))
-        specs.append(_inequality("torque_speed", kernel, 1, 0, N, 0.0, float("inf"), names))
+        row_names = tuple(f"{names[row]}.{side}" for _, row, _, _ in limits for side in ("upper", "lower"))
+        specs.append(_inequality("torque_speed", kernel, 1, 0, N, 0.0, float("inf"), row_names))
     return specs
 
 
