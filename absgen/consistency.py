@@ -85,6 +85,8 @@ def consistency(res: Any, tol: float = 1e-6) -> dict[str, float | None]:
     largest of each complementarity product (force × height, friction margin × slip, friction ×
     slip velocity), the penalty sum Σ π and its weighted value P, and max_force_off_ground, the
     largest normal force at a node whose contact point is higher than ``tol`` above the ground.
+    Spatial models, also: min_abs_cos_roll, the smallest |cos roll| of any ZXY Euler triple at
+    any node (``euler_rolls``; near 0 means near the singularity, ``singularity_warnings``).
     """
     report: dict[str, float | None] = {
         "max_dynamics_residual": float(np.max(np.abs(block_values(res, "dynamics")))),
@@ -93,7 +95,46 @@ def consistency(res: Any, tol: float = 1e-6) -> dict[str, float | None]:
     }
     if res.layout.get("contacts"):
         report.update(_contact_consistency(res, tol))
+    rolls = euler_rolls(res.layout)
+    if rolls:
+        q = res["q"]
+        report["min_abs_cos_roll"] = float(np.min(np.abs(np.cos(q[:, list(rolls.values())]))))
     return report
+
+
+SINGULARITY_COS = 0.1
+"""A ZXY Euler triple is reported near its singularity when |cos roll| < this (roll within
+about 5.7° of ±π/2): there the angle-rate map E loses rank (det E = cos roll for ZXY,
+``rotations.map_determinant``), yaw and pitch turn about the same axis, and their rates blow up."""
+
+
+def euler_rolls(layout: dict[str, Any]) -> dict[str, int]:
+    """Owner → position in q of the roll of every ZXY Euler triple of the layout's coordinates:
+    every body's world angles in absolute spatial coordinates (``<body>.yaw/.roll/.pitch``), a
+    floating base's and a ball joint's own angles in relative ones (``<joint>.yaw/...``). Read
+    by name: an entry ``X.roll`` belongs to a triple when ``X.yaw`` is a coordinate too (a
+    Hooke's joint's ``hip.roll, hip.pitch`` is no Euler triple and has no singularity). {} in
+    the plane."""
+    names = layout["coordinates"]
+    return {name[:-len(".roll")]: i for i, name in enumerate(names)
+            if name.endswith(".roll") and f"{name[:-len('.roll')]}.yaw" in names}
+
+
+def singularity_warnings(res: Any, threshold: float = SINGULARITY_COS) -> list[str]:
+    """One line per Euler triple of ``res`` (``euler_rolls``) that comes near the ZXY
+    singularity (|cos roll| < threshold) at some node, naming the body (absolute) or joint
+    (relative), the first such node, the roll there and how many nodes are near; [] when none
+    is (or in the plane)."""
+    q = res["q"]
+    lines = []
+    for owner, i in euler_rolls(res.layout).items():
+        near = np.flatnonzero(np.abs(np.cos(q[:, i])) < threshold)
+        if near.size:
+            k = int(near[0])
+            lines.append(f"{owner}: roll {q[k, i]:+.4f} rad at node {k} (|cos roll| = {abs(np.cos(q[k, i])):.3g} "
+                         f"< {threshold:g}; {near.size} node(s) near the ZXY singularity roll = ±π/2): its yaw "
+                         "and pitch rates are ill-conditioned there; check the motion or reorient the body frame")
+    return lines
 
 
 def joint_constraint_residual(res: Any) -> float | None:

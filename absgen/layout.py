@@ -127,4 +127,13 @@ def layout_of(problem: Problem, functions: dict[str, dict[str, ca.Function]]) ->
         "coordinates": list(dyn.coords.names),
         "nj": problem.dynamics.coords.joint_angle.numel(),
         "joints_are_q": _joints_are_q(problem),
+        **_guess_entry(problem),
     }
+
+
+def _guess_entry(problem: Problem) -> dict[str, bool]:
+    """``{"guess_in_joint_space": True}`` for a spatial model, whose joint-space maps are
+    nonlinear, so the straight-line guess interpolates joint coordinates and maps every node
+    (runtime.Solver.initial_guess, NAME_initial_guess); {} in the plane (the map is linear, the
+    guess interpolates q, and layout.json keeps its planar keys)."""
+    return {"guess_in_joint_space": True} if problem.model.dimension == 3 else {}

@@ -14,6 +14,14 @@ one block, then the next); for a fixed-base chain::
 so n_g = 4 nj + N nq + 2 (N − 1) nq (+ N nr). Objective: Σ_k effort_weight · h · ‖u_k‖².
 Runtime parameters p = [h, q_init, v_init, q_final, v_final, effort_weight] (1 + 4 nj + 1).
 Legged tasks add blocks and parameters; docs/architecture.md tabulates all of them.
+
+Spatial models (and any formulation with joint constraints, nc > 0) add, after ``defect``, the
+block ``joint_constraint``: φ(q_k) = 0 at every node (nc rows, ``Coordinates.constraint_names``),
+and the node block Tc holds the constraint torques, bounded by ``constraint_torque_limits``
+(N·m, unscaled). u has one entry per coordinate of every actuated joint
+(``actuated_coordinates``); torque limits, torque–speed rows and ranges of motion are per
+joint-space coordinate. A task with final bounds (``Task.final_joint_bounds`` /
+``final_body_bounds``) adds the block ``final_bounds`` at the last node.
 """
 
 from __future__ import annotations

@@ -425,7 +425,9 @@ class Solver:
         """Straight-line guess: the end postures q_init and q_final (joint coordinates; a free
         final entry keeps its initial value; a floating base advances by ``distance``) mapped to
         q by the compiled ``q_of_joints``, q interpolated linearly between them (in the plane,
-        where the map is linear, that is the straight line in joint space), rates constant,
+        where the map is linear, that is the straight line in joint space; where it is not, a
+        spatial model, layout ``guess_in_joint_space``, the joint coordinates are interpolated
+        and every node mapped, joint rates constant), rates constant,
         accelerations, torques and contact variables zero, time scales one. The C
         ``NAME_initial_guess`` follows the same rule."""
         return self._straight_line(self.param_vector(params))
@@ -433,11 +435,20 @@ class Solver:
     def _straight_line(self, p: np.ndarray) -> np.ndarray:
         """``initial_guess`` for the checked parameter vector ``p`` (from ``param_vector``)."""
         lay = self.layout
-        start, end = self.q_of_joints(self._end_postures(p))
-        q = np.linspace(start, end, lay["N"])
         nodes = np.zeros((lay["N"], lay["nz"]))
-        nodes[:, _slice(lay, "q")] = q
-        nodes[:, _slice(lay, "v")] = (q[-1] - q[0]) / (self._step(p) * (lay["N"] - 1))
+        ends = self._end_postures(p)
+        duration = self._step(p) * (lay["N"] - 1)
+        if lay.get("guess_in_joint_space"):
+            # a nonlinear joint-space map (3D): the straight line in joint space, every node
+            # mapped, so each guessed posture satisfies the joint constraints φ(q) = 0
+            joints = np.linspace(ends[0], ends[1], lay["N"])
+            rates = np.tile((ends[1] - ends[0]) / duration, (lay["N"], 1))
+            nodes[:, _slice(lay, "q")], nodes[:, _slice(lay, "v")] = self.q_of_joints(joints, rates)
+        else:
+            start, end = self.q_of_joints(ends)
+            q = np.linspace(start, end, lay["N"])
+            nodes[:, _slice(lay, "q")] = q
+            nodes[:, _slice(lay, "v")] = (q[-1] - q[0]) / duration
         if _has_block(lay, "s"):
             nodes[:, _slice(lay, "s")] = 1.0
         return nodes.ravel()
