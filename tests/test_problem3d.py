@@ -27,6 +27,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 import pytest
+from helpers import dense
 
 from absgen import consistency
 from absgen.coordinates import q_of_joints
@@ -280,7 +281,8 @@ def drop() -> dict[str, dict[str, Any]]:
         sol = nlp(x0=straight_guess(problem), p=problem.param_defaults(), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         out[formulation] = {"problem": problem, "status": nlp.stats()["return_status"],
                             "iterations": nlp.stats()["iter_count"], "f": float(sol["f"]),
-                            "x": np.array(sol["x"]).ravel(), "g": np.array(sol["g"]).ravel()}
+                            "x": np.array(sol["x"]).ravel(), "g": np.array(sol["g"]).ravel(),
+                            "lam_g": np.array(sol["lam_g"]).ravel(), "lam_x": np.array(sol["lam_x"]).ravel()}
     return out
 
 
@@ -407,3 +409,41 @@ def test_spatial_initial_guess_is_the_joint_space_line_on_the_constraints(
     if formulation == "absolute":
         for z in nodes:
             assert np.abs(block_at(problem, "joint_constraint", z)).max() < 1e-14
+
+
+@pytest.mark.compile
+@pytest.mark.solve
+def test_generated_monoped_is_nlpsols_nlp(drop: dict[str, dict[str, Any]], tmp_path: Path) -> None:
+    """The built absolute drop test: its compiled f, g, constraint Jacobian and Lagrangian
+    Hessian equal CasADi's flat NLP (the one nlpsol solved) near nlpsol's optimum, and nlpsol's
+    optimum is feasible for the compiled solver's bounds.
+
+    Why not the same path or optimum: the drop test's optimum is far from isolated (every landing
+    without contact penalty has objective 0, effort weight 0), and its complementarity rows are
+    degenerate, so Ipopt's path follows rounding: nlpsol alone took 349, 510 and 1215 iterations
+    on identical input on this machine, and a warm start at its own optimum wanders too. The
+    exact comparison of optima is made on the smooth spatial swing above."""
+    from absgen.build import build
+    from absgen.runtime import load
+
+    run = drop["absolute"]
+    problem = run["problem"]
+    solver = load(build(problem.model, formulation="absolute", out=tmp_path, name="monoped3d_absolute").path)
+    x, p, f, g = problem.flat_nlp()
+    lam = ca.SX.sym("lam", problem.n_g)
+    oracle = ca.Function("oracle", [x, p, lam], [f, g, ca.jacobian(g, x), ca.tril(ca.hessian(f + ca.dot(lam, g), x)[0])])
+    rng = np.random.default_rng(3)
+    point = run["x"] + rng.normal(0.0, 0.05, problem.n_x)
+    multipliers = rng.normal(0.0, 1.0, problem.n_g)
+    fo, go, jo, ho = (np.array(ca.DM(v).full()) for v in oracle(point, problem.param_defaults(), multipliers))
+    fc, gc = solver.evaluate(point)
+    assert abs(fc - fo.item()) <= 1e-12 * max(1.0, abs(fo.item()))
+    np.testing.assert_allclose(gc, go.ravel(), rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(dense(*solver.jacobian(point), (problem.n_g, problem.n_x)), jo, rtol=1e-9, atol=1e-9)
+    hess = dense(*solver.hessian(point, multipliers), (problem.n_x, problem.n_x))
+    np.testing.assert_allclose(np.tril(hess), ho, rtol=1e-8, atol=1e-8)
+    lbx, ubx = solver.default_bounds()
+    assert np.all(run["x"] >= lbx - 1e-8) and np.all(run["x"] <= ubx + 1e-8)
+    _, g_opt = solver.evaluate(run["x"])
+    _, _, lbg, ubg = problem.bounds()
+    assert np.all(g_opt >= lbg - 1e-7) and np.all(g_opt <= ubg + 1e-7)
