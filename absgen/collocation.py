@@ -240,6 +240,18 @@ def joint_constraint_kernel(dyn: Dynamics, sizes: dict[str, int], p: ca.SX) -> c
     return kernel("joint_constraint", [k], p, _at(dyn, dyn.phi, k))
 
 
+def joint_constraint_rate_kernel(dyn: Dynamics, sizes: dict[str, int], p: ca.SX) -> ca.Function:
+    """φ̇ = J_c(q) q̇ (nc rows, equalities) at one node (the first).
+
+    Backward Euler ties q̇_k to q_k − q_{k−1} only for k ≥ 1, so with φ(q_k) = 0 at every node
+    the first node's rates are still free along the constrained directions: a start with a free
+    "constraint velocity", which the optimiser turns into energy through the constraint torques.
+    At later nodes φ(q_k) = φ(q_{k−1}) = 0 bounds J_c q̇_k to O(h) already, and an exact row
+    there would over-determine the collocation."""
+    k = node_symbols(sizes, "")
+    return kernel("joint_constraint_rate", [k], p, _at(dyn, dyn.Jc @ dyn.v, k))
+
+
 def final_bounds_kernel(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, joint_rows: list[int],
                         body_angles: list[tuple[str, int]]) -> ca.Function:
     """At one node (the last): the joint-space coordinates ``joint_rows`` (``joint_angle``

@@ -17,6 +17,8 @@ Legged tasks add blocks and parameters; docs/architecture.md tabulates all of th
 
 Spatial models (and any formulation with joint constraints, nc > 0) add, after ``defect``, the
 block ``joint_constraint``: φ(q_k) = 0 at every node (nc rows, ``Coordinates.constraint_names``),
+then ``joint_constraint_rate``: J_c q̇_0 = 0 at the first node (rows ``<row>.rate``; the rates of
+later nodes follow from φ = 0 at consecutive nodes, see collocation.joint_constraint_rate_kernel),
 and the node block Tc holds the constraint torques, bounded by ``constraint_torque_limits``
 (N·m, unscaled). u has one entry per coordinate of every actuated joint
 (``actuated_coordinates``); torque limits, torque–speed rows and ranges of motion are per
@@ -393,6 +395,8 @@ def _constraint_specs(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, ps: dict[s
     if dyn.nc:
         specs.append(_equality(JOINT_CONSTRAINT, collocation.joint_constraint_kernel(dyn, sizes, p), 1, 0, N,
                                dyn.coords.constraint_names))
+        specs.append(_equality("joint_constraint_rate", collocation.joint_constraint_rate_kernel(dyn, sizes, p),
+                               1, 0, 1, tuple(f"{name}.rate" for name in dyn.coords.constraint_names)))
     specs += _path_specs(dyn, sizes, p, N)
     if dyn.coords.model.contacts:
         specs += _contact_specs(dyn, sizes, p, ps, N)

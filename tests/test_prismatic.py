@@ -436,9 +436,6 @@ def test_cartpole_counts_by_hand() -> None:
     assert (transcribe(cartpole(), "relative").nz, transcribe(cartpole(), "absolute").nz) == (3 * 2 + 1, 3 * 3 + 1 + 1)
 
 
-@pytest.mark.xfail(strict=True, reason="problem._node_bounds places a joint's q bounds at its joint-space offset "
-                   "(Model.coordinate_slice), not at its offset in the absolute q (Coordinates.coordinate_slice); "
-                   "h/problem owns the fix")
 def test_absolute_range_bounds_sit_on_the_sliders_translation() -> None:
     """Two sliders in series, each with a range: in absolute coordinates (r1, c1, r2, c2) the
     ranges bound r1 and r2, and leave the carts' world angles c1, c2 free."""
