@@ -412,8 +412,33 @@ def _inline(node: Any, defs: dict[str, Any]) -> Any:
     return node
 
 
+def _merged(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
+    """``base`` with ``extra`` merged in, mappings merged key by key (``extra`` wins elsewhere)."""
+    out = dict(base)
+    for key, value in extra.items():
+        out[key] = _merged(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
+
+
+def _conditional(node: dict[str, Any]) -> st.SearchStrategy[Any]:
+    """An ``if`` on one field's ``const`` (the model's dimension, a 2D joint's type): documents
+    of the ``then`` branch with that field set to the constant, or of the ``else`` branch with
+    any other allowed value (or none, if the field is optional)."""
+    ((key, condition),) = node["if"]["properties"].items()
+    base = {k: v for k, v in node.items() if k not in ("if", "then", "else")}
+    then, otherwise = _merged(base, node["then"]), _merged(base, node.get("else", {}))
+    allowed = then.get("properties", {}).get(key, {}).get("enum", [condition["const"]])
+    then = _merged(then, {"properties": {key: {"enum": [condition["const"]]}}})
+    then["required"] = sorted({*then.get("required", []), key})
+    rest = [v for v in otherwise.get("properties", {}).get(key, {}).get("enum", allowed) if v != condition["const"]]
+    otherwise = _merged(otherwise, {"properties": {key: {"enum": rest}}})
+    return st.one_of(_from_schema(then), _from_schema(otherwise))
+
+
 def _from_schema(node: dict[str, Any]) -> st.SearchStrategy[Any]:
     """Documents valid against ``node`` (an inlined part of schema.json)."""
+    if "if" in node:
+        return _conditional(node)
     if "enum" in node:
         return st.sampled_from(node["enum"])
     if "anyOf" in node:

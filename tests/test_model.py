@@ -43,7 +43,7 @@ BAD_CASES: dict[str, tuple[int | None, str, int]] = {
     "keyword_name": (2, "got 'double' (a C or Python keyword)", 1),
     "bad_formulation": (4, "formulation: unknown value 'polar' (allowed: absolute, relative)", 1),
     "missing_task": (None, "task: missing required field 'task'", 1),
-    "dimension3": (3, "dimension: dimension 3 is not supported yet (allowed: 2)", 1),
+    "dimension3": (6, "bodies.thigh: a 3D body needs its inertia: give inertia: [Ixx, Iyy, Izz]", 2),
     "zero_time_step": (21, "task.time_step: expected a number >= 1e-06, got 0 (allowed: >= 1e-06 and <= 10)", 1),
     "negative_torque_limit": (16, "joints.hip.torque_limit: expected a number > 0, got -5", 1),
     "unattached_body": (9, "bodies.shank: body 'shank' is not attached", 1),

@@ -12,9 +12,10 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+from . import geometry
 from .checks import FREE, REST, topological_order
-from .joints import DEFAULT_JOINT_TYPE, JointType, joint_type
-from .types import STANDARD_GRAVITY, WORLD, Body, Contact, Joint, Model, State, Task, Vec3
+from .joints import DEFAULT_JOINT_TYPE, SPATIAL_ANGLE_NAMES, JointType, axis_suffixes, joint_type
+from .types import IDENTITY, STANDARD_GRAVITY, WORLD, Body, Contact, Joint, Mat3, Model, State, Task, Vec3
 
 DEFAULT_GRAVITY = STANDARD_GRAVITY
 DEFAULT_EFFORT_WEIGHT = 1.0
@@ -29,72 +30,130 @@ ORIGIN: Vec3 = (0.0, 0.0, 0.0)
 def build_model(data: dict[str, Any], source: str) -> Model:
     """The Model, joints in topological order and body i being the child of joint i."""
     task = data["task"]
-    bodies = {name: _build_body(name, spec) for name, spec in data["bodies"].items()}
+    dimension = int(data["dimension"])
+    bodies = {name: _build_body(name, spec, dimension) for name, spec in data["bodies"].items()}
     joints = tuple(
-        _build_joint(name, data["joints"][name], bodies, task.get("torque_limit"))
+        _build_joint(name, data["joints"][name], bodies, task.get("torque_limit"), dimension)
         for name in topological_order(data["joints"])
     )
     return Model(
         name=data["name"],
-        dimension=int(data["dimension"]),
+        dimension=dimension,
         formulation=data["formulation"],
         gravity=float(data.get("gravity", DEFAULT_GRAVITY)),
         bodies=tuple(bodies[joint.child] for joint in joints),
         joints=joints,
         task=_build_task(task, sum(j.dofs for j in joints)),
-        contacts=tuple(_build_contact(name, spec, bodies)
+        contacts=tuple(_build_contact(name, spec, bodies, dimension)
                        for name, spec in data.get("contacts", {}).items()),
         source=source,
     )
 
 
-def _build_body(name: str, spec: Mapping[str, Any]) -> Body:
-    """A Body with the documented defaults: COM mid-link, inertia of a uniform thin rod."""
-    mass, length = float(spec["mass"]), float(spec["length"])
-    com = _point(spec["com"]) if "com" in spec else (0.0, 0.0, -length / 2)
-    inertia = float(spec.get("inertia", mass * length**2 / 12))
-    return Body(name=name, mass=mass, length=length, com=com, inertia=(inertia, inertia, 0.0))
+def _build_body(name: str, spec: Mapping[str, Any], dimension: int) -> Body:
+    """A Body with the documented defaults: length |tip| when only tip is given, COM mid-link
+    (tip/2), inertia of a uniform thin rod (2D) or from ``inertia`` / ``radius`` (3D)."""
+    mass = float(spec["mass"])
+    tip_point = _point(spec["tip"], dimension) if "tip" in spec else None
+    length = float(spec["length"]) if "length" in spec else _norm(tip_point)  # type: ignore[arg-type]
+    tip = tip_point if tip_point is not None else (0.0, 0.0, -length)
+    com = _point(spec["com"], dimension) if "com" in spec else (tip[0] / 2, tip[1] / 2, tip[2] / 2)
+    if dimension == 2:
+        inertia = float(spec.get("inertia", mass * length**2 / 12))
+        return Body(name=name, mass=mass, length=length, com=com, inertia=(inertia, inertia, 0.0),
+                    tip_point=tip_point)
+    matrix, _ = geometry.inertia_tensor(spec, length, tip)
+    moments, products = geometry.principal_and_products(matrix)  # type: ignore[arg-type]
+    return Body(name=name, mass=mass, length=length, com=com, inertia=moments, products=products,
+                tip_point=tip_point)
 
 
 def _build_joint(name: str, spec: Mapping[str, Any], bodies: Mapping[str, Body],
-                 default_limit: float | None) -> Joint:
+                 default_limit: float | None, dimension: int) -> Joint:
     """A Joint with the documented defaults, from its type's row of the joint table: attached at
     the parent's tip (the origin on the world), actuated if the type can and usually is, a
-    range per coordinate for a several-coordinate type (the floating base)."""
-    kind = joint_type(spec.get("type", DEFAULT_JOINT_TYPE))
+    range per coordinate for a several-coordinate type (the floating base, Hooke's, ball), the
+    row's axes unless the file gives its own (normalised), the parent's frame as joint frame."""
+    kind = joint_type(spec.get("type", DEFAULT_JOINT_TYPE), dimension)
     parent = spec["parent"]
     actuated = kind.actuatable and bool(spec.get("actuated", kind.actuated_by_default))
-    limit = spec.get("torque_limit", default_limit) if actuated else None
     if "parent_point" in spec:
-        parent_point = _point(spec["parent_point"])
+        parent_point = _point(spec["parent_point"], dimension)
     else:
         parent_point = ORIGIN if parent == WORLD else bodies[parent].tip
+    axes = _axes(spec, dimension)
+    suffixes = axis_suffixes(kind, axes)
     bounds = spec.get("range")
+    limits = _per_coordinate(spec.get("torque_limit", default_limit), suffixes, default_limit) if actuated else ()
+    speeds = _per_coordinate(spec.get("max_speed"), suffixes, None) if actuated else ()
+    scalar_limit = spec.get("torque_limit", default_limit)
+    scalar_speed = spec.get("max_speed")
     return Joint(
         name=name,
         type=kind.name,
         parent=parent,
         child=spec["child"],
         parent_point=parent_point,
-        child_point=_point(spec["child_point"]) if "child_point" in spec else ORIGIN,
+        child_point=_point(spec["child_point"], dimension) if "child_point" in spec else ORIGIN,
         actuated=actuated,
-        torque_limit=None if limit is None or math.isinf(limit) else float(limit),
+        torque_limit=_finite(scalar_limit) if actuated and not isinstance(scalar_limit, dict) else None,
         range=None if bounds is None or kind.range_is_mapping else (float(bounds[0]), float(bounds[1])),
-        max_speed=float(spec["max_speed"]) if actuated and "max_speed" in spec else None,
-        base_range=_base_range(kind, spec.get("range", {})) if kind.range_is_mapping else (),
+        max_speed=float(scalar_speed) if actuated and _is_number(scalar_speed) else None,
+        base_range=_base_range(suffixes, spec.get("range", {})) if kind.range_is_mapping else (),
+        dimension=dimension,
+        orientation=_orientation(spec),
+        axes=axes,
+        torque_limits=limits if isinstance(spec.get("torque_limit"), dict) else (),
+        max_speeds=speeds if isinstance(scalar_speed, dict) else (),
     )
 
 
-def _base_range(kind: JointType, spec: Mapping[str, list[float]]) -> tuple[tuple[float, float] | None, ...]:
+def _axes(spec: Mapping[str, Any], dimension: int) -> tuple[Vec3, ...]:
+    """The file's axis (one) or axes (a Hooke's two, made exactly perpendicular), normalised;
+    () for the row's defaults."""
+    if "axis" in spec:
+        return (geometry.direction(spec["axis"], dimension),)  # type: ignore[return-value]
+    if "axes" in spec:
+        a1, a2 = (geometry.direction(a, dimension) for a in spec["axes"])
+        return geometry.hooke_axes(a1, a2)  # type: ignore[arg-type, return-value]
+    return ()
+
+
+def _orientation(spec: Mapping[str, Any]) -> Mat3:
+    """The joint frame in the parent's (checked), the identity by default."""
+    if "orientation" not in spec:
+        return IDENTITY
+    matrix, _ = geometry.orientation(spec["orientation"])
+    return matrix  # type: ignore[return-value]
+
+
+def _per_coordinate(value: Any, suffixes: tuple[str, ...], default: float | None) -> tuple[float | None, ...]:
+    """A number, or a mapping by coordinate suffix (missing ones take ``default``), as one
+    finite value or None per coordinate."""
+    if isinstance(value, dict):
+        return tuple(_finite(value.get(s, default)) for s in suffixes)
+    return tuple(_finite(value) for _ in suffixes)
+
+
+def _finite(value: Any) -> float | None:
+    """None for None or .inf (no limit), else the float."""
+    return None if value is None or math.isinf(float(value)) else float(value)
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _base_range(suffixes: tuple[str, ...], spec: Mapping[str, list[float]]) -> tuple[tuple[float, float] | None, ...]:
     """A several-coordinate joint's range mapping as (lower, upper) or None (unlimited) per
     coordinate, in coordinate order."""
     return tuple(None if axis not in spec else (float(spec[axis][0]), float(spec[axis][1]))
-                 for axis in kind.suffixes)
+                 for axis in suffixes)
 
 
-def _build_contact(name: str, spec: Mapping[str, Any], bodies: Mapping[str, Body]) -> Contact:
+def _build_contact(name: str, spec: Mapping[str, Any], bodies: Mapping[str, Body], dimension: int) -> Contact:
     """A Contact; the point defaults to the body's tip and friction to 1."""
-    point = _point(spec["point"]) if "point" in spec else bodies[spec["body"]].tip
+    point = _point(spec["point"], dimension) if "point" in spec else bodies[spec["body"]].tip
     return Contact(name=name, body=spec["body"], point=point,
                    friction=float(spec.get("friction", DEFAULT_FRICTION)))
 
@@ -117,7 +176,16 @@ def _build_task(spec: Mapping[str, Any], n_coordinates: int) -> Task:
         penalty_weight=float(objective.get("penalty", DEFAULT_PENALTY_WEIGHT)),
         contact_penalties=tuple(float(penalties[k]) for k in DEFAULT_CONTACT_PENALTIES),
         ground_height=float(spec.get("ground_height", DEFAULT_GROUND_HEIGHT)),
+        final_joint_bounds=tuple((name, float(lo), float(hi)) for name, (lo, hi)
+                                 in spec.get("final_bounds", {}).get("joints", {}).items()),
+        final_body_bounds=_body_bounds(spec.get("final_bounds", {}).get("bodies", {})),
     )
+
+
+def _body_bounds(spec: Mapping[str, Mapping[str, list[float]]]) -> tuple[tuple[str, str, float, float], ...]:
+    """(body, angle, lower, upper) per bound, bodies in file order, angles yaw, roll, pitch."""
+    return tuple((body, angle, float(angles[angle][0]), float(angles[angle][1]))
+                 for body, angles in spec.items() for angle in SPATIAL_ANGLE_NAMES if angle in angles)
 
 
 def _build_state(spec: Mapping[str, Any], n_coordinates: int) -> State:
@@ -135,7 +203,10 @@ def _boundary(value: str | list[Any], n_coordinates: int) -> tuple[float | None,
     return tuple(None if x is None or x == FREE else float(x) for x in value)
 
 
-def _point(values: list[float]) -> Vec3:
-    """A planar point [x, z] in the stored 3D form (x, 0, z)."""
-    x, z = values
-    return (float(x), 0.0, float(z))
+def _point(values: list[float], dimension: int) -> Vec3:
+    """A file point in the stored 3D form: [x, z] -> (x, 0, z) in 2D, [x, y, z] in 3D."""
+    return geometry.vector(values, dimension)
+
+
+def _norm(v: Vec3) -> float:
+    return math.sqrt(sum(x * x for x in v))

@@ -16,7 +16,7 @@ from collections.abc import Iterable, Iterator, Mapping
 from typing import Any
 
 from .errors import FieldPath, Issue
-from .joints import COMMON_FIELDS, DEFAULT_JOINT_TYPE, JOINT_TYPES, JointType
+from .joints import COMMON_FIELDS, DEFAULT_JOINT_TYPE, JointType, axis_suffixes, joint_types
 from .limits import MAX_BODIES, MAX_CONTACTS
 from .names import name_problem
 from .types import WORLD
@@ -29,7 +29,8 @@ REST = "rest"
 BASE_RANGE_EXAMPLE = "{z: [0.3, .inf], pitch: [-0.5, 0.5]}"
 """How a floating joint's range reads, for messages."""
 
-INFINITY_ALLOWED: dict[str, tuple[float, ...]] = {"range": (math.inf, -math.inf), "torque_limit": (math.inf,)}
+INFINITY_ALLOWED: dict[str, tuple[float, ...]] = {"range": (math.inf, -math.inf), "torque_limit": (math.inf,),
+                                                  "final_bounds": (math.inf, -math.inf)}
 """Fields where .inf (or -.inf) is meaningful (no limit); everywhere else numbers must be finite."""
 
 
@@ -147,14 +148,14 @@ def _field_issues(data: dict[str, Any]) -> Iterator[Issue]:
     points or motor limits: its child's frame origin is the floating frame), and a type that
     cannot carry a motor is not actuated."""
     for name, spec in _joint_specs(data).items():
-        kind = _kind(spec)
+        kind = _kind(spec, data)
         if kind is None:
             continue  # an unknown type: the schema reports it
         if not kind.actuatable and spec.get("actuated") is True:
             yield ("joints", name, "actuated"), (
                 f"a {kind.name} joint is never actuated (expected false, or leave it out)"
             )
-        for key in kind.forbidden_fields():
+        for key in (*kind.forbidden_fields(), *kind.forbidden_geometry()):
             if key in spec:
                 yield ("joints", name, key), (
                     f"{key!r} is not allowed on a {kind.name} joint (allowed: {_allowed_fields(kind)})"
@@ -163,7 +164,7 @@ def _field_issues(data: dict[str, Any]) -> Iterator[Issue]:
 
 def _allowed_fields(kind: JointType) -> str:
     """'type, parent, child, actuated: false, range': the fields a joint of ``kind`` may have."""
-    fields = [*COMMON_FIELDS, *kind.fields]
+    fields = [*COMMON_FIELDS, *kind.fields, *kind.geometry]
     return ", ".join("actuated: false" if f == "actuated" and not kind.actuatable else f for f in fields)
 
 
@@ -200,7 +201,9 @@ def _max_speed_issues(data: dict[str, Any]) -> Iterator[Issue]:
     task = data.get("task")
     default = task.get("torque_limit") if isinstance(task, dict) else None
     for name, spec in _joint_specs(data).items():
-        kind = _kind(spec)
+        kind = _kind(spec, data)
+        if isinstance(spec.get("max_speed"), dict) or isinstance(spec.get("torque_limit"), dict):
+            continue  # per-coordinate limits: checked by spatial_checks
         if ("max_speed" not in spec or kind is None or not kind.allows("max_speed")
                 or not kind.actuatable or spec.get("actuated") is False):
             continue  # reported by _field_issues, or ignored without a motor
@@ -238,13 +241,13 @@ def _task_issues(data: dict[str, Any]) -> Iterator[Issue]:
     distance = task.get("distance")
     floating = _floating_joints(data)
     if "distance" in task and not floating:
-        kinds = " or ".join(f"type: {t.name}" for t in JOINT_TYPES.values() if t.is_floating)
+        kinds = " or ".join(f"type: {t.name}" for t in _types(data).values() if t.is_floating)
         yield ("task", "distance"), (
             f"needs a floating base (a joint with {kinds}); this model has none"
         )
     elif _is_number(distance) and (order := _joint_order(data)) and order[0] == floating[0]:
         base = floating[0]
-        kind = _kind(_joint_specs(data)[base])
+        kind = _kind(_joint_specs(data)[base], data)
         i = kind.coordinate_index("x")  # the base comes first, so its coordinates are q[0:dofs]
         x0, x1 = (_state_entry(task, which, "q", i) for which in ("initial", "final"))
         if _is_number(x0) and _is_number(x1) and x1 - x0 < distance:
@@ -265,15 +268,15 @@ def _range_issues(data: dict[str, Any]) -> Iterator[Issue]:
     for either type); lower < upper."""
     for name, spec in _joint_specs(data).items():
         bounds, path = spec.get("range"), ("joints", name, "range")
-        kind = _kind(spec)
+        kind = _kind(spec, data)
         if kind is not None and kind.range_is_mapping and isinstance(bounds, list):
-            example = f", e.g. {BASE_RANGE_EXAMPLE}" if kind.is_floating else ""
+            example = f", e.g. {BASE_RANGE_EXAMPLE}" if kind.is_floating and _dimension(data) == 2 else ""
             yield path, (
                 f"a {kind.name} joint's range is a mapping from coordinate "
-                f"({', '.join(kind.suffixes)}) to [lower, upper]{example}; got a list"
+                f"({', '.join(suffixes_of(spec, kind, data))}) to [lower, upper]{example}; got a list"
             )
         elif kind is not None and not kind.range_is_mapping and isinstance(bounds, dict):
-            mapped = " or ".join(t.name for t in JOINT_TYPES.values() if t.range_is_mapping)
+            mapped = " or ".join(t.name for t in _types(data).values() if t.range_is_mapping)
             what = "angle" if kind.coordinates[0].kind == "rotation" else "position"
             yield path, (
                 f"a {kind.name} joint's range is [lower, upper] on its {what} (a mapping per "
@@ -328,10 +331,10 @@ def _coordinate_range(data: dict[str, Any], joint: str, coordinate: str) -> list
     the joint's range for a one-coordinate joint, the entry for that coordinate's suffix (x, z
     or pitch) for a several-coordinate one."""
     spec = _joint_specs(data).get(joint, {})
-    kind = _kind(spec)
+    kind = _kind(spec, data)
     bounds = spec.get("range")
     if kind is not None and kind.range_is_mapping:
-        suffix = kind.suffixes[kind.coordinate_names(joint).index(coordinate)]
+        suffix = coordinate_suffix(joint, coordinate)
         bounds = bounds.get(suffix) if isinstance(bounds, dict) else None
     elif isinstance(bounds, dict):
         bounds = None
@@ -392,11 +395,36 @@ def _joint_order(data: dict[str, Any]) -> list[str] | None:
     return order if len(order) == len(joints) else None
 
 
-def _kind(spec: Mapping[str, Any]) -> JointType | None:
-    """The joint table's row for ``spec``'s type (the default type if it gives none), or None
-    for a type the table does not know or that is not a string (the schema reports those)."""
+def _dimension(data: Mapping[str, Any]) -> int:
+    """3 for a file with ``dimension: 3``, else 2 (the schema reports any other value)."""
+    return 3 if data.get("dimension") == 3 and not isinstance(data.get("dimension"), bool) else 2
+
+
+def _types(data: Mapping[str, Any]) -> Mapping[str, JointType]:
+    """The joint table's rows for the file's dimension."""
+    return joint_types(_dimension(data))
+
+
+def _kind(spec: Mapping[str, Any], data: Mapping[str, Any]) -> JointType | None:
+    """The joint table's row (in the file's dimension) for ``spec``'s type (the default type if
+    it gives none), or None for a type the table does not know or that is not a string (the
+    schema reports those)."""
     name = spec.get("type", DEFAULT_JOINT_TYPE)
-    return JOINT_TYPES.get(name) if isinstance(name, str) else None
+    return _types(data).get(name) if isinstance(name, str) else None
+
+
+def suffixes_of(spec: Mapping[str, Any], kind: JointType, data: Mapping[str, Any]) -> tuple[str, ...]:
+    """The joint's coordinate suffixes: the row's, or a Hooke's joint's named after its axes
+    (``joints.axis_suffixes``) when ``axes`` is well formed."""
+    axes = spec.get("axes")
+    if _dimension(data) != 3 or not isinstance(axes, list) or not all(_numbers(a, 3) for a in axes):
+        return kind.suffixes
+    return axis_suffixes(kind, tuple(tuple(float(x) for x in a) for a in axes))  # type: ignore[misc]
+
+
+def coordinate_suffix(joint: str, coordinate: str) -> str:
+    """'' for a coordinate named after its joint, else the part after ``joint.``."""
+    return "" if coordinate == joint else coordinate[len(joint) + 1:]
 
 
 def _type_name(spec: Mapping[str, Any]) -> str:
@@ -407,7 +435,7 @@ def _type_name(spec: Mapping[str, Any]) -> str:
 def _floating_joints(data: dict[str, Any]) -> list[str]:
     """Names of the joints whose type is a floating base (``type: floating``), in file order."""
     return [name for name, spec in _joint_specs(data).items()
-            if (kind := _kind(spec)) is not None and kind.is_floating]
+            if (kind := _kind(spec, data)) is not None and kind.is_floating]
 
 
 def _coordinates(data: dict[str, Any], order: Iterable[str]) -> list[tuple[str, str]]:
@@ -417,8 +445,10 @@ def _coordinates(data: dict[str, Any], order: Iterable[str]) -> list[tuple[str, 
     specs = _joint_specs(data)
     coordinates: list[tuple[str, str]] = []
     for name in order:
-        kind = _kind(specs.get(name, {}))
-        names = (name,) if kind is None else kind.coordinate_names(name)
+        spec = specs.get(name, {})
+        kind = _kind(spec, data)
+        names = (name,) if kind is None else tuple(
+            f"{name}.{s}" if s else name for s in suffixes_of(spec, kind, data))
         coordinates += [(name, coordinate) for coordinate in names]
     return coordinates
 

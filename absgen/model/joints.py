@@ -64,6 +64,10 @@ COMMON_FIELDS: tuple[str, ...] = ("type", "parent", "child")
 OPTIONAL_FIELDS: tuple[str, ...] = ("parent_point", "child_point", "actuated", "torque_limit", "range",
                                     "max_speed")
 """Every other model-file field a joint may have (each type allows a subset)."""
+GEOMETRY_FIELDS: tuple[str, ...] = ("axis", "axes", "orientation")
+"""Model-file fields that place a joint's axes: ``axis`` (one coordinate's direction), ``axes``
+(a Hooke's joint's two) and ``orientation`` (the joint frame in the parent's). Kept apart from
+``OPTIONAL_FIELDS`` (attachment and limits): each row lists the ones it takes in ``geometry``."""
 FORMULATION_NAMES: tuple[str, ...] = ("absolute", "relative")
 
 
@@ -117,6 +121,9 @@ class JointType:
     is_floating: bool
     range_as_bounds: tuple[str, ...]
     constraint: ConstraintRule = "none"
+    geometry: tuple[str, ...] = ()
+    """The ``GEOMETRY_FIELDS`` it accepts (a planar prismatic joint ``axis``; spatial joints
+    ``axis`` or ``axes``, and ``orientation``)."""
 
     def __post_init__(self) -> None:
         if CONSTRAINT_ROWS[self.constraint] != self.absolute_constraints:
@@ -161,11 +168,15 @@ class JointType:
 
     def allows(self, field: str) -> bool:
         """True if the model-file field ``field`` may appear on a joint of this type."""
-        return field in COMMON_FIELDS or field in self.fields
+        return field in COMMON_FIELDS or field in self.fields or field in self.geometry
 
     def forbidden_fields(self) -> tuple[str, ...]:
-        """The optional joint fields this type refuses, in the format's order."""
+        """The optional joint fields (attachment and limits) this type refuses, in the format's order."""
         return tuple(f for f in OPTIONAL_FIELDS if f not in self.fields)
+
+    def forbidden_geometry(self) -> tuple[str, ...]:
+        """The ``GEOMETRY_FIELDS`` this type refuses, in the format's order."""
+        return tuple(f for f in GEOMETRY_FIELDS if f not in self.geometry)
 
     def coordinate_names(self, joint_name: str) -> tuple[str, ...]:
         """Joint-space coordinate names: ``(hip,)`` or ``(base.x, base.z, base.pitch)``."""
@@ -214,7 +225,7 @@ PLANAR_PRISMATIC = JointType(
     coordinates=(JointCoordinate("", "translation", X_AXIS),),
     absolute_coordinates=2, absolute_constraints=1, constraint="same_angle",
     fields=OPTIONAL_FIELDS, actuatable=True, actuated_by_default=True, is_floating=False,
-    range_as_bounds=FORMULATION_NAMES,
+    range_as_bounds=FORMULATION_NAMES, geometry=("axis",),
 )
 """Slider along an axis in the x–z plane (default +x: a cart-pole's cart); the child keeps its
 parent's angle. Absolute: the translation, then the child's world angle held to the parent's by
@@ -224,7 +235,10 @@ variable in both formulations."""
 SPATIAL_ANGLE_NAMES: tuple[str, ...] = ("yaw", "roll", "pitch")
 """A spatial body's world angles, the ZXY sequence ``absgen.rotations.SPATIAL`` (about z, x, y)."""
 SPATIAL_FIELDS: tuple[str, ...] = OPTIONAL_FIELDS
-"""Fields of a spatial joint between bodies (the 3D format will add axes and orientation)."""
+"""Attachment and limit fields of a spatial joint between bodies (its ``geometry`` adds axes and
+orientation)."""
+ONE_AXIS: tuple[str, ...] = ("axis", "orientation")
+"""Geometry of a spatial revolute or prismatic joint."""
 
 
 def _rotations(*pairs: tuple[str, Axis]) -> tuple[JointCoordinate, ...]:
@@ -243,7 +257,7 @@ SPATIAL_REVOLUTE = JointType(
     name="revolute", dimension=3, coordinates=_rotations(("", Y_AXIS)),
     absolute_coordinates=3, absolute_constraints=2, constraint="axis",
     fields=SPATIAL_FIELDS, actuatable=True, actuated_by_default=True, is_floating=False,
-    range_as_bounds=("relative",),
+    range_as_bounds=("relative",), geometry=ONE_AXIS,
 )
 """The seed's rotary joint: one angle about its axis (default +y, the planar pitch, so a planar
 model written in 3D keeps its axes); absolute: 3 world angles held by 2 rows (eq. 3.2)."""
@@ -252,7 +266,7 @@ SPATIAL_HOOKE = JointType(
     name="hooke", dimension=3, coordinates=_rotations(("roll", X_AXIS), ("pitch", Y_AXIS)),
     absolute_coordinates=3, absolute_constraints=1, constraint="perpendicular",
     fields=SPATIAL_FIELDS, actuatable=True, actuated_by_default=True, is_floating=False,
-    range_as_bounds=("relative",),
+    range_as_bounds=("relative",), geometry=("axes", "orientation"),
 )
 """Universal joint: first about the joint frame's x (fixed in the parent: a hip's abduction),
 then about the turned y (fixed in the child: the hip's pitch); absolute: 1 row (eq. 3.3)."""
@@ -261,7 +275,7 @@ SPATIAL_BALL = JointType(
     name="ball", dimension=3, coordinates=_rotations(*_EULER),
     absolute_coordinates=3, absolute_constraints=0, constraint="none",
     fields=SPATIAL_FIELDS, actuatable=True, actuated_by_default=False, is_floating=False,
-    range_as_bounds=("relative",),
+    range_as_bounds=("relative",), geometry=("orientation",),
 )
 """Spherical joint: the child's orientation in the joint frame as ZXY angles; absolute: the
 child's three world angles, no row (seed §3.2.2). Unactuated unless asked."""
@@ -270,7 +284,7 @@ SPATIAL_PRISMATIC = JointType(
     name="prismatic", dimension=3, coordinates=_translations(("", X_AXIS)),
     absolute_coordinates=4, absolute_constraints=3, constraint="weld",
     fields=SPATIAL_FIELDS, actuatable=True, actuated_by_default=True, is_floating=False,
-    range_as_bounds=FORMULATION_NAMES,
+    range_as_bounds=FORMULATION_NAMES, geometry=ONE_AXIS,
 )
 """Slider along its axis (default +x: a cart); the child turns with the parent. Absolute: the
 translation plus the child's three world angles, welded to the parent's by 3 rows. Its range is
@@ -280,7 +294,7 @@ SPATIAL_FIXED = JointType(
     name="fixed", dimension=3, coordinates=(),
     absolute_coordinates=3, absolute_constraints=3, constraint="weld",
     fields=("parent_point", "child_point"), actuatable=False, actuated_by_default=False,
-    is_floating=False, range_as_bounds=(),
+    is_floating=False, range_as_bounds=(), geometry=("orientation",),
 )
 """Welds the child to the parent: no coordinate in joint space; absolute: 3 angles, 3 rows."""
 
@@ -316,6 +330,28 @@ def joint_type(name: str, dimension: int = 2) -> JointType:
     if name not in types:
         raise ValueError(f"unknown joint type {name!r} (allowed: {', '.join(types)})")
     return types[name]
+
+
+AXIS_SUFFIXES: Mapping[int, str] = MappingProxyType({0: "roll", 1: "pitch", 2: "yaw"})
+"""The name of a rotation about the joint frame's x, y or z (the world angles' names)."""
+
+
+def axis_suffixes(kind: JointType, axes: tuple[Axis, ...] = ()) -> tuple[str, ...]:
+    """The coordinates' suffixes of a joint of ``kind`` with ``axes`` (() for the row's own).
+
+    A Hooke's joint about two basis axes of its joint frame names its coordinates after them
+    (``roll`` about ±x, ``pitch`` about ±y, ``yaw`` about ±z): a spine turning in pitch, then
+    yaw has coordinates ``spine.pitch`` and ``spine.yaw``. Any other case keeps the row's."""
+    if kind.dofs < 2 or len(axes) != kind.dofs or kind.translations:
+        return kind.suffixes
+    names = []
+    for axis in axes:
+        basis = [k for k in range(3) if abs(abs(axis[k]) - 1.0) < 1e-12 and all(
+            abs(axis[j]) < 1e-12 for j in range(3) if j != k)]
+        if not basis:
+            return kind.suffixes
+        names.append(AXIS_SUFFIXES[basis[0]])
+    return tuple(names) if len(set(names)) == len(names) else kind.suffixes
 
 
 def joint_types(dimension: int = 2) -> Mapping[str, JointType]:

@@ -35,13 +35,12 @@ from .checks import _count, _is_number, _show, semantic_issues
 from .errors import FieldPath, Issue, ModelError, ModelProblem
 from .limits import size_issues
 from .reading import plain, read_model_file, read_yaml
+from .spatial_checks import geometry_issues
 from .types import Model
 
 SCHEMA_PATH = Path(__file__).with_name("schema.json")
 
-UNSUPPORTED_VALUES: dict[tuple[str, Any], str] = {
-    ("dimension", 3): "dimension 3 is not supported yet (allowed: 2)",
-}
+UNSUPPORTED_VALUES: dict[tuple[str, Any], str] = {}
 """Values the format plans to accept, with a friendlier message than 'unknown value'."""
 
 
@@ -68,7 +67,7 @@ def parse_model(text: str, source: str = "<string>") -> Model:
     (``absgen.model.limits``: node, body and joint counts and the estimated build cost)."""
     tree = read_yaml(text, source)
     data = plain(tree)
-    issues = [*_schema_issues(data), *semantic_issues(data)]
+    issues = [*_schema_issues(data), *semantic_issues(data), *geometry_issues(data)]
     if issues:
         raise ModelError(_locate(issues, tree, source))
     model = build_model(data, source)
@@ -131,7 +130,7 @@ def _explain(error: jsonschema.ValidationError) -> Iterator[Issue]:
         allowed = ", ".join(error.schema.get("properties", {}))
         for key in error.instance:
             if key not in error.schema.get("properties", {}):
-                yield path + (key,), f"unknown field {key!r} (allowed: {allowed})"
+                yield path + (key,), f"unknown field {key!r} (allowed: {allowed}){_other_dimension(error.schema, key)}"
     elif error.validator == "anyOf":
         yield from _any_of_issues(error, path)
     elif error.validator == "required":
@@ -182,8 +181,13 @@ def _value_message(error: jsonschema.ValidationError, path: FieldPath) -> str:
 
 
 def _type_message(error: jsonschema.ValidationError, path: FieldPath) -> str:
-    """'expected a number, got 'abc''."""
-    return f"expected {_type_word(error.schema)}, got {_show(error.instance)}"
+    """'expected a number, got 'abc'' (with the schema's ``hint`` if it has one)."""
+    return f"expected {_type_word(error.schema)}, got {_show(error.instance)}{_hint(error)}"
+
+
+def _hint(error: jsonschema.ValidationError) -> str:
+    """' (a 3D body's inertia is ...)' from the schema's ``hint``, else ''."""
+    return f" ({error.schema['hint']})" if "hint" in error.schema else ""
 
 
 def _bound_message(error: jsonschema.ValidationError, path: FieldPath) -> str:
@@ -215,7 +219,15 @@ def _enum_message(error: jsonschema.ValidationError, path: FieldPath) -> str:
     planned = next((text for (name, value), text in UNSUPPORTED_VALUES.items()
                     if name == field and value == error.instance), None)
     allowed = ", ".join(str(v) for v in error.validator_value)
-    return planned or f"unknown value {_show(error.instance)} (allowed: {allowed})"
+    other = _other_dimension(error.schema, error.instance)
+    return planned or f"unknown value {_show(error.instance)} (allowed: {allowed}){other}"
+
+
+def _other_dimension(schema_part: Mapping[str, Any], key: Any) -> str:
+    """'; 'orientation' is only in a 3D model (dimension: 3)' for a field or value the other
+    dimension has (the schema's ``otherDimension``), else ''."""
+    hints = schema_part.get("otherDimension", {})
+    return f"; {key!r} is {hints[key]}" if isinstance(key, str) and key in hints else ""
 
 
 def _length_message(error: jsonschema.ValidationError, path: FieldPath) -> str:
@@ -228,7 +240,8 @@ def _length_message(error: jsonschema.ValidationError, path: FieldPath) -> str:
     else:
         wanted = f"at most {_count(high, 'value')}"
     shape = re.search(r"\[.*\]", error.schema.get("title", ""))  # e.g. "Point [x, z]"
-    return f"expected {wanted}{' ' + shape.group() if shape else ''}, got {len(error.instance)}"
+    note = f" ({error.schema['dimensionNote']})" if "dimensionNote" in error.schema else ""
+    return f"expected {wanted}{' ' + shape.group() if shape else ''}, got {len(error.instance)}{note}{_hint(error)}"
 
 
 def _pattern_message(error: jsonschema.ValidationError, path: FieldPath) -> str:

@@ -20,7 +20,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
-from .joints import SPATIAL_ANGLE_NAMES, JointType, joint_type
+from .joints import SPATIAL_ANGLE_NAMES, JointType, axis_suffixes, joint_type
 
 Vec3 = tuple[float, float, float]
 Mat3 = tuple[Vec3, Vec3, Vec3]
@@ -108,6 +108,12 @@ class Joint:
     u ≤ torque_limit·(1 − ω/ω_max) and u ≥ −torque_limit·(1 + ω/ω_max) (braking is limited by
     torque_limit alone), or None (no speed dependence). Only set on actuated joints with a
     torque_limit.
+    torque_limits / max_speeds: per-coordinate values (one entry per joint-space coordinate, in
+    ``coordinate_names`` order, None for none) when the file gives a mapping by coordinate for a
+    several-coordinate joint; () otherwise, when ``torque_limit`` / ``max_speed`` apply to every
+    coordinate. Read them through ``coordinate_torque_limits`` / ``coordinate_max_speeds``.
+    A planar prismatic joint may carry one axis in the x–z plane (y = 0); other planar joints
+    use the row's axes.
     """
 
     name: str
@@ -124,13 +130,22 @@ class Joint:
     dimension: int = 2
     orientation: Mat3 = IDENTITY
     axes: tuple[Vec3, ...] = ()
+    torque_limits: tuple[float | None, ...] = ()
+    max_speeds: tuple[float | None, ...] = ()
 
     def __post_init__(self) -> None:
         """Internal invariants (the loader builds only valid joints): a registered type, a proper
-        rotation as orientation, one unit axis per coordinate, perpendicular Hooke's axes."""
+        rotation as orientation, one unit axis per coordinate, perpendicular Hooke's axes, a
+        planar joint's axes in the x–z plane (a prismatic joint's only), per-coordinate limits
+        of the right length."""
         kind = joint_type(self.type, self.dimension)
-        if self.dimension == 2 and (self.orientation != IDENTITY or self.axes):
-            raise ValueError(f"joint {self.name}: a planar joint has the identity orientation and the row's axes")
+        if self.dimension == 2 and self.orientation != IDENTITY:
+            raise ValueError(f"joint {self.name}: a planar joint has the identity orientation")
+        if self.dimension == 2 and self.axes and (kind.rotations or any(abs(a[1]) > _TOLERANCE for a in self.axes)):
+            raise ValueError(f"joint {self.name}: only a planar prismatic joint has its own axis, in the x–z plane")
+        for what, values in (("torque_limits", self.torque_limits), ("max_speeds", self.max_speeds)):
+            if values and len(values) != kind.dofs:
+                raise ValueError(f"joint {self.name}: {len(values)} {what} for {kind.dofs} coordinates")
         _check_rotation(self.name, self.orientation)
         if self.axes and len(self.axes) != kind.dofs:
             raise ValueError(f"joint {self.name}: {len(self.axes)} axes for {kind.dofs} coordinates")
@@ -157,9 +172,16 @@ class Joint:
         return self.kind.dofs
 
     @property
+    def suffixes(self) -> tuple[str, ...]:
+        """The coordinates' suffixes: the row's, or for a Hooke's joint about two basis axes the
+        axes' names (``joints.axis_suffixes``: a spine about y then z has pitch and yaw)."""
+        return axis_suffixes(self.kind, self.axes)
+
+    @property
     def coordinate_names(self) -> tuple[str, ...]:
-        """``(name,)`` for a revolute joint; ``(name.x, name.z, name.pitch)`` for a floating one."""
-        return self.kind.coordinate_names(self.name)
+        """``(name,)`` for a revolute joint; ``(name.x, name.z, name.pitch)`` for a floating one;
+        ``(name.roll, name.pitch)`` for a Hooke's joint (see ``suffixes``)."""
+        return tuple(f"{self.name}.{s}" if s else self.name for s in self.suffixes)
 
     @property
     def coordinate_ranges(self) -> tuple[tuple[float, float] | None, ...]:
@@ -174,13 +196,17 @@ class Joint:
     def coordinate_torque_limits(self) -> tuple[float | None, ...]:
         """|u| limit (N·m, N for a translation) or None per joint-space coordinate, for an
         actuated joint (one control input per coordinate); () for an unactuated one."""
-        return (self.torque_limit,) * self.dofs if self.actuated else ()
+        if not self.actuated:
+            return ()
+        return self.torque_limits or (self.torque_limit,) * self.dofs
 
     @property
     def coordinate_max_speeds(self) -> tuple[float | None, ...]:
         """No-load speed ω_max of each coordinate's torque–speed line, or None, for an actuated
-        joint (``max_speed``); () for an unactuated one."""
-        return (self.max_speed,) * self.dofs if self.actuated else ()
+        joint (``max_speeds``, else ``max_speed`` for each); () for an unactuated one."""
+        if not self.actuated:
+            return ()
+        return self.max_speeds or (self.max_speed,) * self.dofs
 
 
 @dataclass(frozen=True)
@@ -254,8 +280,8 @@ class Model:
     ``joints[i].dofs`` generalised coordinates in both formulations (planar; a spatial model's
     absolute coordinates are laid out by ``absgen.coordinates``), so for a model of revolute
     joints only, joint i owns coordinate i. A floating base is always joints[0] (coordinates
-    0..2, 0..5 in space). contacts are in file order. dimension 3 (spatial) models are built in
-    Python only for now: model files refuse them.
+    0..2, 0..5 in space). contacts are in file order. dimension 3 (spatial) models come from
+    ``dimension: 3`` files (docs/model-format.md, "3D models") or are built in Python.
     """
 
     name: str

@@ -1,4 +1,4 @@
-# Mistake: a 3D model (planned, not supported yet).
+# Mistake: a 3D model whose bodies have no inertia (a thin rod is not positive definite in 3D).
 name: leg
 dimension: 3
 formulation: relative

@@ -1,0 +1,103 @@
+# yaml-language-server: $schema=../absgen/model/schema.json
+#
+# The chapter's 5 m sprint (eq. 3.5) for the spatial quadruped with a tail of
+# examples/quadruped3d.yaml (same bodies, joints, limits and contacts; see there): it starts
+# standing at rest on its four feet and must travel at least 5 m in +x with the least effort.
+# The task is the 2D chapter task's (examples/monoped2d_chapter.yaml): 50 nodes of 0.04 s, steps
+# free within 0.8-1.2 h, effort weight 1, penalty 1000; the final state fixes only the body
+# level (roll = pitch = 0). Reference: docs/model-format.md.
+#
+# Conventions: z up, gravity along -z, +x forward, +y to the left. A body's orientation is the
+# ZXY Euler sequence R = Rz(yaw) Rx(roll) Ry(pitch) (singular only at roll = +-pi/2). A positive
+# pitch turns +z towards +x, so a hanging leg with positive pitch swings its foot towards -x.
+
+name: quadruped3d_sprint
+dimension: 3
+formulation: absolute
+gravity: 9.81
+
+bodies:
+  # The two body segments meet at the spine, which is both segments' frame origin: the floating
+  # base's x, y, z are the spine's position and base.yaw/roll/pitch the front segment's angles.
+  front: {mass: 13.0, tip: [0.31, 0, 0], radius: 0.08}    # along +x, COM mid-segment
+  hind: {mass: 13.0, tip: [-0.31, 0, 0], radius: 0.08}    # along -x
+  tail1: {mass: 0.4, tip: [-0.38, 0, 0], radius: 0.01}    # the tail continues backwards
+  tail2: {mass: 0.2, tip: [-0.38, 0, 0], radius: 0.01}
+  # Legs hang along -z from their hips (tip [0, 0, -length], COM mid-link).
+  thigh_fl: {mass: 0.171, length: 0.254, radius: 0.01}
+  calf_fl: {mass: 0.068, length: 0.247, radius: 0.01}
+  thigh_fr: {mass: 0.171, length: 0.254, radius: 0.01}
+  calf_fr: {mass: 0.068, length: 0.247, radius: 0.01}
+  thigh_hl: {mass: 0.210, length: 0.281, radius: 0.01}
+  calf_hl: {mass: 0.160, length: 0.287, radius: 0.01}
+  thigh_hr: {mass: 0.210, length: 0.281, radius: 0.01}
+  calf_hr: {mass: 0.160, length: 0.287, radius: 0.01}
+
+# Torque limits: +-2 body weights, the monoped's rule 2 x (total mass 27.818 kg) x 9.81 m/s^2 x
+# 1 m = 545.79 N m on every actuated coordinate (task.torque_limit); no-load speed 20 rad/s (the
+# monoped's). Every joint but the base is actuated.
+joints:
+  # 6 coordinates base.x, base.y, base.z (m), base.yaw, base.roll, base.pitch (rad).
+  base: {type: floating, parent: world, child: front}
+  # Spine at the front segment's origin: spine.pitch (about y), then spine.yaw (about the turned
+  # z); each within +-pi/3.
+  spine: {type: hooke, parent: front, child: hind, parent_point: [0, 0, 0],
+          axes: [[0, 1, 0], [0, 0, 1]], max_speed: 20,
+          range: {pitch: [-1.0471975511965976, 1.0471975511965976], yaw: [-1.0471975511965976, 1.0471975511965976]}}
+  # Tail-body joint at the hind segment's tip, pitch then yaw, each within +-pi/3.
+  tail_base: {type: hooke, parent: hind, child: tail1, axes: [[0, 1, 0], [0, 0, 1]], max_speed: 20,
+              range: {pitch: [-1.0471975511965976, 1.0471975511965976], yaw: [-1.0471975511965976, 1.0471975511965976]}}
+  # Tail-tail joint, each within +-pi/2.
+  tail_mid: {type: hooke, parent: tail1, child: tail2, axes: [[0, 1, 0], [0, 0, 1]], max_speed: 20,
+             range: {pitch: [-1.5707963267948966, 1.5707963267948966], yaw: [-1.5707963267948966, 1.5707963267948966]}}
+  # Hips at the segments' ends, on their sides (y = +-0.08, the body's radius): hip.roll
+  # (abduction, within +-pi/4), then hip.pitch (within +-pi/2).
+  # Knees about -y: a positive knee angle turns the foot forward (+x) relative to the thigh,
+  # calf world pitch = thigh world pitch - knee. Front knees within [0, pi] (they bend
+  # backwards), hind knees within [-pi, 0] (forwards).
+  hip_fl: {type: hooke, parent: front, child: thigh_fl, parent_point: [0.31, 0.08, 0], max_speed: 20,
+           range: {roll: [-0.7853981633974483, 0.7853981633974483], pitch: [-1.5707963267948966, 1.5707963267948966]}}
+  knee_fl: {parent: thigh_fl, child: calf_fl, axis: [0, -1, 0], max_speed: 20, range: [0.0, 3.141592653589793]}
+  hip_fr: {type: hooke, parent: front, child: thigh_fr, parent_point: [0.31, -0.08, 0], max_speed: 20,
+           range: {roll: [-0.7853981633974483, 0.7853981633974483], pitch: [-1.5707963267948966, 1.5707963267948966]}}
+  knee_fr: {parent: thigh_fr, child: calf_fr, axis: [0, -1, 0], max_speed: 20, range: [0.0, 3.141592653589793]}
+  hip_hl: {type: hooke, parent: hind, child: thigh_hl, parent_point: [-0.31, 0.08, 0], max_speed: 20,
+           range: {roll: [-0.7853981633974483, 0.7853981633974483], pitch: [-1.5707963267948966, 1.5707963267948966]}}
+  knee_hl: {parent: thigh_hl, child: calf_hl, axis: [0, -1, 0], max_speed: 20, range: [-3.141592653589793, 0.0]}
+  hip_hr: {type: hooke, parent: hind, child: thigh_hr, parent_point: [-0.31, -0.08, 0], max_speed: 20,
+           range: {roll: [-0.7853981633974483, 0.7853981633974483], pitch: [-1.5707963267948966, 1.5707963267948966]}}
+  knee_hr: {parent: thigh_hr, child: calf_hr, axis: [0, -1, 0], max_speed: 20, range: [-3.141592653589793, 0.0]}
+
+contacts:   # a foot at each calf's tip, mu = 1.3
+  foot_fl: {body: calf_fl, friction: 1.3}
+  foot_fr: {body: calf_fr, friction: 1.3}
+  foot_hl: {body: calf_hl, friction: 1.3}
+  foot_hr: {body: calf_hr, friction: 1.3}
+
+# Joint-space coordinates (24), in order: base.x, base.y, base.z, base.yaw, base.roll,
+# base.pitch, spine.pitch, spine.yaw, tail_base.pitch, tail_base.yaw, tail_mid.pitch,
+# tail_mid.yaw, hip_fl.roll, hip_fl.pitch, knee_fl, hip_fr.roll, hip_fr.pitch, knee_fr,
+# hip_hl.roll, hip_hl.pitch, knee_hl, hip_hr.roll, hip_hr.pitch, knee_hr.
+task:
+  nodes: 50
+  time_step: 0.04            # nominal duration (50 - 1) * 0.04 = 1.96 s ...
+  time_scaling: [0.8, 1.2]   # ... which each step may stretch: 1.568 s to 2.352 s in total
+  distance: 5.0              # the spine must end at least 5 m further in +x than it starts
+  torque_limit: 545.78916
+  ground_height: 0.0
+  initial:
+    # Standing level at rest with every foot on the ground (z = 0), the body at height
+    # base.z = h. Front legs: hip pitch 0.4 and knee 0.8 (calf world pitch -0.4), so
+    # h = (0.254 + 0.247) cos(0.4) = 0.46145155799544546 m. Hind legs (knees bend the other
+    # way): hip pitch -b and knee -2b (calf pitch +b) with (0.281 + 0.287) cos(b) = h:
+    # b = acos(h / 0.568) = 0.6225147702078392, 2b = 1.2450295404156784.
+    q: [0, 0, 0.46145155799544546, 0, 0, 0,  0, 0, 0, 0, 0, 0,
+        0, 0.4, 0.8,  0, 0.4, 0.8,
+        0, -0.6225147702078392, -1.2450295404156784,  0, -0.6225147702078392, -1.2450295404156784]
+    v: rest
+  final:
+    q: [free, free, free, free, 0, 0,  free, free, free, free, free, free,
+        free, free, free, free, free, free, free, free, free, free, free, free]   # body level
+    v: free                                                                       # still running
+  objective: {effort: 1.0, time: 0.0, penalty: 1000.0}
+  contact_penalties: {contact: 1.0, friction: 0.1, slip: 0.1}
