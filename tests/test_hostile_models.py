@@ -291,7 +291,7 @@ def _number_mutations(path: tuple[Any, ...]) -> list[tuple[str, Any]]:
     swaps: list[tuple[str, Any]] = [("nan", math.nan), ("1e308", 1e308), ("-1e308", -1e308),
                                     ("huge_int", HUGE_INT), ("-huge_int", -HUGE_INT), ("text", "abc"),
                                     ("bool", True), ("list", [1, 2]), ("mapping", {"a": 1})]
-    if not fields & {"range", "torque_limit"}:
+    if not fields & {"range", "torque_limit", "final_bounds"}:  # final bounds take both infinities
         swaps += [("inf", math.inf), ("-inf", -math.inf)]
     elif "torque_limit" in fields:
         swaps.append(("-inf", -math.inf))

@@ -275,7 +275,7 @@ def _range_issues(data: dict[str, Any]) -> Iterator[Issue]:
                 f"a {kind.name} joint's range is a mapping from coordinate "
                 f"({', '.join(suffixes_of(spec, kind, data))}) to [lower, upper]{example}; got a list"
             )
-        elif kind is not None and not kind.range_is_mapping and isinstance(bounds, dict):
+        elif kind is not None and kind.dofs and not kind.range_is_mapping and isinstance(bounds, dict):
             mapped = " or ".join(t.name for t in _types(data).values() if t.range_is_mapping)
             what = "angle" if kind.coordinates[0].kind == "rotation" else "position"
             yield path, (
@@ -417,7 +417,8 @@ def suffixes_of(spec: Mapping[str, Any], kind: JointType, data: Mapping[str, Any
     """The joint's coordinate suffixes: the row's, or a Hooke's joint's named after its axes
     (``joints.axis_suffixes``) when ``axes`` is well formed."""
     axes = spec.get("axes")
-    if _dimension(data) != 3 or not isinstance(axes, list) or not all(_numbers(a, 3) for a in axes):
+    if _dimension(data) != 3 or not isinstance(axes, list) or not all(
+            _numbers(a, 3) and all(abs(x) <= 1e9 and not _is_nan(x) for x in a) for a in axes):
         return kind.suffixes
     return axis_suffixes(kind, tuple(tuple(float(x) for x in a) for a in axes))  # type: ignore[misc]
 

@@ -186,5 +186,8 @@ def _matrix(m: np.ndarray) -> Mat3:
 
 
 def _show(values: np.ndarray) -> str:
-    """Numbers as the user wrote them, to 6 significant digits."""
-    return np.array2string(np.asarray(values), precision=6, separator=", ", suppress_small=True).replace("\n", "")
+    """A vector or matrix as the user would write it in YAML, to 6 significant digits."""
+    array = np.asarray(values, dtype=float)
+    if array.ndim == 1:
+        return "[" + ", ".join(f"{x:.6g}" for x in array) + "]"
+    return "[" + ", ".join(_show(row) for row in array) + "]"

@@ -55,6 +55,19 @@ COMPILE_BYTES_PER_BYTE = 400
 DERIVE_BYTES_PER_BYTE = 25
 BASE_MEMORY_BYTES = 200 * 2**20
 
+# Spatial (dimension 3) models: the coupling term per (body, ancestor) pair is far larger (3 × 3
+# rotations, three angles per body, gyroscopic terms). Measured on this machine: CasADi C of the
+# dynamics residual with its Jacobian and Hessian (no other kernels) is 39 kB / 73 kB for
+# monoped2d (absolute / relative) and 0.51 MB / 2.3 MB for monoped3d (S = 10), 5.2 MB / 22 MB for
+# quadruped3d (S = 70). Absolute: 75 kB per unit of S (5.2 MB / 70, rounded up). Relative:
+# provisional 200 kB per unit, below the dynamics-only 317 kB, so that the quadruped is not
+# refused before its real kernels (absgen.problem, spatial: in progress) are measured; recalibrate
+# both then. A 3D contact has 8 friction directions (2 in the plane): 3 × the C of a planar one.
+C_BYTES_PER_COUPLING_SPATIAL = {"absolute": 75_000, "relative": 200_000}
+C_BYTES_PER_CONTACT_SPATIAL = 60_000
+FRICTION_DIRECTIONS = {2: 2, 3: 8}
+"""K, the friction directions of a contact's polygonal cone, by dimension."""
+
 # Ipopt + MUMPS: bytes ≈ SOLVE_BYTES_PER_ENTRY · N · nz² (dense per-node blocks, with fill-in);
 # a bound from the KKT structure (block-banded, half-bandwidth ~2 nz), not a measurement.
 SOLVE_BYTES_PER_ENTRY = 100
@@ -93,9 +106,18 @@ def coupling(model: Model) -> int:
     return total
 
 
-def variables_per_node(model: Model) -> int:
-    """nz, about: q, v, a per coordinate, u per actuator, 8 per contact, 1 for time scaling."""
-    return 3 * model.n_coordinates + len(model.actuated_joints) + 8 * len(model.contacts) + 1
+def variables_per_node(model: Model, formulation: str | None = None) -> int:
+    """nz, about: q, v, a per coordinate of ``formulation`` (default the model's; a spatial
+    absolute model has its joints' translations and three world angles per body), u per actuated
+    coordinate, a constraint torque per joint-constraint row (spatial absolute), 6 + K per
+    contact (K friction directions: 8 in 2D, 14 in 3D) and 1 for time scaling."""
+    absolute = (formulation if formulation in C_BYTES_BASE else model.formulation) == "absolute"
+    spatial = model.dimension == 3
+    nq = sum(j.kind.absolute_coordinates for j in model.joints) if absolute and spatial else model.n_coordinates
+    torques = sum(j.kind.constraint_torques for j in model.joints) if absolute and spatial else 0
+    nu = sum(len(j.coordinate_torque_limits) for j in model.joints)
+    per_contact = 6 + FRICTION_DIRECTIONS.get(model.dimension, 2)
+    return 3 * nq + nu + torques + per_contact * len(model.contacts) + 1
 
 
 def estimate_build(model: Model, nodes: int | None = None, formulation: str | None = None) -> BuildEstimate:
@@ -103,11 +125,14 @@ def estimate_build(model: Model, nodes: int | None = None, formulation: str | No
     (default task.nodes), from the calibrated formulas above."""
     form = formulation if formulation in C_BYTES_BASE else model.formulation
     n_nodes = model.task.nodes if nodes is None else nodes
+    spatial = model.dimension == 3
+    per_coupling = (C_BYTES_PER_COUPLING_SPATIAL if spatial else C_BYTES_PER_COUPLING)[form]
+    per_contact = C_BYTES_PER_CONTACT_SPATIAL if spatial else C_BYTES_PER_CONTACT
     c_bytes = (C_BYTES_BASE[form] + C_BYTES_PER_LINK[form] * len(model.bodies)
-               + C_BYTES_PER_CONTACT * len(model.contacts) + C_BYTES_PER_COUPLING[form] * coupling(model))
+               + per_contact * len(model.contacts) + per_coupling * coupling(model))
     compile_seconds = COMPILE_RATE * c_bytes * (c_bytes / C_REF) ** COMPILE_GROWTH
     build_memory = BASE_MEMORY_BYTES + (COMPILE_BYTES_PER_BYTE + DERIVE_BYTES_PER_BYTE) * c_bytes
-    solve_memory = BASE_MEMORY_BYTES + SOLVE_BYTES_PER_ENTRY * n_nodes * variables_per_node(model) ** 2
+    solve_memory = BASE_MEMORY_BYTES + SOLVE_BYTES_PER_ENTRY * n_nodes * variables_per_node(model, form) ** 2
     return BuildEstimate(form, n_nodes, c_bytes, compile_seconds, build_memory, solve_memory)
 
 
@@ -129,9 +154,9 @@ def size_issues(model: Model, nodes: int | None = None, formulation: str | None 
         )
     if cost.solve_memory > MAX_MEMORY_BYTES:
         yield (nodes_field,), (
-            f"{cost.nodes} nodes of {variables_per_node(model)} variables each need about "
+            f"{cost.nodes} nodes of {variables_per_node(model, cost.formulation)} variables each need about "
             f"{_bytes(cost.solve_memory)} to solve (limit {_bytes(MAX_MEMORY_BYTES)}); "
-            f"use at most {_max_nodes(model)} nodes"
+            f"use at most {_max_nodes(model, cost.formulation)} nodes"
         )
 
 
@@ -156,9 +181,9 @@ def _depth(model: Model) -> int:
     return max(depth.values(), default=0)
 
 
-def _max_nodes(model: Model) -> int:
+def _max_nodes(model: Model, formulation: str) -> int:
     """The most nodes whose solve fits MAX_MEMORY_BYTES (at least 2)."""
-    per_node = SOLVE_BYTES_PER_ENTRY * variables_per_node(model) ** 2
+    per_node = SOLVE_BYTES_PER_ENTRY * variables_per_node(model, formulation) ** 2
     return max(2, min(MAX_NODES, int((MAX_MEMORY_BYTES - BASE_MEMORY_BYTES) // per_node)))
 
 

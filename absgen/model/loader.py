@@ -99,7 +99,7 @@ def _schema_issues(data: Any) -> Iterator[Issue]:
     A value of the wrong type also fails its enum/pattern checks; only the type error is kept.
     """
     errors = [e for e in _validator().iter_errors(data)
-              if not _is_name_rule_error(e) and not _is_non_finite_bound_error(e)]
+              if not _is_name_rule_error(e) and not _is_non_finite_bound_error(e) and not _is_coordinate_key_error(e)]
     mistyped = {tuple(e.absolute_path) for e in errors if e.validator == "type"}
     for error in errors:
         if error.validator == "type" or tuple(error.absolute_path) not in mistyped:
@@ -110,6 +110,12 @@ def _is_name_rule_error(error: jsonschema.ValidationError) -> bool:
     """A name that breaks the name rule: reported by ``_name_issues`` (through ``name_problem``,
     which also catches what the schema's pattern cannot, like a trailing newline) instead."""
     return error.schema.get("title") == "Name" and error.validator in ("pattern", "maxLength", "not")
+
+
+def _is_coordinate_key_error(error: jsonschema.ValidationError) -> bool:
+    """A 3D per-coordinate mapping's key that is no coordinate suffix at all: reported, with the
+    joint's own coordinates as the allowed ones, by ``spatial_checks`` instead."""
+    return error.schema.get("title") == "Coordinate" and error.validator == "enum"
 
 
 def _is_non_finite_bound_error(error: jsonschema.ValidationError) -> bool:

@@ -21,8 +21,10 @@ from collections.abc import Iterator, Mapping
 from typing import Any
 
 from . import geometry
-from .checks import (_allowed, _body_names, _coordinates, _dimension, _is_number, _joint_order, _joint_specs,
-                     _kind, _numbers, _show, _too_many_entries, suffixes_of)
+from .checks import (_allowed, _body_names, _coordinates, _dimension, _joint_order, _joint_specs, _kind, _show,
+                     _too_many_entries, suffixes_of)
+from .checks import _is_number as _any_number
+from .checks import _numbers as _any_numbers
 from .errors import Issue
 from .joints import SPATIAL_ANGLE_NAMES, JointType
 
@@ -181,7 +183,8 @@ def _limit_map_issues(data: dict[str, Any], name: str, spec: Mapping[str, Any],
         for key in value:
             if key not in suffixes:
                 yield ("joints", name, field, key), (
-                    f"unknown coordinate {_show(key)} of {kind.name} joint {name!r} (allowed: {', '.join(suffixes)})")
+                    f"unknown field {_show(key)} (allowed: {', '.join(suffixes)}: the coordinates of "
+                    f"{kind.name} joint {name!r})")
     yield from _speed_issues(data, name, spec, kind, suffixes)
 
 
@@ -199,7 +202,7 @@ def _speed_issues(data: dict[str, Any], name: str, spec: Mapping[str, Any], kind
         if isinstance(speeds, dict) and suffix not in speeds:
             continue
         limit = limits.get(suffix, default) if isinstance(limits, dict) else limits if "torque_limit" in spec else default
-        if not _is_number(limit) or (isinstance(limit, float) and math.isinf(limit)):
+        if not _any_number(limit) or (isinstance(limit, float) and math.isinf(limit)):
             where = ("max_speed", suffix) if isinstance(speeds, dict) else ("max_speed",)
             yield ("joints", name, *where), (
                 f"max_speed of coordinate {suffix!r} needs a finite torque limit "
@@ -216,7 +219,7 @@ def _angle_range_issues(data: dict[str, Any], name: str, spec: Mapping[str, Any]
     pairs = (bounds.items() if isinstance(bounds, dict) and kind.range_is_mapping
              else [("", bounds)] if isinstance(bounds, list) and not kind.range_is_mapping else [])
     for key, pair in pairs:
-        if key not in suffixes or not _numbers(pair, 2):
+        if key not in suffixes or not _bounds(pair):
             continue
         coordinate = kind.coordinates[suffixes.index(key)]
         path = ("joints", name, "range", *((key,) if key else ()))
@@ -261,8 +264,32 @@ def _final_bounds_issues(data: dict[str, Any]) -> Iterator[Issue]:
 
 
 def _ordered(path: tuple[Any, ...], pair: Any) -> Iterator[Issue]:
-    if _numbers(pair, 2) and not any(isinstance(v, float) and math.isnan(v) for v in pair) and not pair[0] < pair[1]:
+    if _bounds(pair) and not pair[0] < pair[1]:
         yield path, f"expected [lower, upper] with lower < upper, got {pair}"
+
+
+LARGEST = 1e9
+"""Only numbers of at most this size (and finite) enter geometry: the schema refuses larger ones
+(and .nan, .inf), and a 400-digit integer or 1e308 would overflow the arithmetic."""
+
+
+def _is_number(value: Any) -> bool:
+    """A real number small enough for geometry (see LARGEST); booleans excluded."""
+    if not _any_number(value):
+        return False
+    if isinstance(value, int):
+        return abs(value) <= LARGEST
+    return math.isfinite(value) and abs(value) <= LARGEST
+
+
+def _numbers(value: Any, count: int) -> bool:
+    """A list of exactly ``count`` numbers fit for geometry."""
+    return _any_numbers(value, count) and all(_is_number(v) for v in value)
+
+
+def _bounds(value: Any) -> bool:
+    """[lower, upper] of numbers, each fit for geometry or an infinity."""
+    return _any_numbers(value, 2) and all(_is_number(v) or (isinstance(v, float) and math.isinf(v)) for v in value)
 
 
 def _zero(values: list[Any]) -> bool:
