@@ -465,3 +465,30 @@ def test_a_3d_file_refuses_a_2d_scalar_point_length_in_the_contact() -> None:
     problems = _problems(LEG3D.replace("foot: {body: thigh}", "foot: {body: thigh, point: [0, -0.25]}"))
     assert [str(p) for p in problems] == [
         "leg3d.yaml:11: contacts.foot.point: expected 3 values [x, y, z], got 2 (a 3D model)"]
+
+
+def test_the_docs_3d_example_loads() -> None:
+    """docs/model-format.md's complete 3D example is a valid model with the counts it claims."""
+    text = (ROOT / "docs" / "model-format.md").read_text(encoding="utf-8")
+    section = text[text.index("## 3D models"):]
+    block = section[section.index("```yaml\n") + len("```yaml\n"):]
+    model = parse_model(block[:block.index("```")], source="model-format.md")
+    assert model.name == "hopper3d" and model.n_coordinates == 9
+    hip = model.joint_of("thigh")
+    assert hip.coordinate_torque_limits == (60.0, 117.72) and hip.coordinate_max_speeds == (20.0, 20.0)
+
+
+def test_schema_3d_joint_is_the_spatial_table() -> None:
+    """$defs/joint3's type enum is the spatial registry, its fields are the table's vocabulary,
+    and every spatial row's fields are among them; the 2D prismatic joint adds only axis."""
+    from absgen.model import schema
+    from absgen.model.joints import COMMON_FIELDS, GEOMETRY_FIELDS, OPTIONAL_FIELDS, joint_types
+
+    defs = schema()["$defs"]
+    joint3 = defs["joint3"]["properties"]
+    assert joint3["type"]["enum"] == list(joint_types(3))
+    assert set(joint3) == {*COMMON_FIELDS, *OPTIONAL_FIELDS, *GEOMETRY_FIELDS}
+    for kind in joint_types(3).values():
+        assert set(kind.fields) | set(kind.geometry) <= set(joint3)
+    assert set(defs["planar_prismatic_joint"]["properties"]) - set(defs["joint"]["properties"]) == {"axis"}
+    assert joint_types(2)["prismatic"].geometry == ("axis",)

@@ -6,9 +6,9 @@ coordinates a joint owns and what they are called, which are translations and wh
 joint adds in the absolute formulation, which model-file fields and limits apply to it, whether
 it can carry a motor, and whether it is the floating base.
 
-Two dimensions are registered. Planar (``dimension: 2``, the only one model files may use
-today): ``revolute`` (about +y) and ``floating`` (x, z, pitch). Spatial (``dimension: 3``, the
-internal core the 3D model format will sit on): ``revolute`` about one axis, ``hooke`` about two
+Two dimensions are registered, both usable in model files. Planar (``dimension: 2``):
+``revolute`` (about +y), ``floating`` (x, z, pitch) and ``prismatic`` (along an axis in the
+plane). Spatial (``dimension: 3``): ``revolute`` about one axis, ``hooke`` about two
 perpendicular axes, ``ball`` (three angles, the ZXY sequence), ``prismatic`` along one axis,
 ``fixed`` and a 6-DoF ``floating`` base (x, y, z, then ZXY angles). Axes are given in the
 joint frame (the parent's frame turned by the joint's ``orientation``); a ``Joint`` may replace
@@ -22,7 +22,9 @@ joint 2 (eq. 3.2), a Hooke's joint 1 (eq. 3.3), a ball none. A prismatic or fixe
 its child's orientation equal to its parent's: 3 rows (the seed's logic carried on: without
 constraints every absolute joint is a ball joint, so each rotational freedom the joint removes
 is one row and one torque). ``joint_type`` refuses a type it does not know, naming the allowed
-ones, and ``schema.json``'s ``type`` enum is tested against ``JOINT_TYPES`` (the planar rows).
+ones, and ``schema.json``'s ``type`` enums are tested against ``JOINT_TYPES`` (the planar rows,
+``$defs/joint``) and ``joint_types(3)`` (``$defs/joint3``). Each row's ``fields`` (attachment
+and limits) and ``geometry`` (axis, axes, orientation) are the model-file fields it accepts.
 
 This module imports nothing from the rest of the package (``types.py`` imports it).
 """
@@ -315,7 +317,8 @@ _TYPES_BY_DIMENSION: Mapping[int, Mapping[str, JointType]] = MappingProxyType({
 })
 
 JOINT_TYPES: Mapping[str, JointType] = _TYPES_BY_DIMENSION[2]
-"""The joint types model files may use today (the planar ones) by name, in the format's order."""
+"""The planar joint types (``dimension: 2``) by name, in the format's order; ``joint_types(3)``
+has the spatial ones."""
 
 DEFAULT_JOINT_TYPE = PLANAR_REVOLUTE.name
 """The type of a joint whose ``type`` the file leaves out."""

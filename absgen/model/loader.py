@@ -5,10 +5,14 @@ Four passes; the middle two report *every* problem they find rather than stoppin
 1. reading and YAML syntax (``reading``: regular files only, bounded size, nodes, aliases and
    nesting; ruamel.yaml round-trip mode so each key keeps its line number);
 2. structure and value ranges, against ``schema.json`` with jsonschema (the same schema an
-   editor uses for completion, so the two can never disagree) — this module;
+   editor uses for completion, so the two can never disagree) — this module. The schema
+   branches on ``dimension`` (``if``/``then``/``else``): 2D entries follow ``$defs/body``,
+   ``joint`` (``planar_prismatic_joint`` for a prismatic one) and ``contact``, 3D entries
+   ``body3``, ``joint3`` and ``contact3``, so 2D files and their messages are as before 3D;
 3. semantic checks the schema cannot express (``checks``): names, joint parents, children and
    contact bodies exist, the bodies form a tree, floating-base rules, ordered ranges, one state
-   entry per generalised coordinate, no .nan;
+   entry per generalised coordinate, no .nan; and geometry (``spatial_checks``): axes,
+   orientations, physical inertias, per-coordinate limits, final-node bounds;
 4. the size of the build (``limits``), on the built Model (``assemble``).
 
 Problems are found as ``(field path, message)`` pairs on plain Python data; only at the end are

@@ -83,9 +83,9 @@ def _inertia_issues(path: tuple[Any, ...], spec: Mapping[str, Any]) -> Iterator[
         yield path + ("products",), "products go with inertia [Ixx, Iyy, Izz]; a radius cylinder has none"
         return
     length, tip = _length_and_tip(spec)
-    if not _well_formed_inertia(spec) or length is None or tip is None:
-        return  # the schema (or the length check) reports it
-    matrix, problem = geometry.inertia_tensor(spec, length, tip)
+    if not _well_formed_inertia(spec) or ("radius" in spec and (length is None or tip is None)):
+        return  # the schema (or the length check) reports it; a given inertia needs neither
+    matrix, problem = geometry.inertia_tensor(spec, length or 1.0, tip or (0.0, 0.0, -1.0))
     field = "radius" if "radius" in spec else "inertia"
     if problem is None and matrix is not None:
         problem = geometry.physical_problem(matrix)

@@ -8,10 +8,15 @@ x–z plane (z up, gravity along −z, planar angles about +y), so a point writt
 Body-frame convention: a link's body frame has its origin at the joint to its parent and the
 link extends along the body's −z axis, so a chain with all angles zero hangs straight down.
 
+Spatial models (``dimension: 3``) store the same dataclasses with their 3D fields set: a body's
+full inertia (``products``) and ``tip_point``, a joint's ``axes`` and ``orientation`` and, for a
+several-coordinate joint, per-coordinate ``torque_limits`` / ``max_speeds``.
+
 Generalised coordinates: joints are in topological order and each joint owns ``dofs``
 consecutive coordinates, in joint order (``Model.coordinate_names``). A revolute joint owns one
 (its angle); the floating joint of a floating-base model owns three (x, z, pitch of its child's
-body-frame origin in the world) and, being the root, always comes first, so they are q[0:3].
+body-frame origin in the world; six in space: x, y, z, yaw, roll, pitch) and, being the root,
+always comes first, so they are q[0:3] (q[0:6]).
 """
 
 from __future__ import annotations
@@ -42,11 +47,12 @@ STANDARD_GRAVITY = 9.81
 class Body:
     """A rigid link.
 
-    mass: kg, > 0. length: m, > 0 (distance from the parent joint to the tip along −z).
-    com: centre of mass in the body frame, m (default: (0, 0, −length/2)).
+    mass: kg, > 0. length: m, > 0 (distance from the parent joint to the tip along −z; with a
+    ``tip_point`` the link's length, |tip| by default).
+    com: centre of mass in the body frame, m (default: the middle of the link, tip/2).
     inertia: the diagonal (Ixx, Iyy, Izz) of the inertia tensor about the centre of mass in the
-    body frame, kg·m² (default: a uniform thin rod, (m l²/12, m l²/12, 0)). Planar models use
-    Iyy only. products: its off-diagonal entries (Ixy, Ixz, Iyz) (the tensor's, not their
+    body frame, kg·m² (default in 2D: a uniform thin rod, (m l²/12, m l²/12, 0); a 3D file gives
+    it, or a cylinder ``radius``). Planar models use Iyy only. products: its off-diagonal entries (Ixy, Ixz, Iyz) (the tensor's, not their
     negatives), (0, 0, 0) for principal axes along the body's; ``inertia_matrix`` is the full
     symmetric 3 × 3, which must be positive semi-definite (a spatial model needs it definite,
     ``Model`` checks). com may be anywhere in the body frame.
