@@ -270,8 +270,8 @@ task:
     assert task.final_body_bounds == (("thigh", "pitch", 0.01, math.inf),)
     problems = _problems(text.replace("{thigh: {pitch:", "{thigh: {yaw:"))
     assert [str(p) for p in problems] == [
-        "leg3d.yaml:17: task.final_bounds.bodies.thigh.yaw: 'yaw' is a 3D world angle; a 2D body has only pitch "
-        "(allowed: pitch)"]
+        ("leg3d.yaml:17: task.final_bounds.bodies.thigh.yaw: 'yaw' is a 3D world angle; a 2D body has only pitch "
+        "(allowed: pitch)")]
 
 
 CART_POLE = """\
@@ -362,8 +362,8 @@ HOSTILE: dict[str, tuple[str, str, int, str]] = {
     "axis_on_hooke": ("torque_limit: 10}", "torque_limit: 10, axis: [1, 0, 0]}", 9,
                       "joints.hip.axis: 'axis' is not allowed on a hooke joint (allowed: type, parent, child"),
     "not_a_rotation": ("torque_limit: 10}", "torque_limit: 10, orientation: {matrix: [[1, 0, 0], [0, 1, 0], [0, 0.5, 1]]}}",
-                       9, "joints.hip.orientation.matrix: matrix [[1, 0, 0], [0, 1, 0], [0, 0.5, 1]] is not a rotation: "
-                       "its rows are not orthonormal"),
+                       9, ("joints.hip.orientation.matrix: matrix [[1, 0, 0], [0, 1, 0], [0, 0.5, 1]] is not a rotation: "
+                       "its rows are not orthonormal")),
     "reflection": ("torque_limit: 10}", "torque_limit: 10, orientation: {matrix: [[1, 0, 0], [0, 1, 0], [0, 0, -1]]}}",
                    9, "is a reflection (determinant −1), not a rotation; flip the sign of one row"),
     "two_orientation_forms": ("torque_limit: 10}", "torque_limit: 10, orientation: {yaw: 1, axis: [0, 0, 1]}}", 9,
@@ -384,8 +384,8 @@ HOSTILE: dict[str, tuple[str, str, int, str]] = {
     "floating_axis": ("parent: world, child: trunk}", "parent: world, child: trunk, axis: [1, 0, 0]}", 8,
                       "joints.base.axis: 'axis' is not allowed on a floating joint"),
     "state_length": ("q: [0, 0, 1, 0, 0, 0, 0, 0]", "q: [0, 0, 1, 0, 0, 0, 0]", 15,
-                     "task.initial.q: expected 8 values (one per coordinate: base.x, base.y, base.z, base.yaw, "
-                     "base.roll, base.pitch, hip.roll, hip.pitch), got 7"),
+                     ("task.initial.q: expected 8 values (one per coordinate: base.x, base.y, base.z, base.yaw, "
+                     "base.roll, base.pitch, hip.roll, hip.pitch), got 7")),
     "final_bounds_unknown_coordinate": ("final: {q: free, v: free}",
                                         "final: {q: free, v: free}\n  final_bounds: {joints: {base.h: [0, 1]}}", 17,
                                         "task.final_bounds.joints.base.h: unknown coordinate 'base.h' (allowed: base.x"),
@@ -434,12 +434,12 @@ task:
 
 WRONG_DIMENSION = {
     "orientation_in_2d": ("child: thigh}", "child: thigh, orientation: {yaw: 1}}", 7,
-                          "joints.hip.orientation: unknown field 'orientation' (allowed: type, parent, child, "
+                          ("joints.hip.orientation: unknown field 'orientation' (allowed: type, parent, child, "
                           "parent_point, child_point, actuated, torque_limit, range, max_speed); 'orientation' is only "
-                          "in a 3D model (dimension: 3)"),
+                          "in a 3D model (dimension: 3)")),
     "hooke_in_2d": ("parent: world", "type: hooke, parent: world", 7,
-                    "joints.hip.type: unknown value 'hooke' (allowed: revolute, floating, prismatic); 'hooke' is only "
-                    "in a 3D model (dimension: 3)"),
+                    ("joints.hip.type: unknown value 'hooke' (allowed: revolute, floating, prismatic); 'hooke' is only "
+                    "in a 3D model (dimension: 3)")),
     "axis_on_2d_revolute": ("child: thigh}", "child: thigh, axis: [1, 0]}", 7,
                             "'axis' is only on a prismatic joint in 2D (any axis in a 3D model)"),
     "tip_in_2d": ("length: 0.4}", "length: 0.4, tip: [0, -0.4]}", 5,
@@ -482,7 +482,12 @@ def test_schema_3d_joint_is_the_spatial_table() -> None:
     """$defs/joint3's type enum is the spatial registry, its fields are the table's vocabulary,
     and every spatial row's fields are among them; the 2D prismatic joint adds only axis."""
     from absgen.model import schema
-    from absgen.model.joints import COMMON_FIELDS, GEOMETRY_FIELDS, OPTIONAL_FIELDS, joint_types
+    from absgen.model.joints import (
+        COMMON_FIELDS,
+        GEOMETRY_FIELDS,
+        OPTIONAL_FIELDS,
+        joint_types,
+    )
 
     defs = schema()["$defs"]
     joint3 = defs["joint3"]["properties"]

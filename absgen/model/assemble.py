@@ -14,8 +14,25 @@ from typing import Any
 
 from . import geometry
 from .checks import FREE, REST, topological_order
-from .joints import DEFAULT_JOINT_TYPE, SPATIAL_ANGLE_NAMES, JointType, axis_suffixes, joint_type
-from .types import IDENTITY, STANDARD_GRAVITY, WORLD, Body, Contact, Joint, Mat3, Model, State, Task, Vec3
+from .joints import (
+    DEFAULT_JOINT_TYPE,
+    SPATIAL_ANGLE_NAMES,
+    axis_suffixes,
+    joint_type,
+)
+from .types import (
+    IDENTITY,
+    STANDARD_GRAVITY,
+    WORLD,
+    Body,
+    Contact,
+    Joint,
+    Mat3,
+    Model,
+    State,
+    Task,
+    Vec3,
+)
 
 DEFAULT_GRAVITY = STANDARD_GRAVITY
 DEFAULT_EFFORT_WEIGHT = 1.0

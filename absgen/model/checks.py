@@ -16,7 +16,13 @@ from collections.abc import Iterable, Iterator, Mapping
 from typing import Any
 
 from .errors import FieldPath, Issue
-from .joints import COMMON_FIELDS, DEFAULT_JOINT_TYPE, JointType, axis_suffixes, joint_types
+from .joints import (
+    COMMON_FIELDS,
+    DEFAULT_JOINT_TYPE,
+    JointType,
+    axis_suffixes,
+    joint_types,
+)
 from .limits import MAX_BODIES, MAX_CONTACTS
 from .names import name_problem
 from .types import WORLD

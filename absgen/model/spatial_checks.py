@@ -21,8 +21,18 @@ from collections.abc import Iterator, Mapping
 from typing import Any
 
 from . import geometry
-from .checks import (_allowed, _body_names, _coordinates, _dimension, _joint_order, _joint_specs, _kind, _show,
-                     _too_many_entries, suffixes_of)
+from .checks import (
+    _allowed,
+    _body_names,
+    _coordinates,
+    _dimension,
+    _joint_order,
+    _joint_specs,
+    _kind,
+    _show,
+    _too_many_entries,
+    suffixes_of,
+)
 from .checks import _is_number as _any_number
 from .checks import _numbers as _any_numbers
 from .errors import Issue
