@@ -497,3 +497,54 @@ def test_schema_3d_joint_is_the_spatial_table() -> None:
         assert set(kind.fields) | set(kind.geometry) <= set(joint3)
     assert set(defs["planar_prismatic_joint"]["properties"]) - set(defs["joint"]["properties"]) == {"axis"}
     assert joint_types(2)["prismatic"].geometry == ("axis",)
+
+
+PLANAR_CHAIN = """\
+name: chain
+dimension: 2
+formulation: relative
+bodies:
+  link1: {mass: 1.0, length: 0.5}
+  link2: {mass: 2.0, length: 0.3, com: [0.05, -0.1], inertia: 0.02}
+joints:
+  j1: {parent: world, child: link1}
+  j2: {parent: link1, child: link2}
+task:
+  nodes: 10
+  time_step: 0.05
+  initial: {q: [0, 0]}
+  final: {q: [1, 0]}
+"""
+
+SPATIAL_CHAIN = """\
+name: chain
+dimension: 3
+formulation: relative
+bodies:
+  link1: {mass: 1.0, length: 0.5, inertia: [0.0208333333333333333, 0.0208333333333333333, 0.001]}
+  link2: {mass: 2.0, length: 0.3, com: [0.05, 0, -0.1], inertia: [0.02, 0.02, 0.001]}
+joints:
+  j1: {parent: world, child: link1, axis: [0, 1, 0]}
+  j2: {parent: link1, child: link2}
+task:
+  nodes: 10
+  time_step: 0.05
+  initial: {q: [0, 0]}
+  final: {q: [1, 0]}
+"""
+
+
+@pytest.mark.parametrize("formulation", ["relative", "absolute"])
+def test_a_planar_model_written_in_3d_has_the_same_dynamics(formulation: str) -> None:
+    """The 2D file and its 3D transcription (axes along y, [x, z] -> [x, 0, z], Iyy as in 2D)
+    give the same mass matrix and gravity terms in the pitch coordinates (relative: the joint
+    angles; absolute: each body's world pitch, the last of its three ZXY angles)."""
+    planar = dynamics.derive(parse_model(PLANAR_CHAIN), formulation).functions()
+    spatial = dynamics.derive(parse_model(SPATIAL_CHAIN), formulation).functions()
+    pitch = [0, 1] if formulation == "relative" else [2, 5]
+    for q2 in ([0.3, -0.7], [1.2, 0.4]):
+        q3 = np.zeros(2 if formulation == "relative" else 6)
+        q3[pitch] = q2
+        M2, M3 = np.array(planar["mass_matrix"](q2)), np.array(spatial["mass_matrix"](q3))
+        np.testing.assert_allclose(M3[np.ix_(pitch, pitch)], M2, atol=1e-12)
+        np.testing.assert_allclose(np.array(spatial["gravity"](q3))[pitch], np.array(planar["gravity"](q2)), atol=1e-12)
