@@ -5,10 +5,14 @@ Four passes; the middle two report *every* problem they find rather than stoppin
 1. reading and YAML syntax (``reading``: regular files only, bounded size, nodes, aliases and
    nesting; ruamel.yaml round-trip mode so each key keeps its line number);
 2. structure and value ranges, against ``schema.json`` with jsonschema (the same schema an
-   editor uses for completion, so the two can never disagree) — this module;
+   editor uses for completion, so the two can never disagree) — this module. The schema
+   branches on ``dimension`` (``if``/``then``/``else``): 2D entries follow ``$defs/body``,
+   ``joint`` (``planar_prismatic_joint`` for a prismatic one) and ``contact``, 3D entries
+   ``body3``, ``joint3`` and ``contact3``, so 2D files and their messages are as before 3D;
 3. semantic checks the schema cannot express (``checks``): names, joint parents, children and
    contact bodies exist, the bodies form a tree, floating-base rules, ordered ranges, one state
-   entry per generalised coordinate, no .nan;
+   entry per generalised coordinate, no .nan; and geometry (``spatial_checks``): axes,
+   orientations, physical inertias, per-coordinate limits, final-node bounds;
 4. the size of the build (``limits``), on the built Model (``assemble``).
 
 Problems are found as ``(field path, message)`` pairs on plain Python data; only at the end are
@@ -35,13 +39,12 @@ from .checks import _count, _is_number, _show, semantic_issues
 from .errors import FieldPath, Issue, ModelError, ModelProblem
 from .limits import size_issues
 from .reading import plain, read_model_file, read_yaml
+from .spatial_checks import geometry_issues
 from .types import Model
 
 SCHEMA_PATH = Path(__file__).with_name("schema.json")
 
-UNSUPPORTED_VALUES: dict[tuple[str, Any], str] = {
-    ("dimension", 3): "dimension 3 is not supported yet (allowed: 2)",
-}
+UNSUPPORTED_VALUES: dict[tuple[str, Any], str] = {}
 """Values the format plans to accept, with a friendlier message than 'unknown value'."""
 
 
@@ -68,7 +71,7 @@ def parse_model(text: str, source: str = "<string>") -> Model:
     (``absgen.model.limits``: node, body and joint counts and the estimated build cost)."""
     tree = read_yaml(text, source)
     data = plain(tree)
-    issues = [*_schema_issues(data), *semantic_issues(data)]
+    issues = [*_schema_issues(data), *semantic_issues(data), *geometry_issues(data)]
     if issues:
         raise ModelError(_locate(issues, tree, source))
     model = build_model(data, source)
@@ -100,7 +103,7 @@ def _schema_issues(data: Any) -> Iterator[Issue]:
     A value of the wrong type also fails its enum/pattern checks; only the type error is kept.
     """
     errors = [e for e in _validator().iter_errors(data)
-              if not _is_name_rule_error(e) and not _is_non_finite_bound_error(e)]
+              if not _is_name_rule_error(e) and not _is_non_finite_bound_error(e) and not _is_coordinate_key_error(e)]
     mistyped = {tuple(e.absolute_path) for e in errors if e.validator == "type"}
     for error in errors:
         if error.validator == "type" or tuple(error.absolute_path) not in mistyped:
@@ -111,6 +114,12 @@ def _is_name_rule_error(error: jsonschema.ValidationError) -> bool:
     """A name that breaks the name rule: reported by ``_name_issues`` (through ``name_problem``,
     which also catches what the schema's pattern cannot, like a trailing newline) instead."""
     return error.schema.get("title") == "Name" and error.validator in ("pattern", "maxLength", "not")
+
+
+def _is_coordinate_key_error(error: jsonschema.ValidationError) -> bool:
+    """A 3D per-coordinate mapping's key that is no coordinate suffix at all: reported, with the
+    joint's own coordinates as the allowed ones, by ``spatial_checks`` instead."""
+    return error.schema.get("title") == "Coordinate" and error.validator == "enum"
 
 
 def _is_non_finite_bound_error(error: jsonschema.ValidationError) -> bool:
@@ -131,7 +140,7 @@ def _explain(error: jsonschema.ValidationError) -> Iterator[Issue]:
         allowed = ", ".join(error.schema.get("properties", {}))
         for key in error.instance:
             if key not in error.schema.get("properties", {}):
-                yield path + (key,), f"unknown field {key!r} (allowed: {allowed})"
+                yield path + (key,), f"unknown field {key!r} (allowed: {allowed}){_other_dimension(error.schema, key)}"
     elif error.validator == "anyOf":
         yield from _any_of_issues(error, path)
     elif error.validator == "required":
@@ -182,8 +191,13 @@ def _value_message(error: jsonschema.ValidationError, path: FieldPath) -> str:
 
 
 def _type_message(error: jsonschema.ValidationError, path: FieldPath) -> str:
-    """'expected a number, got 'abc''."""
-    return f"expected {_type_word(error.schema)}, got {_show(error.instance)}"
+    """'expected a number, got 'abc'' (with the schema's ``hint`` if it has one)."""
+    return f"expected {_type_word(error.schema)}, got {_show(error.instance)}{_hint(error)}"
+
+
+def _hint(error: jsonschema.ValidationError) -> str:
+    """' (a 3D body's inertia is ...)' from the schema's ``hint``, else ''."""
+    return f" ({error.schema['hint']})" if "hint" in error.schema else ""
 
 
 def _bound_message(error: jsonschema.ValidationError, path: FieldPath) -> str:
@@ -215,7 +229,15 @@ def _enum_message(error: jsonschema.ValidationError, path: FieldPath) -> str:
     planned = next((text for (name, value), text in UNSUPPORTED_VALUES.items()
                     if name == field and value == error.instance), None)
     allowed = ", ".join(str(v) for v in error.validator_value)
-    return planned or f"unknown value {_show(error.instance)} (allowed: {allowed})"
+    other = _other_dimension(error.schema, error.instance)
+    return planned or f"unknown value {_show(error.instance)} (allowed: {allowed}){other}"
+
+
+def _other_dimension(schema_part: Mapping[str, Any], key: Any) -> str:
+    """'; 'orientation' is only in a 3D model (dimension: 3)' for a field or value the other
+    dimension has (the schema's ``otherDimension``), else ''."""
+    hints = schema_part.get("otherDimension", {})
+    return f"; {key!r} is {hints[key]}" if isinstance(key, str) and key in hints else ""
 
 
 def _length_message(error: jsonschema.ValidationError, path: FieldPath) -> str:
@@ -228,7 +250,8 @@ def _length_message(error: jsonschema.ValidationError, path: FieldPath) -> str:
     else:
         wanted = f"at most {_count(high, 'value')}"
     shape = re.search(r"\[.*\]", error.schema.get("title", ""))  # e.g. "Point [x, z]"
-    return f"expected {wanted}{' ' + shape.group() if shape else ''}, got {len(error.instance)}"
+    note = f" ({error.schema['dimensionNote']})" if "dimensionNote" in error.schema else ""
+    return f"expected {wanted}{' ' + shape.group() if shape else ''}, got {len(error.instance)}{note}{_hint(error)}"
 
 
 def _pattern_message(error: jsonschema.ValidationError, path: FieldPath) -> str:
