@@ -5,7 +5,8 @@ Pipeline (one direction, one module per stage)::
     model/ → coordinates → dynamics → collocation, problem → codegen → build → runtime
 
 ``absgen.load(folder)`` needs only numpy and cffi; the rest (``build``, ``load_model``,
-``transcribe``, ``derive``) imports casadi on first use. ``absgen.consistency`` (the module:
+``transcribe``, ``derive``) imports casadi on first use. ``absgen.sweep(folder, grid, seeds)`` runs many solves (``absgen.sweep_run``; numpy only
+unless Dask or pyarrow are asked for). ``absgen.consistency`` (the module:
 ``absgen.consistency.consistency(res)``) is imported on first use too.
 """
 
@@ -18,13 +19,14 @@ from absgen.runtime import DamagedFolderError, Iteration, Result, Solver, Start,
 __version__ = "0.1.0"
 
 __all__ = ["DamagedFolderError", "Iteration", "Result", "Solver", "Start", "__version__", "build",
-           "consistency", "derive", "load", "load_model", "transcribe"]
+           "consistency", "derive", "load", "load_model", "sweep", "transcribe"]
 
 _LAZY: dict[str, tuple[str, str | None]] = {
     "build": ("absgen.build", "build"),
     "consistency": ("absgen.consistency", None),
     "derive": ("absgen.dynamics", "derive"),
     "load_model": ("absgen.model", "load_model"),
+    "sweep": ("absgen.sweep_run", "sweep"),
     "transcribe": ("absgen.problem", "transcribe"),
 }
 

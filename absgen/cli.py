@@ -1,8 +1,8 @@
-"""The ``absgen`` command line: check, build, solve, plot, schema (and compare, see analysis).
+"""The ``absgen`` command line: check, build, solve, sweep, plot, schema (and compare, see analysis).
 
 User mistakes (a bad model file, folder, parameter, option or output path) end with a message
 and exit status 1, never a traceback; a failed compilation ends with exit status 2, a solve that
-did not converge with 3. The commands live in cli_build, cli_solve, cli_plot and
+did not converge with 3. The commands live in cli_build, cli_solve, cli_sweep, cli_plot and
 analysis.command; what they share is in cli_common.
 """
 
@@ -19,6 +19,7 @@ from absgen.cli_build import build_command
 from absgen.cli_common import EXIT_USER, AbsgenGroup, UsageProblem, load_model_file, out
 from absgen.cli_plot import plot
 from absgen.cli_solve import solve
+from absgen.cli_sweep import sweep_command
 
 
 @click.group(cls=AbsgenGroup, context_settings={"help_option_names": ["-h", "--help"]})
@@ -32,6 +33,7 @@ def main() -> None:
       absgen build  examples/pendulum4.yaml            derive, generate, compile
       absgen solve  examples/pendulum4.yaml --formulation both
       absgen solve  generated/pendulum4 --param q_final=3.1416,0,0,0 --save swing.npz
+      absgen sweep  generated/pendulum4 --param 'q_final[0]=2.6:3.4:0.2' --seeds 4 -j 2
       absgen plot   swing.npz --solver generated/pendulum4 --animate swing.gif
 
     The model format is in docs/model-format.md; `absgen schema` prints its JSON Schema.
@@ -73,6 +75,7 @@ def schema() -> None:
 main.add_command(build_command)
 main.add_command(solve)
 main.add_command(plot)
+main.add_command(sweep_command)
 
 
 def _register_compare() -> None:
