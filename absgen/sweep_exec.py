@@ -93,6 +93,9 @@ class Backend:
     def close(self, cancel: bool = False) -> None:
         pass
 
+    def restart(self) -> None:
+        raise RuntimeError(f"the {self.name} backend cannot restart its workers")
+
     def describe(self) -> str:
         return "serial (this thread)"
 
@@ -102,10 +105,18 @@ class PoolBackend(Backend):
 
     def __init__(self, kind: str, jobs: int) -> None:
         self.name, self.slots = kind, jobs
-        if kind == "threads":
-            self._pool: cf.Executor = cf.ThreadPoolExecutor(jobs, thread_name_prefix="absgen-sweep")
-        else:  # spawn: no fork of a process that runs threads (the progress display)
-            self._pool = cf.ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn"))
+        self._pool = self._new_pool()
+
+    def _new_pool(self) -> cf.Executor:
+        if self.name == "threads":
+            return cf.ThreadPoolExecutor(self.slots, thread_name_prefix="absgen-sweep")
+        # spawn: no fork of a process that runs threads (the progress display)
+        return cf.ProcessPoolExecutor(self.slots, mp_context=multiprocessing.get_context("spawn"))
+
+    def restart(self) -> None:
+        """A new pool after a worker process died (the old pool is broken, its tasks lost)."""
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = self._new_pool()
 
     def submit(self, fn: Callable[..., Any], *args: Any) -> Any:
         return self._pool.submit(fn, *args)

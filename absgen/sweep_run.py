@@ -22,6 +22,7 @@ import hashlib
 import json
 import tempfile
 import time
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
@@ -34,6 +35,9 @@ __all__ = ["GridError", "SweepStoreError", "SweepTable", "sweep"]
 
 REFRESH = 0.2
 """Seconds between checks of running tasks (and progress updates) while waiting."""
+
+RESTARTS = 3
+"""How many times a process pool whose worker died is replaced before the sweep gives up."""
 
 COMPACT_EVERY = 5.0
 """Seconds between rewrites of the table file while a sweep runs (rows/ is written at once)."""
@@ -133,13 +137,16 @@ class _Plan:
 def _run(plan: _Plan, store: SweepStore, runner: Backend, folder: str, options: Mapping[str, Any],
          layout: Mapping[str, Any], progress: Callable[..., object] | None,
          task_function: Callable[..., dict[str, Any]]) -> None:
-    """Submit ready tasks (at most two per worker slot in flight), commit each as it finishes."""
+    """Submit ready tasks (at most two per worker slot in flight), commit each as it finishes.
+    A process pool that lost a worker (killed, out of memory) is replaced and its tasks queued
+    again; a Dask scheduler does that by itself."""
     done = set(store.rows)
     running: dict[Any, tuple[int, int | None]] = {}
     queued: set[int] = set()
     if progress is not None:
         progress(len(done), plan.total, None)
     last_compact = time.monotonic()
+    restarts = 0
     ok = False
     try:
         while len(done) < plan.total:
@@ -154,7 +161,17 @@ def _run(plan: _Plan, store: SweepStore, runner: Backend, folder: str, options: 
                 raise RuntimeError("sweep: no task can start (internal error: a parent never finishes)")
             for future in runner.wait(set(running), REFRESH):
                 task, warm_from = running.pop(future)
-                result = future.result()  # a worker's exception stops the sweep here
+                try:
+                    result = future.result()  # a worker's exception stops the sweep here
+                except BrokenProcessPool:
+                    restarts += 1
+                    if restarts > RESTARTS:
+                        raise
+                    runner.restart()  # every task in flight was lost with the pool: queue them again
+                    queued.difference_update(t for t, _ in running.values())
+                    queued.discard(task)
+                    running.clear()
+                    break
                 row = store.commit(_row(plan, task, warm_from, result), result, layout, plan.point_seed(task)[1])
                 done.add(task)
                 queued.discard(task)
