@@ -10,14 +10,28 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import click
-from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
-                           TimeRemainingColumn)
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 
-from absgen.cli_common import UsageProblem, err, error_text, load_solver_folder, out, require_matplotlib
+from absgen.cli_common import (
+    UsageProblem,
+    err,
+    error_text,
+    load_solver_folder,
+    out,
+    require_matplotlib,
+)
 from absgen.cli_solve import parse_assignments, parse_option, parse_params
 
 EXIT_INTERRUPTED = 130
@@ -36,7 +50,7 @@ class SweepDisplay:
         self._began = time.monotonic()
         self._first_done: int | None = None
 
-    def __enter__(self) -> "SweepDisplay":
+    def __enter__(self) -> SweepDisplay:
         if self.live:
             self._progress = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                                       TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
@@ -44,7 +58,7 @@ class SweepDisplay:
             self._progress.__enter__()
         return self
 
-    def __exit__(self, *exc: Any) -> None:
+    def __exit__(self, *exc: object) -> None:
         if self._progress is not None:
             self._progress.__exit__(*exc)
 
@@ -167,12 +181,12 @@ class _Null:
     def __enter__(self) -> None:
         return None
 
-    def __exit__(self, *exc: Any) -> None:
+    def __exit__(self, *exc: object) -> None:
         return None
 
 
 def _report(table: Any, plot_file: str | None, target: Path) -> None:
-    from absgen.sweep_store import PARQUET, CSV
+    from absgen.sweep_store import CSV, PARQUET
 
     out.print(table.summary(), markup=False)
     name = PARQUET if (target / PARQUET).exists() else CSV

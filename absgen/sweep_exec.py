@@ -21,7 +21,8 @@ import socket
 import threading
 import time
 import types
-from typing import Any, Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -82,7 +83,7 @@ class Backend:
         future: cf.Future = cf.Future()
         try:
             future.set_result(fn(*args))
-        except Exception as exc:  # handed to the caller through the future, like a pool would
+        except Exception as exc:  # noqa: BLE001 - handed to the caller through the future, like a pool
             future.set_exception(exc)
         return future
 

@@ -22,9 +22,10 @@ import hashlib
 import json
 import tempfile
 import time
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 from absgen.sweep_exec import Backend, make_backend, solve_task
 from absgen.sweep_grid import Grid, GridError, check_grid, seeds_list

@@ -9,8 +9,9 @@ across seeds: a gait library when the grid is a target speed or distance.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import Any, Iterator, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -65,9 +66,9 @@ class SweepTable:
         ok = sum(bool(r["success"]) for r in self.rows)
         its = self.column("iterations")
         times = self.column("solve_time")
-        lines = [f"{len(self.rows)} solves, {ok} converged ({100 * ok / len(self.rows):.0f} %); "
-                 f"iterations median {np.median(its):.0f}; solve time median {1e3 * np.median(times):.1f} ms, "
-                 f"total {np.sum(times):.2f} s"]
+        lines = [(f"{len(self.rows)} solves, {ok} converged ({100 * ok / len(self.rows):.0f} %); "
+                  f"iterations median {np.median(its):.0f}; solve time median {1e3 * np.median(times):.1f} ms, "
+                  f"total {np.sum(times):.2f} s")]
         warm = [r for r in self.rows if r["start"] == "warm"]
         if warm:
             cold = [r for r in self.rows if r["start"] != "warm"]

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from sweep_tasks import refusing_task
 
 import absgen
 from absgen.cli import main
@@ -19,8 +20,6 @@ from absgen.sweep_grid import GridError, check_grid, parse_axis, seeds_list
 from absgen.sweep_run import SweepStoreError, SweepTable
 from absgen.sweep_store import SweepStore, read_table
 from absgen.sweep_table import iterations_saved
-
-from sweep_tasks import refusing_task
 
 pytestmark = [pytest.mark.compile, pytest.mark.solve]
 

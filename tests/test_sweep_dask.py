@@ -8,11 +8,10 @@ from functools import partial
 from pathlib import Path
 
 import pytest
-
-import absgen
-
 import sweep_tasks
 from test_sweep import GRID, SEEDS, assert_same_as, serial_loop
+
+import absgen
 
 distributed = pytest.importorskip("distributed")
 
@@ -30,9 +29,8 @@ def client():
 
     cloudpickle.register_pickle_by_value(sweep_tasks)  # workers need not import tests/
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None, silence_logs=40) as cluster:
-        with distributed.Client(cluster) as c:
-            yield c
+                                  dashboard_address=None, silence_logs=40) as cluster, distributed.Client(cluster) as c:
+        yield c
 
 
 def test_a_local_cluster_gives_the_table_of_a_plain_loop(folder: Path, client, tmp_path: Path) -> None:

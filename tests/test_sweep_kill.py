@@ -13,15 +13,13 @@ from functools import partial
 from pathlib import Path
 
 import pytest
+import sweep_tasks
+from conftest import REPO
+from test_sweep import GRID, SEEDS, assert_same_as, serial_loop
 
 import absgen
 from absgen.runtime import Result, load
 from absgen.sweep_store import read_table
-
-import sweep_tasks
-from test_sweep import GRID, SEEDS, assert_same_as, serial_loop
-
-from conftest import REPO
 
 pytestmark = [pytest.mark.compile, pytest.mark.solve]
 
@@ -80,7 +78,7 @@ def test_a_killed_sweep_resumes_without_redoing_or_losing_a_solve(built, tmp_pat
     solver = load(folder)
     assert_consistent(out, solver)
 
-    again = subprocess.run(command(folder, out, *extra), env=environment(), capture_output=True, text=True,
+    again = subprocess.run(command(folder, out, *extra), check=False, env=environment(), capture_output=True, text=True,
                            timeout=300)
     assert again.returncode == 0, again.stderr
     assert f"{TOTAL} solves" in again.stdout
