@@ -5,12 +5,18 @@
     OUT/rows/t000012.json       each finished solve's table row: the commit record
     OUT/results.parquet         the table (results.csv without pyarrow), rebuilt from rows/
 
-Every file is written to a hidden temporary name in its own folder, flushed to disk and renamed
-over its final name (``os.replace``, atomic on POSIX), so a reader sees a whole file or none.
-A solve is finished once its row exists; the row is written after its solution, and a solution
-whose row is missing (a kill between the two renames) gets its row back from the copy the .npz
-carries, so reopening never redoes a finished solve. results.parquet is a cache of rows/: it is
+Every file is written to a hidden temporary name in its own folder and renamed over its final
+name (``os.replace``, atomic on POSIX), so a reader sees a whole file or none. A solve is
+finished once its row exists; the row is written after its solution, and a solution whose row
+is missing (a kill between the two renames) gets its row back from the copy the .npz carries,
+so reopening never redoes a finished solve. results.parquet is a cache of rows/: it is
 rewritten (atomically) every few seconds and at the end; rows/ is the truth on resume.
+
+A killed process loses nothing it committed (the kernel keeps what was written). Rows and
+solutions are not fsync'ed one by one (that cost ~5 ms per file here, as much as a small solve),
+so an operating-system crash or power cut may lose the last results or leave a renamed file
+empty: reopening checks every row (whole JSON) and solution (a whole zip archive) and drops
+a broken pair, whose solve then runs again. sweep.json and the table are fsync'ed.
 """
 
 from __future__ import annotations
@@ -56,13 +62,15 @@ def has_pyarrow() -> bool:
     return True
 
 
-def atomic_write(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` so that ``path`` is either its old content or all of ``data``."""
+def atomic_write(path: Path, data: bytes, durable: bool = True) -> None:
+    """Write ``data`` to ``path`` so that ``path`` is either its old content or all of ``data``;
+    ``durable``: also flush it to the disk before the rename (survives an OS crash)."""
     tmp = path.parent / f".{path.name}.{os.getpid()}.tmp"
     with open(tmp, "wb") as f:
         f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
+        if durable:
+            f.flush()
+            os.fsync(f.fileno())
     os.replace(tmp, path)
 
 
@@ -100,9 +108,14 @@ class SweepStore:
         else:
             atomic_write(spec_path, text.encode())
         self._remove_temporaries()
+        self._drop_broken_solutions()
         self._recover_rows()
         for path in sorted((self.out / ROWS).glob("t*.json")):
-            row = json.loads(path.read_text())
+            row = _read_row(path)
+            if row is None or not _whole_zip(self.out / SOLUTIONS / f"{path.stem}.npz"):
+                path.unlink()  # an OS crash cut it short: this solve runs again
+                (self.out / SOLUTIONS / f"{path.stem}.npz").unlink(missing_ok=True)
+                continue
             self.rows[int(row["task"])] = row
 
     def _remove_temporaries(self) -> None:
@@ -110,6 +123,12 @@ class SweepStore:
         for folder in (self.out, self.out / ROWS, self.out / SOLUTIONS):
             for tmp in folder.glob(".*.tmp"):
                 tmp.unlink(missing_ok=True)
+
+    def _drop_broken_solutions(self) -> None:
+        for npz in (self.out / SOLUTIONS).glob("t*.npz"):
+            if not _whole_zip(npz):
+                npz.unlink()
+                (self.out / ROWS / f"{npz.stem}.json").unlink(missing_ok=True)
 
     def _recover_rows(self) -> None:
         """Give a solution whose row is missing its row back (from the copy inside the .npz)."""
@@ -119,7 +138,7 @@ class SweepStore:
                 continue
             with np.load(npz) as data:
                 row = json.loads(str(data["row"]))
-            atomic_write(row_path, json.dumps(row).encode())
+            atomic_write(row_path, json.dumps(row).encode(), durable=False)
 
     # ------------------------------------------------------------------------ commit
 
@@ -134,8 +153,8 @@ class SweepStore:
         buffer = _npz_bytes(x=result["x"], g=result["g"], lam_g=result["lam_g"], lam_x=result["lam_x"],
                             params=result["params"], meta=json.dumps(meta),
                             layout=json.dumps(layout), row=json.dumps(_plain(row)))
-        atomic_write(self.out / row["solution"], buffer)
-        atomic_write(self.out / ROWS / f"{name}.json", json.dumps(_plain(row)).encode())
+        atomic_write(self.out / row["solution"], buffer, durable=False)
+        atomic_write(self.out / ROWS / f"{name}.json", json.dumps(_plain(row)).encode(), durable=False)
         self.rows[int(row["task"])] = row
         return row
 
@@ -165,6 +184,29 @@ class SweepStore:
         else:
             atomic_write(path, _csv_bytes(self.columns, rows))
         return path
+
+
+def _read_row(path: Path) -> dict[str, Any] | None:
+    """A row file's row, or None when it is not a whole JSON row."""
+    try:
+        row = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return row if isinstance(row, dict) and isinstance(row.get("task"), int) else None
+
+
+def _whole_zip(path: Path) -> bool:
+    """True when ``path`` ends with a zip end-of-central-directory record (.npz files are zips
+    without comments, so the record is the last 22 bytes): a cut-short file does not."""
+    try:
+        with open(path, "rb") as f:
+            f.seek(0, os.SEEK_END)
+            if f.tell() < 22:
+                return False
+            f.seek(-22, os.SEEK_END)
+            return f.read(4) == b"PK\x05\x06"
+    except OSError:
+        return False
 
 
 def _schema(columns: Iterable[str]) -> Any:

@@ -257,3 +257,18 @@ def test_the_command_sweeps_resumes_and_plots(folder: Path, tmp_path: Path) -> N
     again = runner.invoke(main, args)
     assert again.exit_code == 0 and "6 solves" in again.output
     assert len(read_table(tmp_path / "o")) == 6
+
+
+def test_rows_and_solutions_cut_short_by_a_crash_are_solved_again(folder: Path, tmp_path: Path) -> None:
+    """An OS crash can leave a renamed but empty or truncated file (they are not fsync'ed)."""
+    out = tmp_path / "crash"
+    table = absgen.sweep(folder, GRID, SEEDS, out=out)
+    (out / "rows" / "t000001.json").write_text('{"task": 1, "obj')
+    npz = out / "solutions" / "t000004.npz"
+    npz.write_bytes(npz.read_bytes()[:100])
+    kept = {p.name: p.stat().st_mtime_ns for p in (out / "rows").iterdir() if p.name not in ("t000001.json", "t000004.json")}
+    again = absgen.sweep(folder, GRID, SEEDS, out=out)
+    assert [r["objective"] for r in again.rows] == pytest.approx([r["objective"] for r in table.rows], rel=1e-12)
+    assert {p.name: p.stat().st_mtime_ns for p in (out / "rows").iterdir() if p.name in kept} == kept
+    assert (out / "rows" / "t000001.json").stat().st_mtime_ns > max(kept.values())
+    Result.load(npz)  # whole again
