@@ -69,10 +69,14 @@ def sweep(folder: str | Path, grid: Mapping[str, Any], seeds: int | Sequence[int
     starts = seeds_list(seeds)
     merged_options = _check_points(solver, checked, options)
     spec = _spec(folder, checked, starts, merged_options, continuation)
-    store = SweepStore(Path(out) if out is not None else Path(tempfile.mkdtemp(prefix="absgen-sweep-")),
-                       spec, checked.columns)
     plan = _Plan(checked, starts, continuation)
-    runner = make_backend(backend, jobs, client, scheduler)
+    runner = make_backend(backend, jobs, client, scheduler)  # before anything is written: it may fail
+    try:
+        store = SweepStore(Path(out) if out is not None else Path(tempfile.mkdtemp(prefix="absgen-sweep-")),
+                           spec, checked.columns)
+    except BaseException:
+        runner.close(cancel=True)
+        raise
     try:
         _run(plan, store, runner, str(folder), merged_options, layout, progress, task_function)
     finally:

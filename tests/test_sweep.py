@@ -272,3 +272,11 @@ def test_rows_and_solutions_cut_short_by_a_crash_are_solved_again(folder: Path, 
     assert {p.name: p.stat().st_mtime_ns for p in (out / "rows").iterdir() if p.name in kept} == kept
     assert (out / "rows" / "t000001.json").stat().st_mtime_ns > max(kept.values())
     Result.load(npz)  # whole again
+
+
+def test_sweep_has_help_and_refuses_a_dask_backend_without_a_cluster(folder: Path, tmp_path: Path) -> None:
+    result = CliRunner().invoke(main, ["sweep", "--help"])
+    assert result.exit_code == 0 and "START:STOP:STEP" in result.output and "Exit status" in result.output
+    with pytest.raises(ValueError, match="needs a client"):
+        absgen.sweep(folder, GRID, out=tmp_path / "d", backend="dask", task_function=refusing_task)
+    assert not (tmp_path / "d").exists()
