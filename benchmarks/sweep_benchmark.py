@@ -13,11 +13,12 @@ Measured (docs/sweeps.md records one run):
    for the thread pool and for Dask; and the round trip of a task that does nothing but return
    a result-sized payload.
 3. the GIL: how fast a pure-Python loop in a second thread runs while the first thread is inside
-   a C solve, relative to while the first thread sleeps (1.0 = the solve does not hold the GIL).
+   a C solve, relative to while the first thread sleeps; for reference, beside a busy Python
+   thread (the two share the GIL) and beside a C call that keeps the GIL (ctypes.PyDLL usleep).
 4. data moved per task: pickled size of the arguments (cold and warm start) and of the result.
 5. continuation on the monoped distance sweep (default examples/monoped2d.yaml, distance
-   1:5:0.5, straight-line start): a cold sweep against a continuation sweep; iterations and
-   solve time saved (``absgen.sweep_table.iterations_saved``).
+   1:5:0.5, straight-line start): a cold sweep against a continuation sweep, both serial;
+   iterations and solve time saved (``absgen.sweep_table.iterations_saved``).
 
 The machine is shared (other jobs run): every number comes with the load average before and
 after. OPENBLAS_NUM_THREADS is pinned to 1 unless set, so that a worker is one core.
@@ -171,13 +172,23 @@ def gil_check(folder: Path, seeds: int) -> dict[str, float]:
             pass
         return c_time
 
-    solve_rates, busy_rates = [], []
+    import ctypes
+
+    usleep = ctypes.PyDLL(None).usleep  # a PyDLL call keeps the GIL: the "held" reference
+
+    def c_holding_the_gil() -> float:
+        usleep(int(1e6 * c_time))
+        return c_time
+
+    solve_rates, busy_rates, held_rates = [], [], []
     for _ in range(3):
         during_sleep, _ = count_while(sleeping)
         solve_rates.append(count_while(solving)[0] / during_sleep)
         busy_rates.append(count_while(python_busy)[0] / during_sleep)
-    return {"python rate beside a solving thread / beside a sleeping one": statistics.median(solve_rates),
-            "python rate beside a busy Python thread / beside a sleeping one": statistics.median(busy_rates)}
+        held_rates.append(count_while(c_holding_the_gil)[0] / during_sleep)
+    return {"beside a thread in the C solve": statistics.median(solve_rates),
+            "beside a busy Python thread": statistics.median(busy_rates),
+            "beside a thread in a C call that keeps the GIL": statistics.median(held_rates)}
 
 
 def data_sizes(folder: Path) -> dict[str, int]:
@@ -250,7 +261,7 @@ def main() -> None:
         mono = build_folder(args.continuation_model, tmp / "generated")
         values = np.asarray(parse_axis(f"distance={args.distances}")[1])
         print(f"continuation: {args.continuation_model.name}, distance {args.distances}", file=sys.stderr)
-        report["continuation"] = continuation(mono, values, 2, tmp / "mono")
+        report["continuation"] = continuation(mono, values, 1, tmp / "mono")  # both serial: times compare
     report["load_after"] = os.getloadavg()
     print_report(report)
     if args.json:
@@ -275,9 +286,9 @@ def print_report(report: dict[str, Any]) -> None:
     print("\n| data per task | |\n|---|---|")
     for name, value in report["data"].items():
         print(f"| {name} | {value} |")
-    print()
+    print("\n| rate of a Python loop in a second thread, relative to beside a sleeping thread | |\n|---|---|")
     for name, value in report["gil"].items():
-        print(f"GIL: {name}: {value:.2f}")
+        print(f"| {name} | {value:.2f} |")
     if "continuation" in report:
         c = report["continuation"]
         print(f"\ncontinuation: {c['tasks']} points; iterations cold {c['cold_iterations']}, warm "
