@@ -5,8 +5,9 @@ Pipeline (one direction, one module per stage)::
     model/ → coordinates → dynamics → collocation, problem → codegen → build → runtime
 
 ``absgen.load(folder)`` needs only numpy and cffi; the rest (``build``, ``load_model``,
-``transcribe``, ``derive``) imports casadi on first use. ``absgen.sweep(folder, grid, seeds)`` runs many solves (``absgen.sweep_run``; numpy only
-unless Dask or pyarrow are asked for). ``absgen.consistency`` (the module:
+``transcribe``, ``derive``) imports casadi on first use. ``absgen.sweep(folder, grid, seeds)``
+(``absgen.sweep_run``: many solves, docs/sweeps.md) is imported on first use, and Dask and
+pyarrow only when a sweep uses them. ``absgen.consistency`` (the module:
 ``absgen.consistency.consistency(res)``) is imported on first use too.
 """
 

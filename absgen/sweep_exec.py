@@ -151,11 +151,10 @@ class DaskBackend(Backend):
         return self.client.submit(fn, *args, pure=False)
 
     def wait(self, futures: set[Any], timeout: float) -> set[Any]:
+        timeouts = (TimeoutError, getattr(self._distributed, "TimeoutError", TimeoutError))  # 3.10: asyncio's
         try:
             done, _ = self._distributed.wait(list(futures), timeout=timeout, return_when="FIRST_COMPLETED")
-        except self._distributed.TimeoutError:
-            return set()
-        except TimeoutError:
+        except timeouts:
             return set()
         return set(done)
 
