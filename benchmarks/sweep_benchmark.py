@@ -228,7 +228,7 @@ def continuation(folder: Path, values: np.ndarray, jobs: int, tmp: Path) -> dict
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--model", type=Path, default=REPO / "examples" / "pendulum2.yaml")
-    parser.add_argument("--seeds", type=int, default=24, help="solves per throughput sweep")
+    parser.add_argument("--seeds", type=int, default=64, help="solves per throughput sweep")
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--continuation-model", type=Path, default=REPO / "examples" / "monoped2d.yaml")
     parser.add_argument("--distances", default="1:5:0.5", help="START:STOP:STEP of the monoped sweep")
