@@ -58,7 +58,8 @@ def check(models: Sequence[str]) -> None:
             failed += 1
             continue
         out.print(f"{path}: ok ({model.name}: {len(model.bodies)} bodies, {model.n_joints} joints, "
-                  f"{len(model.actuated_joints)} actuated, {model.task.nodes} nodes, "
+                  f"{sum(len(j.coordinate_torque_limits) for j in model.joints)} actuated coordinates, "
+                  f"{model.task.nodes} nodes, "
                   f"default formulation {model.formulation})", markup=False)
     if failed:
         sys.exit(EXIT_USER)

@@ -174,11 +174,17 @@ def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None,
 
 
 def _report_one(solver: Any, res: Any, save: Path | None) -> None:
-    """Consistency checks for legged models, and the saved file."""
+    """Consistency checks for legged models, warnings near the Euler-angle singularity of a
+    spatial model, and the saved file."""
     if solver.layout.get("contacts"):
         from absgen.consistency import consistency, format_report
 
         err.print(f"consistency of {solver.name}:\n{format_report(consistency(res))}", markup=False)
+    if solver.layout.get("dimension") == 3:
+        from absgen.consistency import singularity_warnings
+
+        for line in singularity_warnings(res):
+            err.print(f"warning: {solver.name}: {line}", markup=False)
     if save is not None:
         write_atomically(save, res.save, "--save")
         err.print(f"saved {save}", markup=False)

@@ -195,6 +195,7 @@ def render_context(problem: Problem, functions: dict[str, dict[str, ca.Function]
         "kinematics": f"{problem.name}_body_points",
         "joint_maps": {role: f.name() for role, f in joint_map_functions(problem).items()},
         "n_points": 2 * len(problem.model.bodies),
+        "point_dim": layout["dimension"],
         "joint_space_guess": bool(layout.get("guess_in_joint_space", False)),
         "kernels_header": f"{problem.name}_kernels.h",
         "kernels_source": f"{problem.name}_kernels.c",

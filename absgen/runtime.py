@@ -590,14 +590,16 @@ class Solver:
         return rows, cols, values
 
     def kinematics(self, q: np.ndarray) -> np.ndarray:
-        """World (x, z) of every body's origin and tip for each row of ``q``: (rows × 2·nb × 2)."""
+        """World (x, z) of every body's origin and tip for each row of ``q``: (rows × 2·nb × 2);
+        (x, y, z), (rows × 2·nb × 3), for a spatial model (layout ``dimension`` 3)."""
         rows = self._rows(q, self.layout["nq"], "q")
         n_points = 2 * len(self.layout["bodies"])
-        out = np.zeros((rows.shape[0], n_points, 2))
-        buf = np.zeros(2 * n_points)
+        dim = int(self.layout.get("dimension", 2))
+        out = np.zeros((rows.shape[0], n_points, dim))
+        buf = np.zeros(dim * n_points)
         for i, row in enumerate(rows):
             self._fn["kinematics"](self._handle, self._in(row), self._out(buf))
-            out[i] = buf.reshape(n_points, 2)
+            out[i] = buf.reshape(n_points, dim)
         return out
 
     def q_of_joints(self, joints: Any, joint_rates: Any = None) -> Any:

@@ -35,7 +35,7 @@ bodies:
 joints:
   rail:
     type: prismatic        # a translation along `axis`, the cart's position on the track
-    # axis: [1, 0]         # unit [x, z] in the parent's frame; default [1, 0] (along +x)
+    axis: [1, 0]           # unit [x, z] in the parent's frame; default [1, 0] (along +x)
     parent: world
     child: cart
     parent_point: [0, 0]   # the track passes through the world origin

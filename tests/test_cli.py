@@ -22,7 +22,7 @@ def run(*args: str) -> "CliRunner.invoke":
 
 
 def test_every_command_has_help() -> None:
-    for command in ([], ["check"], ["build"], ["solve"], ["plot"], ["schema"]):
+    for command in ([], ["check"], ["build"], ["solve"], ["plot"], ["schema"], ["sweep"]):
         result = run(*command, "--help")
         assert result.exit_code == 0, result.output
         assert "Usage:" in result.output

@@ -447,3 +447,19 @@ def test_generated_monoped_is_nlpsols_nlp(drop: dict[str, dict[str, Any]], tmp_p
     _, g_opt = solver.evaluate(run["x"])
     _, _, lbg, ubg = problem.bounds()
     assert np.all(g_opt >= lbg - 1e-7) and np.all(g_opt <= ubg + 1e-7)
+
+
+@pytest.mark.compile
+@pytest.mark.parametrize("formulation", ["absolute", "relative"])
+def test_spatial_kinematics_are_the_body_points(swing_solvers: dict[str, Any], formulation: str) -> None:
+    """The compiled kinematics of a spatial model write (x, y, z) per point (POINT_DIM 3), equal
+    to the dynamics' body_points at the guess's postures (a 2-column read would overrun the
+    buffer and scramble the points)."""
+    solver = swing_solvers[formulation].solver
+    problem = transcribe(swing(formulation))
+    q = solver.initial_guess().reshape(problem.N, problem.nz)[:, problem.node_block("q").slice]
+    points = solver.kinematics(q)
+    assert solver.layout["dimension"] == 3 and points.shape == (problem.N, 2 * len(problem.model.bodies), 3)
+    body_points = problem.dynamics.body_points()
+    for k in (0, problem.N // 2, problem.N - 1):
+        np.testing.assert_allclose(points[k], np.array(body_points(q[k])).T, atol=1e-12)

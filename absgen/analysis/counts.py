@@ -106,7 +106,7 @@ def _empty_note(key: str, dyn: Dynamics) -> str:
     """Why an empty term does not apply (planar joints need no constraints, seed §3.2.2; nor
     does any joint in relative coordinates, nor ball and free joints in absolute ones)."""
     if key in ("phi", "Jc") and dyn.coords.model.dimension == 2:
-        return "n/a: planar revolute joints need no joint constraints in either formulation"
+        return "n/a: planar revolute and floating joints need no joint constraints in either formulation"
     if key in ("phi", "Jc") and dyn.formulation == "relative":
         return "n/a: joint coordinates satisfy every joint by construction (no constraints)"
     if key in ("phi", "Jc"):

@@ -628,12 +628,13 @@ def caveats(c: Comparison) -> list[str]:
                      f"{_fmt(a['n_g_ratio'])}): three world angles per body, held together by "
                      "joint constraint rows and their constraint torques (seed §3.2.2).")
     if c.model.dimension == 2:
-        notes.append("In 2D the absolute formulation adds no variables (n_x ratio "
-                     f"{_fmt(a['n_x_ratio'])}) and only range-of-motion constraints where joints "
-                     "have ranges. The \"many-fold increase in problem size\" is a 3D effect (two "
-                     "extra angles, rates, accelerations and constraint torques per rotary joint, "
-                     "seed §3.2.2) that absgen cannot model yet, so this run measures the benefit "
-                     "side of the trade only: a planar win is necessary, not sufficient, for 3D.")
+        notes.append("In 2D the absolute formulation adds no variables for revolute joints (n_x "
+                     f"ratio {_fmt(a['n_x_ratio'])}; a prismatic joint adds an angle held by one "
+                     "constraint row) and only range-of-motion constraints where joints have "
+                     "ranges. The \"many-fold increase in problem size\" is a 3D effect (two extra "
+                     "angles, rates, accelerations and constraint torques per rotary joint, seed "
+                     "§3.2.2): a planar win is necessary, not sufficient, for 3D; compare a spatial "
+                     "model (examples/monoped3d.yaml) for the full trade.")
     return notes
 
 

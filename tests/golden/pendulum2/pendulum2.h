@@ -20,7 +20,8 @@
  * or one of the PENDULUM2_ERROR_* codes; pendulum2_status_string() names it.
  * lam_x holds bound multipliers as z_L - z_U (positive at an active lower bound).
  * Constraint block B occupies rows G_B_OFFSET .. G_B_OFFSET + G_B_COUNT * G_B_ROWS of g.
- * pendulum2_kinematics writes 2 * N_POINTS doubles: (x, z) of every body's origin, then tip.
+ * pendulum2_kinematics writes POINT_DIM * N_POINTS doubles: (x, z) of every body's origin, then
+ * tip, in a planar model (POINT_DIM 2); (x, y, z) in a spatial one (POINT_DIM 3).
  *
  * Joint-space maps (NJ joint coordinates, the space of q_init / q_final, and NQ coordinates q):
  * pendulum2_q_of_joints(s, joints, joint_rates, q, v) writes q (NQ) and v = J * joint_rates;
@@ -66,6 +67,7 @@ extern "C" {
 #define PENDULUM2_NNZ_JAC 1080
 #define PENDULUM2_NNZ_HESS 600
 #define PENDULUM2_N_POINTS 4
+#define PENDULUM2_POINT_DIM 2
 #define PENDULUM2_ABSOLUTE 1
 #define PENDULUM2_Q_OFFSET 0
 #define PENDULUM2_Q_SIZE 2
