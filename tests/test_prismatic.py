@@ -405,7 +405,8 @@ def cartpole() -> Model:
     rod = 0.3 * 0.5**2 / 12  # the format's default inertia m l²/12 (about x and y in the plane)
     cart = Body("cart", 1.0, 0.1, (0.0, 0.0, 0.0), (0.001, 0.001, 0.0))
     pole = Body("pole", 0.3, 0.5, (0.0, 0.0, -0.25), (rod, rod, 0.0))
-    rail = Joint("rail", "prismatic", WORLD, "cart", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), True, 20.0, (-1.0, 1.0))
+    rail = Joint("rail", "prismatic", WORLD, "cart", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), True, 20.0, (-1.0, 1.0),
+                 axes=((1.0, 0.0, 0.0),))  # the file writes its axis, [1, 0]
     pin_joint = Joint("hinge", "revolute", "cart", "pole", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), False, None, None)
     task = Task(50, 0.04, State((0.0, 0.0), (0.0, 0.0)), State((0.0, np.pi), (0.0, 0.0)), effort_weight=1.0)
     return Model("cartpole", 2, "relative", 9.81, (cart, pole), (rail, pin_joint), task)
