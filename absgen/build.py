@@ -13,6 +13,7 @@ BuildError naming the cause and the path.
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import errno
 import hashlib
 import json
@@ -21,6 +22,7 @@ import re
 import shutil
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -84,7 +86,8 @@ def build(model: Model | str | Path, formulation: str | None = None, out: str | 
     model file's; a name given here must follow absgen.model.names (ValueError before any work),
     and a model too large for this machine at those nodes is refused (ModelError, from
     absgen.model.limits.check_size) before deriving.
-    progress is called with each stage's name as it starts. bundle: copy Ipopt and the libraries
+    progress is called with each stage's name as it starts, and during the compile stage with
+    ``"compile <done>/<total>"`` as each C file compiles (from a helper thread). bundle: copy Ipopt and the libraries
     it links into the folder so it runs without casadi (see absgen.bundle); a bundled and an
     unbundled build of the same files are different builds. Raises BuildError when compiling or
     writing fails, saying why.
@@ -114,7 +117,7 @@ def build(model: Model | str | Path, formulation: str | None = None, out: str | 
                 if not force and is_up_to_date(target, digest, bundle):
                     return reused
                 previous = recorded_formulation(target)
-                with _timed(timings, "compile", progress):
+                with _timed(timings, "compile", progress), _compile_progress(progress):
                     _build_into(target, files, digest, problem, bundle)
         except BaseException:
             if created:
@@ -284,16 +287,35 @@ _NO_SPACE = re.compile(r"(?:(?:writing to|write|writing|opening|open|create|crea
                        r"[`'\"]?([^\s:`'\"]+)[`'\"]?: ?)?(?:No space left on device|Disk quota exceeded)")
 
 
+_PROGRESS: contextvars.ContextVar[Progress] = contextvars.ContextVar("absgen_compile_progress",
+                                                                    default=_quiet)
+"""The progress callback of the build whose compile stage is running (see _compile_progress)."""
+
+
+@contextlib.contextmanager
+def _compile_progress(progress: Progress) -> Iterator[None]:
+    """Make ``progress`` the callback compile_module reports compiled files to, for this block."""
+    token = _PROGRESS.set(progress)
+    try:
+        yield
+    finally:
+        _PROGRESS.reset(token)
+
+
 def compile_module(folder: Path) -> Path:
     """Run the folder's own ``build_cffi.py`` in a child interpreter (its compiler output
-    captured in memory); return the built extension's path.
+    captured in memory); return the built extension's path. The child reports each compiled C
+    file on a pipe ($ABSGEN_PROGRESS_FD), passed on to the running build's progress callback as
+    ``"compile <done>/<total>"``.
 
     Raises OSError(ENOSPC) when the compiler ran out of disk space (gcc's temporary files may be
     in TMPDIR, not the output folder) and BuildError for any other compile failure, with the
     compiler output written to stderr.
     """
-    proc = subprocess.run([sys.executable, "-B", "-c", _COMPILE], cwd=folder, capture_output=True,
-                          text=True, errors="replace")
+    with _progress_pipe(_PROGRESS.get()) as fd:
+        proc = subprocess.run([sys.executable, "-B", "-c", _COMPILE], cwd=folder, capture_output=True,
+                              text=True, errors="replace", pass_fds=(fd,),
+                              env={**os.environ, "ABSGEN_PROGRESS_FD": str(fd)})
     if proc.returncode == 0:
         return Path(proc.stdout.strip().splitlines()[-1])
     output = proc.stdout + proc.stderr
@@ -308,3 +330,29 @@ def compile_module(folder: Path) -> Path:
         "The compiler output is above. Check that gcc (or cc) and the Python headers are "
         "installed; the previous build, if any, is untouched."
     )
+
+
+_PROGRESS_LINE = re.compile(r"compiled (\d+)/(\d+) ")
+
+
+@contextlib.contextmanager
+def _progress_pipe(progress: Progress) -> Iterator[int]:
+    """A pipe's write end for the compiling child; a thread reads its lines ("compiled 3/10
+    file.c") and calls ``progress("compile 3/10")``. Closed (and the thread joined) on exit."""
+    read_fd, write_fd = os.pipe()
+
+    def relay() -> None:
+        with os.fdopen(read_fd, "r", errors="replace") as lines:
+            for line in lines:
+                match = _PROGRESS_LINE.match(line)
+                if match:
+                    with contextlib.suppress(Exception):  # a display error must not fail the build
+                        progress(f"compile {match.group(1)}/{match.group(2)}")
+
+    reader = threading.Thread(target=relay, name="absgen-compile-progress", daemon=True)
+    reader.start()
+    try:
+        yield write_fd
+    finally:
+        os.close(write_fd)
+        reader.join(timeout=5)

@@ -68,9 +68,59 @@ def _environment() -> jinja2.Environment:
     return env
 
 
+SPLIT_BYTES = 50_000
+"""A kernel function whose C exceeds this many bytes is its own translation unit
+``<name>_kernels_<kernel>.c``; the smaller ones share ``<name>_kernels.c``. Units compile in
+parallel (build_cffi.py, CMake ``--parallel``), so one huge Hessian no longer serialises the
+build behind it; a small model keeps one kernels file (one compiler start). See
+docs/benchmarks.md, "Compile time as models grow"."""
+
+
+def kernel_list(problem: Problem, functions: dict[str, dict[str, ca.Function]]) -> list[ca.Function]:
+    """Every function compiled to C, in a fixed order: per block value, jac, hess; then the body
+    kinematics and the joint-space maps."""
+    added = [fs[role] for fs in functions.values() for role in ("value", "jac", "hess")]
+    added.append(kinematics_function(problem))
+    added += list(joint_map_functions(problem).values())
+    return added
+
+
+def _dump(stem: str, fs: list[ca.Function]) -> str:
+    """One translation unit's C, as ``CodeGenerator.generate`` would write ``<stem>.c``: CasADi's
+    helpers (casadi_sq, sparsity tables, ...) are static or carry the ``<stem>_`` prefix, so
+    units link together without clashes."""
+    cg = ca.CodeGenerator(f"{stem}.c", {"with_header": True, "casadi_int": "int", "casadi_real": "double"})
+    for f in fs:
+        cg.add(f)
+    return _casadi_prolog() + cg.dump() + _CASADI_EPILOG
+
+
+def _unit_suffix(prefix: str, name: str) -> str:
+    return name[len(prefix) + 1:] if name.startswith(prefix + "_") else name
+
+
+def kernel_units(problem: Problem, functions: dict[str, dict[str, ca.Function]]
+                 ) -> list[tuple[str, list[ca.Function], str]]:
+    """The translation units of the kernels: (stem, functions, C text), the shared
+    ``<name>_kernels`` first, then one unit per function over SPLIT_BYTES in kernel_list order.
+    Sizes are those of the function's C alone, so the split is a pure function of the problem."""
+    stem = f"{problem.name}_kernels"
+    small: list[ca.Function] = []
+    large: list[tuple[str, list[ca.Function], str]] = []
+    for f in kernel_list(problem, functions):
+        own_stem = f"{stem}_{_unit_suffix(problem.name, f.name())}"
+        text = _dump(own_stem, [f])
+        if len(text) > SPLIT_BYTES:
+            large.append((own_stem, [f], text))
+        else:
+            small.append(f)
+    return [(stem, small, _dump(stem, small)), *large]
+
+
 def casadi_sources(problem: Problem, functions: dict[str, dict[str, ca.Function]]) -> dict[str, str]:
-    """``<name>_kernels.c`` and ``.h`` as CasADi's ``generate()`` writes them, made -Wextra
-    clean, built in memory.
+    """The kernels' C files (kernel_units: ``<name>_kernels.c`` and one
+    ``<name>_kernels_<kernel>.c`` per large kernel) and their one header ``<name>_kernels.h``, as
+    CasADi's ``generate()`` writes each unit, made -Wextra clean, built in memory.
 
     ``CodeGenerator.generate`` writes through files and does not report a failed or short
     write (a full disk gave truncated C that then failed to compile); ``dump()`` returns the
@@ -78,16 +128,10 @@ def casadi_sources(problem: Problem, functions: dict[str, dict[str, ca.Function]
     reproduced here (``_casadi_prolog`` / ``kernels_header``); tests/test_codegen.py checks the
     result byte for byte against ``generate`` itself.
     """
-    stem = f"{problem.name}_kernels"
-    cg = ca.CodeGenerator(f"{stem}.c", {"with_header": True, "casadi_int": "int", "casadi_real": "double"})
-    added = [fs[role] for fs in functions.values() for role in ("value", "jac", "hess")]
-    added.append(kinematics_function(problem))
-    added += list(joint_map_functions(problem).values())
-    for f in added:
-        cg.add(f)
-    c_text = _casadi_prolog() + cg.dump() + _CASADI_EPILOG
-    header = kernels_header(stem, [f.name() for f in added], c_text)
-    return {f"{stem}.c": mark_unused_parameters(c_text), f"{stem}.h": header}
+    units = kernel_units(problem, functions)
+    sources = {f"{stem}.c": mark_unused_parameters(text) for stem, _, text in units}
+    header = kernels_header([(stem, [f.name() for f in fs], text) for stem, fs, text in units])
+    return {**sources, f"{problem.name}_kernels.h": header}
 
 
 _CASADI_EPILOG = '#ifdef __cplusplus\n} /* extern "C" */\n#endif\n'
@@ -139,17 +183,20 @@ def _work_sizes(c_text: str, name: str) -> dict[str, str]:
     return dict(zip(("sz_arg", "sz_res", "sz_iw", "sz_w"), match.groups()))
 
 
-def kernels_header(stem: str, names: list[str], c_text: str) -> str:
-    """The header ``CodeGenerator.generate`` writes (``with_header``) for the functions
-    ``names``, in the order they were added, whose C is ``c_text``."""
-    declarations = "".join(_DECLARATIONS.format(f=name, **_work_sizes(c_text, name)) for name in names)
+def kernels_header(units: list[tuple[str, list[str], str]]) -> str:
+    """The header ``CodeGenerator.generate`` writes (``with_header``) for one unit, extended to
+    several: for each unit (its stem, the names of its functions in the order they were added,
+    its C) the declarations of its functions and of its configuration functions."""
+    body = ""
+    for unit_stem, names, c_text in units:
+        body += "".join(_DECLARATIONS.format(f=name, **_work_sizes(c_text, name)) for name in names)
+        body += (f"void {unit_stem}_casadi_version(int* major, int* minor, int* patch);\n"
+                 f"int {unit_stem}_casadi_int_size(void);\n"
+                 f"int {unit_stem}_casadi_real_size(void);\n")
     return (_casadi_prolog()
             + "#ifndef casadi_real\n#define casadi_real double\n#endif\n\n"
             + "#ifndef casadi_int\n#define casadi_int int\n#endif\n\n"
-            + declarations
-            + f"void {stem}_casadi_version(int* major, int* minor, int* patch);\n"
-            + f"int {stem}_casadi_int_size(void);\n"
-            + f"int {stem}_casadi_real_size(void);\n"
+            + body
             + _CASADI_EPILOG)
 
 
@@ -172,8 +219,13 @@ def mark_unused_parameters(c_source: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def render_context(problem: Problem, functions: dict[str, dict[str, ca.Function]]) -> dict[str, Any]:
-    """The one JSON-serialisable context every template is rendered from."""
+def render_context(problem: Problem, functions: dict[str, dict[str, ca.Function]],
+                   sources: dict[str, str] | None = None) -> dict[str, Any]:
+    """The one JSON-serialisable context every template is rendered from. ``sources``: the
+    problem's casadi_sources when already generated (else generated here), for the list of C
+    files and the optimisation flags of each."""
+    if sources is None:
+        sources = casadi_sources(problem, functions)
     layout = layout_of(problem, functions)
     def entry(block: dict[str, Any], kind: str) -> dict[str, Any]:
         names = {role: functions[block["name"]][role].name() for role in ("value", "jac", "hess")}
@@ -197,8 +249,47 @@ def render_context(problem: Problem, functions: dict[str, dict[str, ca.Function]
         "n_points": 2 * len(problem.model.bodies),
         "kernels_header": f"{problem.name}_kernels.h",
         "kernels_source": f"{problem.name}_kernels.c",
+        "units": compile_units(problem.name, sources),
+        "driver_flags": DRIVER_FLAGS,
         "module": f"_{problem.name}_cffi",
     }
+
+
+DRIVER_FLAGS = ["-O2"]
+"""The driver's optimisation: small and hot (it loops over nodes, scattering each kernel's output)."""
+
+
+def compile_units(name: str, sources: dict[str, str]) -> list[dict[str, Any]]:
+    """Every kernels C file, largest first (so a parallel build starts the longest job first):
+    its file name, size in bytes and optimisation flags (optimisation_flags). The driver
+    ``<name>_solver.c`` is not listed: the templates compile it with DRIVER_FLAGS."""
+    sizes = {f: len(t) for f, t in sources.items() if f.endswith(".c")}
+    order = sorted(sizes, key=lambda f: (-sizes[f], f))
+    return [{"source": f, "bytes": sizes[f], "flags": optimisation_flags(sizes[f])} for f in order]
+
+
+O2_MAX_BYTES = 512_000
+"""Kernels files up to this size compile at -O2 (every 2D model's do: flags as before)."""
+O1_MAX_BYTES = 4_000_000
+"""Larger ones, up to this size, at -O1; beyond it at -O0."""
+
+
+def optimisation_flags(size: int) -> list[str]:
+    """The optimisation flags of a kernels C file of ``size`` bytes.
+
+    The rule, from measurements on the spatial quadruped's kernels (docs/benchmarks.md,
+    "Compile time as models grow"): CasADi's kernels are straight-line code, where gcc's time
+    above -O0 is mostly register allocation and grows with the function's size, while -O2 buys
+    nothing over -O1 at run time (the same evaluation time within noise) for 1.5-2x the compile
+    time. So: -O2 up to O2_MAX_BYTES, where it costs at most about 2 s; -O1 up to O1_MAX_BYTES
+    (about 4 s of gcc per MB; 5-9x faster to evaluate than -O0); -O0 above (about 1.4 s per MB),
+    where -O1 alone would take a minute or more.
+    """
+    if size <= O2_MAX_BYTES:
+        return ["-O2"]
+    if size <= O1_MAX_BYTES:
+        return ["-O1"]
+    return ["-O0"]
 
 
 def check_identifiers(name: str, layout: dict[str, Any], blocks: list[dict[str, Any]]) -> None:
@@ -231,9 +322,10 @@ def render_templates(context: dict[str, Any]) -> dict[str, str]:
 def generated_files(problem: Problem) -> dict[str, bytes]:
     """All files of the generated folder, name → bytes, in a fixed order. Pure."""
     functions = kernel_functions(problem)
-    context = render_context(problem, functions)
+    sources = casadi_sources(problem, functions)
+    context = render_context(problem, functions, sources)
     texts = {
-        **casadi_sources(problem, functions),
+        **sources,
         **render_templates(context),
         "layout.json": layout_json(context["layout"]),
         RUNTIME_COPY: (Path(__file__).parent / "runtime.py").read_text(),

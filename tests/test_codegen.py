@@ -188,33 +188,56 @@ def test_generated_files_do_not_depend_on_the_hash_seed(tmp_path: Path) -> None:
 
 
 def _casadi_generate(problem: Problem, folder: Path) -> dict[str, str]:
-    """The kernels as CasADi's own CodeGenerator.generate() writes them to ``folder``."""
+    """The kernels as CasADi's own CodeGenerator.generate() writes each translation unit to
+    ``folder`` (the units' grouping taken from codegen.kernel_units), and the header of each."""
     functions = kernels.kernel_functions(problem)
-    stem = f"{problem.name}_kernels"
-    cg = ca.CodeGenerator(f"{stem}.c", {"with_header": True, "casadi_int": "int", "casadi_real": "double"})
-    for fs in functions.values():
-        for role in ("value", "jac", "hess"):
-            cg.add(fs[role])
-    cg.add(kernels.kinematics_function(problem))
-    for f in kernels.joint_map_functions(problem).values():
-        cg.add(f)
-    cg.generate(str(folder) + "/")
-    return {f"{stem}.c": codegen.mark_unused_parameters((folder / f"{stem}.c").read_text()),
-            f"{stem}.h": (folder / f"{stem}.h").read_text()}
+    out = {}
+    for stem, fs, _ in codegen.kernel_units(problem, functions):
+        cg = ca.CodeGenerator(f"{stem}.c", {"with_header": True, "casadi_int": "int", "casadi_real": "double"})
+        for f in fs:
+            cg.add(f)
+        cg.generate(str(folder) + "/")
+        out[f"{stem}.c"] = codegen.mark_unused_parameters((folder / f"{stem}.c").read_text())
+        out[f"{stem}.h"] = (folder / f"{stem}.h").read_text()
+    return out
 
 
-@pytest.mark.parametrize("case", sorted(PROBLEMS) + ["hop2d_absolute"])
-def test_in_memory_kernels_equal_casadi_generate(case: str, tmp_path: Path) -> None:
+HEADER_HEAD_END = "#ifndef casadi_int\n#define casadi_int int\n#endif\n\n"
+HEADER_TAIL = '#ifdef __cplusplus\n} /* extern "C" */\n#endif\n'
+
+
+def _one_header(headers: list[str]) -> str:
+    """CasADi's per-unit headers as one: the first's banner and type definitions, every unit's
+    declarations in order, the closing ``extern "C"``."""
+    head = headers[0][:headers[0].index(HEADER_HEAD_END) + len(HEADER_HEAD_END)]
+    bodies = []
+    for header in headers:
+        assert header.startswith(head) and header.endswith(HEADER_TAIL)
+        bodies.append(header[len(head):-len(HEADER_TAIL)])
+    return head + "".join(bodies) + HEADER_TAIL
+
+
+@pytest.mark.parametrize("case", sorted(PROBLEMS) + ["hop2d_absolute", "hop2d_split"])
+def test_in_memory_kernels_equal_casadi_generate(case: str, tmp_path: Path,
+                                                 monkeypatch: pytest.MonkeyPatch) -> None:
     """casadi_sources (dump() plus the reproduced banner and header) is byte for byte what
-    CodeGenerator.generate() writes, for chains, ranged joints and a contact model."""
-    if case == "hop2d_absolute":
+    CodeGenerator.generate() writes, for chains, ranged joints and a contact model, and for the
+    contact model split into one translation unit per kernel over 2000 bytes."""
+    if case == "hop2d_split":
+        monkeypatch.setattr(codegen, "SPLIT_BYTES", 2000)
+    if case.startswith("hop2d"):
         from absgen.model import load_model
         problem = transcribe(load_model(Path(__file__).resolve().parent.parent / "examples" / "hop2d.yaml"),
                              "absolute", nodes=4)
     else:
         problem = PROBLEMS[case]()
     functions = kernels.kernel_functions(problem)
-    assert codegen.casadi_sources(problem, functions) == _casadi_generate(problem, tmp_path)
+    ours = codegen.casadi_sources(problem, functions)
+    theirs = _casadi_generate(problem, tmp_path)
+    stems = [stem for stem, _, _ in codegen.kernel_units(problem, functions)]
+    assert (len(stems) > 5) == (case == "hop2d_split"), stems
+    assert {n: t for n, t in ours.items() if n.endswith(".c")} == {f"{s}.c": theirs[f"{s}.c"] for s in stems}
+    assert ours[f"{problem.name}_kernels.h"] == _one_header([theirs[f"{s}.h"] for s in stems])
 
 
 def test_kernels_are_generated_without_temporary_files(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -244,6 +267,7 @@ def test_generated_c_does_not_grow_with_the_number_of_nodes() -> None:
     large = codegen.generated_files(transcribe(chain_model(2), "absolute", nodes=200, name="p"))
     assert small["p_kernels.c"] == large["p_kernels.c"]
     assert small["p_kernels.h"] == large["p_kernels.h"]
+    assert [n for n in small if "kernels" in n] == [n for n in large if "kernels" in n]
     for name in ("p_solver.c", "p.h"):
         assert _numbers_masked(small[name]) == _numbers_masked(large[name]), name
     # the only lines that differ are #defines and rows of the BLOCKS table
@@ -262,7 +286,8 @@ STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 
 
 def _sources(report: BuildReport) -> list[Path]:
-    return [report.path / f"{report.name}_solver.c", report.path / f"{report.name}_kernels.c"]
+    """Every C file of a build: the driver and each kernels translation unit."""
+    return sorted(report.path.glob("*.c"))
 
 
 def _compile(source: Path, out: Path, extra: list[str] = ()) -> Path:
@@ -327,8 +352,8 @@ def test_generated_c_of_a_ranged_partly_unactuated_model_compiles_without_warnin
     problem = transcribe(parse_model(RANGED), formulation)
     for name, data in codegen.generated_files(problem).items():
         (tmp_path / name).write_bytes(data)
-    for stem in ("solver", "kernels"):
-        _compile(tmp_path / f"{problem.name}_{stem}.c", tmp_path)
+    for source in sorted(tmp_path.glob("*.c")):
+        _compile(source, tmp_path)
 
 
 @pytest.mark.compile

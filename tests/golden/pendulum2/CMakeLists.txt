@@ -99,9 +99,16 @@ endif()
 
 include(GNUInstallDirs)
 
-set(_sources
-  "${CMAKE_CURRENT_SOURCE_DIR}/pendulum2_solver.c"
-  "${CMAKE_CURRENT_SOURCE_DIR}/pendulum2_kernels.c")
+# The driver and the kernels, largest first; each kernels file at the optimisation level absgen
+# chose from its size (codegen.optimisation_flags), after the build type's own flags so it wins.
+# Not applied in Debug builds or with compilers other than GCC and Clang. Build with
+# `cmake --build <dir> --parallel` to compile them side by side.
+set(_sources "${CMAKE_CURRENT_SOURCE_DIR}/pendulum2_solver.c")
+list(APPEND _sources "${CMAKE_CURRENT_SOURCE_DIR}/pendulum2_kernels.c")
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  set_source_files_properties("${CMAKE_CURRENT_SOURCE_DIR}/pendulum2_kernels.c" PROPERTIES
+    COMPILE_OPTIONS "$<$<NOT:$<CONFIG:Debug>>:-O2>")
+endif()
 # What an installed library needs of Ipopt: the library file itself (and libm).
 get_property(_ipopt_libraries GLOBAL PROPERTY ABSGEN_IPOPT_LIBRARIES)
 get_property(_rpath GLOBAL PROPERTY ABSGEN_IPOPT_RPATH)
@@ -109,13 +116,20 @@ if(NOT MSVC)
   list(APPEND _ipopt_libraries m)
 endif()
 
+# compiled once, position-independent, for both libraries
+add_library(pendulum2_objects OBJECT ${_sources})
+set_target_properties(pendulum2_objects PROPERTIES POSITION_INDEPENDENT_CODE ON
+                      C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_include_directories(pendulum2_objects PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
+target_link_libraries(pendulum2_objects PRIVATE absgen_ipopt)
+
 foreach(_target pendulum2 pendulum2_static)
   if(_target STREQUAL "pendulum2")
-    add_library(${_target} SHARED ${_sources})
+    add_library(${_target} SHARED $<TARGET_OBJECTS:pendulum2_objects>)
     # pendulum2.h does not include Ipopt: users of the shared library never see it
     target_link_libraries(${_target} PRIVATE absgen_ipopt)
   else()
-    add_library(${_target} STATIC ${_sources})
+    add_library(${_target} STATIC $<TARGET_OBJECTS:pendulum2_objects>)
     set_target_properties(${_target} PROPERTIES POSITION_INDEPENDENT_CODE ON)
     # a static library's users link Ipopt themselves: this target in the build tree, the
     # library file once installed (absgen_ipopt is not exported)
