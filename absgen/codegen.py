@@ -4,7 +4,8 @@ Three kinds of output:
 
 1. C for the per-node kernels of ``absgen.kernels`` (values, Jacobians, Hessians of every
    block, body kinematics, the joint-space maps), as CasADi's code generator writes it. One copy per block, never
-   per node.
+   per node; each large kernel in a translation unit of its own (``kernel_units``), compiled at
+   an optimisation level chosen by its size (``optimisation_flags``).
 2. Files rendered by jinja2 from the top-level ``templates/`` folder, one template per output
    file, all from one JSON-ready context (see ``render_context``).
 3. ``layout.json`` (the context's layout part) and a verbatim copy of ``absgen/runtime.py`` so
