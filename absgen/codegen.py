@@ -97,6 +97,7 @@ def _dump(stem: str, fs: list[ca.Function]) -> str:
 
 
 def _unit_suffix(prefix: str, name: str) -> str:
+    """A kernel's name without the model prefix (``pendulum2_dynamics_hess`` → ``dynamics_hess``)."""
     return name[len(prefix) + 1:] if name.startswith(prefix + "_") else name
 
 
