@@ -43,8 +43,9 @@ def compile_c_program(source: Path, folder: Path, exe: Path, extra: list[str] | 
     """Compile ``source`` with the folder's solver and kernels, strict warnings, linked to Ipopt."""
     include, libdir = ipopt_dirs(folder)
     name = folder.name
+    kernels = sorted(str(path) for path in folder.glob(f"{name}_kernels*.c"))  # one, or one per large kernel
     cmd = [CC, *STRICT, *(extra or []), "-O1", str(source), str(folder / f"{name}_solver.c"),
-           str(folder / f"{name}_kernels.c"), f"-I{folder}", f"-I{include}", f"-L{libdir}",
+           *kernels, f"-I{folder}", f"-I{include}", f"-L{libdir}",
            f"-Wl,-rpath,{libdir}", "-lipopt", "-lm", "-o", str(exe)]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0 and proc.stderr == "", f"{' '.join(cmd)}\n{proc.stderr}"
