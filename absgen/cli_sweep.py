@@ -133,9 +133,9 @@ def sweep_command(folder: str, axes: Sequence[str], fixed: Sequence[str], seeds:
 
     \b
     Examples:
-      absgen sweep generated/monoped2d --param distance=1:5:0.5 --seeds 5 --out sweeps/monoped
-      absgen sweep generated/pendulum2 -p 'q_final[0]=2.6:3.4:0.2' -j 2 --continuation --plot
-      absgen sweep generated/monoped2d -p distance=1:5:0.5 --scheduler tcp://127.0.0.1:8786
+      absgen sweep generated/monoped2d_absolute --param distance=1:5:0.5 --seeds 5 --out sweeps/monoped
+      absgen sweep generated/pendulum2_absolute -p 'q_final[0]=2.6:3.4:0.2' -j 2 --continuation --plot
+      absgen sweep generated/monoped2d_absolute -p distance=1:5:0.5 --scheduler tcp://127.0.0.1:8786
 
     \b
     Writes OUT/results.parquet (OUT/results.csv without pyarrow): one row per solve with the

@@ -1,6 +1,6 @@
 """Many solves of one generated solver: parameter sweeps, gait libraries and multi-start.
 
-    table = absgen.sweep("generated/monoped2d", grid={"distance": np.arange(1, 5.5, 0.5)},
+    table = absgen.sweep("generated/monoped2d_absolute", grid={"distance": np.arange(1, 5.5, 0.5)},
                          seeds=range(5), out="sweeps/monoped")
 
 One task per grid point and seed (``sweep_grid``: the grid is checked against the layout's
