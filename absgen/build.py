@@ -13,6 +13,7 @@ BuildError naming the cause and the path.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import errno
 import hashlib
 import json
@@ -26,7 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterator
 
-from absgen import __version__, codegen, staging
+from absgen import __version__, codegen, schemes, staging
 from absgen.model import Model, load_model
 from absgen.model.limits import check_size
 from absgen.model.names import check_name
@@ -63,6 +64,15 @@ class BuildReport:
 Progress = Callable[[str], None]
 
 
+def _points(model: Model, nodes: int | None) -> int | None:
+    """The NLP nodes (collocation points) of ``nodes`` mesh nodes under the model's scheme, for
+    the size check; ``nodes`` itself for implicit Euler (one point per mesh node)."""
+    sch = schemes.scheme(model.task.collocation)
+    if sch.stride == 1:
+        return nodes
+    return sch.points(model.task.nodes if nodes is None else nodes)
+
+
 def _quiet(_: str) -> None:
     pass
 
@@ -77,7 +87,7 @@ def _timed(timings: dict[str, float], stage: str, progress: Progress) -> Iterato
 
 def build(model: Model | str | Path, formulation: str | None = None, out: str | Path = "generated",
           nodes: int | None = None, name: str | None = None, progress: Progress = _quiet,
-          force: bool = False, bundle: bool = False) -> BuildReport:
+          force: bool = False, bundle: bool = False, scheme: str | None = None) -> BuildReport:
     """Derive, generate and compile ``model`` into ``out/<name>/``.
 
     model: a Model or the path of a model file. formulation, nodes and name default to the
@@ -86,14 +96,18 @@ def build(model: Model | str | Path, formulation: str | None = None, out: str | 
     absgen.model.limits.check_size) before deriving.
     progress is called with each stage's name as it starts. bundle: copy Ipopt and the libraries
     it links into the folder so it runs without casadi (see absgen.bundle); a bundled and an
-    unbundled build of the same files are different builds. Raises BuildError when compiling or
-    writing fails, saying why.
+    unbundled build of the same files are different builds. scheme: the collocation scheme
+    (absgen.schemes; default the model file's ``task.collocation``), recorded in build.json; its
+    layout.json differs, so a build with another scheme is never reused. Raises BuildError when
+    compiling or writing fails, saying why.
     """
     if name is not None:
         check_name(name, "name")
     if not isinstance(model, Model):
         model = load_model(model)
-    check_size(model, nodes, formulation)  # ModelError before any derivation if it cannot fit
+    if scheme is not None:
+        model = dataclasses.replace(model, task=dataclasses.replace(model.task, collocation=schemes.scheme(scheme).name))
+    check_size(model, _points(model, nodes), formulation)  # ModelError before deriving if it cannot fit
     timings: dict[str, float] = {}
     with _timed(timings, "derive", progress):
         problem = transcribe(model, formulation, nodes, name)
@@ -269,7 +283,8 @@ def _build_into(target: Path, files: dict[str, bytes], digest: str, problem: Pro
         module = compile_module(stage)
         staging.checkpoint("compiled")
         record = {"hash": digest, "absgen_version": __version__, "module": module.name,
-                  "formulation": problem.formulation, "bundled": bundle, "files": file_hashes(stage)}
+                  "formulation": problem.formulation, "collocation": problem.scheme.name,
+                  "bundled": bundle, "files": file_hashes(stage)}
         (stage / BUILD_RECORD).write_text(json.dumps(record, indent=2) + "\n")
         staging.checkpoint("recorded")
         replace_folder(target, stage)

@@ -13,6 +13,7 @@ import click
 from rich.markup import escape
 
 from absgen.cli_common import UsageProblem, build_errors, err, load_model_file
+from absgen.schemes import SCHEMES
 
 FORMULATION_CHOICES = ("absolute", "relative", "both")
 
@@ -22,6 +23,9 @@ FORMULATION = click.option("--formulation", "-f", type=click.Choice(FORMULATION_
 OUT = click.option("--out", "-o", "out_dir", default="generated", show_default=True,
                    type=click.Path(file_okay=False), help="Folder that receives <name>/.")
 NODES = click.option("--nodes", "-n", type=int, help="Collocation nodes (default: the model file's).")
+SCHEME = click.option("--scheme", type=click.Choice(tuple(SCHEMES)),
+                      help="Collocation scheme (default: the model file's task.collocation, else "
+                           "implicit_euler); --nodes still counts mesh nodes.")
 NAME = click.option("--name", help="Folder name and C prefix (default: the model's name).")
 FORCE = click.option("--force", is_flag=True, help="Rebuild even if the folder is up to date.")
 BUNDLE = click.option("--bundle", is_flag=True,
@@ -57,7 +61,8 @@ def targets(model: Any, formulation: str | None, name: str | None) -> list[tuple
 
 
 def build_all(model_path: str, formulation: str | None, out_dir: str, nodes: int | None,
-              name: str | None, force: bool, quiet: bool = False, bundle: bool = False) -> list[Any]:
+              name: str | None, force: bool, quiet: bool = False, bundle: bool = False,
+              scheme: str | None = None) -> list[Any]:
     """Build every target of ``model_path``; a report per target, printed as it finishes."""
     name = checked_name(name)
     model = load_model_file(model_path)
@@ -65,14 +70,14 @@ def build_all(model_path: str, formulation: str | None, out_dir: str, nodes: int
         raise UsageProblem(f"--nodes: expected an integer >= 2, got {nodes}")
     reports = []
     for form, folder in targets(model, formulation, name):
-        reports.append(_build_one(model, form, out_dir, nodes, folder, force, quiet, bundle))
+        reports.append(_build_one(model, form, out_dir, nodes, folder, force, quiet, bundle, scheme))
         if not quiet:
             print_build(reports[-1])
     return reports
 
 
 def _build_one(model: Any, form: str, out_dir: str, nodes: int | None, folder: str, force: bool,
-               quiet: bool, bundle: bool = False) -> Any:
+               quiet: bool, bundle: bool = False, scheme: str | None = None) -> Any:
     """One build with a live stage line; user errors become UsageProblem, compiler errors exit 2."""
     from absgen.build import build
 
@@ -83,7 +88,7 @@ def _build_one(model: Any, form: str, out_dir: str, nodes: int | None, folder: s
         try:
             with build_errors(folder):
                 return build(model, form, out_dir, nodes, folder, progress=progress, force=force,
-                             bundle=bundle)
+                             bundle=bundle, scheme=scheme)
         except ValueError as exc:
             raise UsageProblem(str(exc)) from None
         except OSError as exc:
@@ -109,11 +114,12 @@ def print_build(report: Any) -> None:
 @FORMULATION
 @OUT
 @NODES
+@SCHEME
 @NAME
 @FORCE
 @BUNDLE
 def build_command(model: str, formulation: str | None, out_dir: str, nodes: int | None,
-                  name: str | None, force: bool, bundle: bool) -> None:
+                  scheme: str | None, name: str | None, force: bool, bundle: bool) -> None:
     """Derive, generate and compile MODEL into OUT/<name>/.
 
     \b
@@ -125,5 +131,5 @@ def build_command(model: str, formulation: str | None, out_dir: str, nodes: int 
     Exit status: 0 ok, 1 user error (bad model file, --name, --nodes or --out; nothing
     written), 2 the C compilation failed (the previous folder, if any, is untouched).
     """
-    build_all(model, formulation, out_dir, nodes, name, force, bundle=bundle)
+    build_all(model, formulation, out_dir, nodes, name, force, bundle=bundle, scheme=scheme)
 

@@ -177,7 +177,7 @@ def render_context(problem: Problem, functions: dict[str, dict[str, ca.Function]
     layout = layout_of(problem, functions)
     def entry(block: dict[str, Any], kind: str) -> dict[str, Any]:
         names = {role: functions[block["name"]][role].name() for role in ("value", "jac", "hess")}
-        return {"offset": 0, "rows": 1, **block, "kind": kind, **names}
+        return {"offset": 0, "rows": 1, "stride": 1, **block, "kind": kind, **names}
 
     blocks = [entry(c, "constraint") for c in layout["constraints"]] + \
         [entry(c, "cost") for c in layout["costs"]]
@@ -197,6 +197,7 @@ def render_context(problem: Problem, functions: dict[str, dict[str, ca.Function]
         "n_points": 2 * len(problem.model.bodies),
         "point_dim": layout["dimension"],
         "joint_space_guess": bool(layout.get("guess_in_joint_space", False)),
+        "strided": "collocation" in layout,
         "kernels_header": f"{problem.name}_kernels.h",
         "kernels_source": f"{problem.name}_kernels.c",
         "module": f"_{problem.name}_cffi",

@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from absgen.dynamics import Dynamics
+from absgen.schemes import DEFAULT_SCHEME, SCHEMES, Scheme, control_weights
 
 MAX_NORMAL_FORCE = 10.0
 """Upper bound of a normal force in body weights: ample for landings at the time steps used
@@ -196,12 +197,54 @@ def dynamics_kernel(dyn: Dynamics, sizes: dict[str, int], p: ca.SX) -> ca.Functi
     return kernel("dynamics", [k], p, _at(dyn, dyn.residual(), k))
 
 
-def defect_kernel(sizes: dict[str, int], p: ca.SX, h: ca.SX) -> ca.Function:
-    """Backward-Euler integration defects between two consecutive nodes (2·nq rows)."""
-    k0, k1 = node_symbols(sizes, "0"), node_symbols(sizes, "1")
-    hk = step(k1, h)
-    res = ca.vertcat(k1["q"] - k0["q"] - hk * k1["v"], k1["v"] - k0["v"] - hk * k1["a"])
-    return kernel("defect", [k0, k1], p, res)
+def defect_kernel(sizes: dict[str, int], p: ca.SX, h: ca.SX,
+                  scheme: Scheme = SCHEMES[DEFAULT_SCHEME]) -> ca.Function:
+    """Integration defects of one interval of ``scheme`` (``schemes`` module): the interval's
+    ``arity`` points stacked, for every point i after the start 2·nq rows
+    q_i − q_0 − h_k Σ_j A_ij v_j and v_i − v_0 − h_k Σ_j A_ij a_j, then (time scaling with
+    interior points only) s_i − s_end = 0 for every interior point, so the interval has one
+    time scale, that of its last point. Backward Euler (the default) is
+    q_1 − q_0 − h_k v_1, v_1 − v_0 − h_k a_1 (2·nq rows between two consecutive nodes)."""
+    pts = [node_symbols(sizes, str(j)) for j in range(scheme.arity)]
+    hk = step(pts[-1], h)
+    rows = []
+    for i, a_row in enumerate(scheme.A, start=1):
+        v_sum = combine(list(a_row), [pt["v"] for pt in pts])
+        a_sum = combine(list(a_row), [pt["a"] for pt in pts])
+        rows += [pts[i]["q"] - pts[0]["q"] - hk * v_sum, pts[i]["v"] - pts[0]["v"] - hk * a_sum]
+    if "s" in sizes:
+        rows += [pt["s"] - pts[-1]["s"] for pt in pts[1:-1]]
+    return kernel("defect", pts, p, ca.vertcat(*rows))
+
+
+def defect_row_names(coordinates: tuple[str, ...], scheme: Scheme, time_scaling: bool) -> tuple[str, ...]:
+    """Names of one defect instance's rows: ``q.<c>``, ``v.<c>`` with one point per interval;
+    ``p<i>.q.<c>``, ``p<i>.v.<c>`` per point i ≥ 1 otherwise, then ``p<i>.s`` (interior points,
+    with time scaling)."""
+    def point(i: int) -> tuple[str, ...]:
+        prefix = f"p{i}." if scheme.stride > 1 else ""
+        return (*(f"{prefix}q.{c}" for c in coordinates), *(f"{prefix}v.{c}" for c in coordinates))
+    names = tuple(n for i in range(1, scheme.arity) for n in point(i))
+    return names + (tuple(f"p{i}.s" for i in range(1, scheme.stride)) if time_scaling else ())
+
+
+def start_control_kernel(sizes: dict[str, int], p: ca.SX, scheme: Scheme) -> ca.Function:
+    """u_0 − Σ_j ℓ_j(0) u_j = 0 over the first interval (nu rows): for a scheme whose start
+    point is not a collocation point (Radau IIA), the first point's control is the scheme's own
+    interpolation of the interval's controls at t = 0; without it u_0 (and a_0) would be free."""
+    pts = [node_symbols(sizes, str(j)) for j in range(scheme.arity)]
+    weights = control_weights(scheme, 0.0)
+    return kernel("start_control", pts, p, pts[0]["u"] - combine(weights, [pt["u"] for pt in pts]))
+
+
+def effort_quadrature_kernel(sizes: dict[str, int], p: ca.SX, h: ca.SX, weight: ca.SX,
+                             scheme: Scheme) -> ca.Function:
+    """Actuator effort of one interval by the scheme's quadrature, weight · h_k · Σ_j b_j ‖u_j‖²
+    (summed over the intervals; ``effort_kernel`` is backward Euler's per-node form)."""
+    pts = [node_symbols(sizes, str(j)) for j in range(scheme.arity)]
+    total = combine(list(scheme.b), [ca.sumsqr(pt["u"]) for pt in pts])
+    value = weight * step(pts[-1], h) * total
+    return ca.Function("effort", [ca.vertcat(*[pt.z for pt in pts]), p], [value], ["w", "p"], ["f"])
 
 
 def boundary_kernel(name: str, dyn: Dynamics, sizes: dict[str, int], p: ca.SX, q_ref: ca.SX,

@@ -16,6 +16,7 @@ import casadi as ca
 
 from absgen import __version__, collocation
 from absgen.problem import Problem
+from absgen.schemes import DEFAULT_SCHEME
 
 LAYOUT_FORMAT = 2
 """Version of the layout.json structure; bump when a key changes meaning.
@@ -43,7 +44,7 @@ def distinct_hessian_entries(problem: Problem, functions: dict[str, dict[str, ca
         sp = functions[block.name]["hess"].sparsity_out(0)
         rows, cols = sp.get_triplet()
         for i in range(block.count):
-            base = (block.first + i) * problem.nz
+            base = (block.first + i * block.stride) * problem.nz
             positions.update(zip((base + r for r in rows), (base + c for c in cols)))
     return len(positions)
 
@@ -106,12 +107,13 @@ def layout_of(problem: Problem, functions: dict[str, dict[str, ca.Function]]) ->
         "constraints": [
             {"name": c.name, "arity": c.arity, "first": c.first, "count": c.count,
              "offset": c.offset, "rows": c.rows, "row_names": list(c.row_names),
-             "lower": _finite_or_none(c.lower), "upper": _finite_or_none(c.upper), **nnz[c.name]}
+             "lower": _finite_or_none(c.lower), "upper": _finite_or_none(c.upper), **nnz[c.name],
+             **_stride_entry(problem, c.stride)}
             for c in problem.constraints
         ],
         "costs": [
             {"name": c.name, "arity": c.arity, "first": c.first, "count": c.count,
-             **nnz[c.name]}
+             **nnz[c.name], **_stride_entry(problem, c.stride)}
             for c in problem.costs
         ],
         "bounds": {"lower": _finite_or_none(problem.lower), "upper": _finite_or_none(problem.upper)},
@@ -130,7 +132,26 @@ def layout_of(problem: Problem, functions: dict[str, dict[str, ca.Function]]) ->
         "nj": problem.dynamics.coords.joint_angle.numel(),
         "joints_are_q": _joints_are_q(problem),
         **_guess_entry(problem),
+        **collocation_entry(problem),
     }
+
+
+def _stride_entry(problem: Problem, stride: int) -> dict[str, int]:
+    """``{"stride": n}`` (instances start every n nodes) on every block of a scheme other than
+    the default; {} for implicit Euler, whose blocks all have stride 1 (a block without the key
+    has stride 1, so layouts of the default scheme keep their bytes)."""
+    return {} if problem.scheme.name == DEFAULT_SCHEME and stride == 1 else {"stride": stride}
+
+
+def collocation_entry(problem: Problem) -> dict[str, Any]:
+    """``{"collocation": {...}}``: the scheme's table (``Scheme.entry``: tau, A, b, order, control
+    interpolation) with the mesh size (``intervals``, ``mesh_nodes``), for every scheme but the
+    default implicit Euler, whose layouts have no such key (``schemes.scheme_of_layout`` reads
+    either). "N" stays the number of points, the rows of every node array."""
+    if problem.scheme.name == DEFAULT_SCHEME:
+        return {}
+    return {"collocation": {**problem.scheme.entry(), "intervals": problem.intervals,
+                            "mesh_nodes": problem.intervals + 1}}
 
 
 def _guess_entry(problem: Problem) -> dict[str, bool]:

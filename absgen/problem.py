@@ -33,9 +33,10 @@ from dataclasses import dataclass, replace
 import casadi as ca
 import numpy as np
 
-from absgen import collocation
+from absgen import collocation, schemes
 from absgen.dynamics import Dynamics, derive
 from absgen.model.types import Joint, Model, State
+from absgen.schemes import DEFAULT_SCHEME, SCHEMES, Scheme
 
 
 @dataclass(frozen=True)
@@ -68,10 +69,11 @@ class ParamBlock:
 
 @dataclass(frozen=True)
 class ConstraintBlock:
-    """``count`` instances of ``kernel``; instance i reads nodes first + i … first + i + arity − 1
-    and fills rows offset + i·rows … of g, each bounded by ``lower`` ≤ g ≤ ``upper``.
-    ``row_names`` names the rows of one instance in kernel order (written to layout.json), set
-    where the block is built, from the same selection that built its kernel."""
+    """``count`` instances of ``kernel``; instance i reads nodes first + i·stride … first +
+    i·stride + arity − 1 and fills rows offset + i·rows … of g, each bounded by ``lower`` ≤ g ≤
+    ``upper``. ``row_names`` names the rows of one instance in kernel order (written to
+    layout.json), set where the block is built, from the same selection that built its kernel.
+    ``stride`` is 1 but for per-interval blocks of a scheme with interior points."""
 
     name: str
     kernel: ca.Function
@@ -82,6 +84,7 @@ class ConstraintBlock:
     lower: tuple[float, ...]
     upper: tuple[float, ...]
     row_names: tuple[str, ...]
+    stride: int = 1
 
     def __post_init__(self) -> None:
         names = self.row_names
@@ -96,13 +99,15 @@ class ConstraintBlock:
 
 @dataclass(frozen=True)
 class CostBlock:
-    """``count`` instances of a scalar ``kernel`` summed into the objective."""
+    """``count`` instances of a scalar ``kernel`` summed into the objective; instance i reads
+    nodes first + i·stride … (as ConstraintBlock)."""
 
     name: str
     kernel: ca.Function
     arity: int
     first: int
     count: int
+    stride: int = 1
 
 
 @dataclass(frozen=True)
@@ -119,6 +124,13 @@ class Problem:
     upper: tuple[float, ...]
     constraints: tuple[ConstraintBlock, ...]
     costs: tuple[CostBlock, ...]
+    scheme: Scheme = SCHEMES[DEFAULT_SCHEME]
+    """The collocation scheme; N counts its points (every point is a node of x)."""
+
+    @property
+    def intervals(self) -> int:
+        """Mesh intervals: (N − 1) / stride."""
+        return (self.N - 1) // self.scheme.stride
 
     @property
     def formulation(self) -> str:
@@ -162,36 +174,41 @@ class Problem:
         g = []
         for c in self.constraints:
             for i in range(c.count):
-                start = (c.first + i) * nz
+                start = (c.first + i * c.stride) * nz
                 g.append(c.kernel(x[start:start + c.arity * nz], p))
         f = ca.SX(0)
         for c in self.costs:
             for i in range(c.count):
-                start = (c.first + i) * nz
+                start = (c.first + i * c.stride) * nz
                 f += c.kernel(x[start:start + c.arity * nz], p)
         return x, p, f, ca.vertcat(*g)
 
 
 def transcribe(model: Model, formulation: str | None = None, nodes: int | None = None,
-               name: str | None = None) -> Problem:
+               name: str | None = None, scheme: str | None = None) -> Problem:
     """Derive the dynamics of ``model`` and transcribe its task into a per-node NLP.
 
-    formulation and nodes default to those of the model file; name defaults to the model's.
+    formulation, nodes (mesh nodes, interval ends) and scheme (``schemes.SCHEMES``) default to
+    those of the model file; name defaults to the model's. The problem has
+    ``(nodes − 1)·stride + 1`` points (Problem.N).
     """
     dyn = derive(model, formulation or model.formulation)
-    N = nodes if nodes is not None else model.task.nodes
-    if N < 2:
-        raise ValueError(f"nodes: expected an integer >= 2, got {N}")
+    mesh = nodes if nodes is not None else model.task.nodes
+    if mesh < 2:
+        raise ValueError(f"nodes: expected an integer >= 2, got {mesh}")
+    sch = schemes.scheme(scheme or model.task.collocation)
+    N = sch.points(mesh)
     params = _param_blocks(model)
     p = ca.SX.sym("p", sum(b.size for b in params))
     ps = {b.name: p[b.offset:b.offset + b.size] for b in params}
     sizes = collocation.node_sizes(dyn, model.task.time_scaling is not None)
     node = _node_blocks(dyn, sizes)
     lower, upper = _node_bounds(dyn, sizes)
-    constraints = _assign_offsets(_constraint_specs(dyn, sizes, p, ps, N))
+    constraints = _assign_offsets(_constraint_specs(dyn, sizes, p, ps, N, sch))
     return Problem(
         name=name or model.name, model=model, dynamics=dyn, N=N, node=node, params=params,
-        lower=lower, upper=upper, constraints=constraints, costs=_cost_blocks(model, sizes, p, ps, N),
+        lower=lower, upper=upper, constraints=constraints,
+        costs=_cost_blocks(model, sizes, p, ps, N, sch), scheme=sch,
     )
 
 
@@ -381,16 +398,16 @@ def _inequality(name: str, kernel: ca.Function, arity: int, first: int, count: i
 
 
 def _constraint_specs(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, ps: dict[str, ca.SX],
-                      N: int) -> list[ConstraintBlock]:
-    """All constraint blocks in g order (see module docstring)."""
+                      N: int, scheme: Scheme) -> list[ConstraintBlock]:
+    """All constraint blocks in g order (see module docstring); per-point blocks cover all N
+    points, the defect one instance per interval (``_defect_specs``)."""
     task = dyn.coords.model.task
     coords = dyn.coords.names
     specs = [
         _boundary("initial", dyn, sizes, p, ps["q_init"], ps["v_init"], task.initial, 0),
         _boundary("final", dyn, sizes, p, ps["q_final"], ps["v_final"], task.final, N - 1),
         _equality("dynamics", collocation.dynamics_kernel(dyn, sizes, p), 1, 0, N, tuple(coords)),
-        _equality("defect", collocation.defect_kernel(sizes, p, ps["h"]), 2, 0, N - 1,
-                  (*(f"q.{c}" for c in coords), *(f"v.{c}" for c in coords))),
+        *_defect_specs(sizes, p, ps, N, scheme, tuple(coords), actuated_coordinates(dyn.coords.model)),
     ]
     if dyn.nc:
         specs.append(_equality(JOINT_CONSTRAINT, collocation.joint_constraint_kernel(dyn, sizes, p), 1, 0, N,
@@ -405,6 +422,24 @@ def _constraint_specs(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, ps: dict[s
         specs.append(_inequality("distance", kernel, 1, N - 1, 1, 0.0, float("inf"), ("distance",)))
     if task.final_joint_bounds or task.final_body_bounds:
         specs.append(_final_bounds(dyn, sizes, p, N))
+    return specs
+
+
+def _defect_specs(sizes: dict[str, int], p: ca.SX, ps: dict[str, ca.SX], N: int, scheme: Scheme,
+                  coords: tuple[str, ...], controls: tuple[str, ...]) -> list[ConstraintBlock]:
+    """The defect block (one instance per interval, every ``stride`` points) and, for a scheme
+    whose start point is not a collocation point (control points without 0: Radau IIA), the
+    one-instance ``start_control`` block (collocation.start_control_kernel)."""
+    intervals = (N - 1) // scheme.stride
+    kernel = collocation.defect_kernel(sizes, p, ps["h"], scheme)
+    names = collocation.defect_row_names(coords, scheme, "s" in sizes)
+    zeros = (0.0,) * kernel.size1_out(0)
+    specs = [ConstraintBlock("defect", kernel, scheme.arity, 0, intervals, 0, zeros, zeros, names,
+                             scheme.stride)]
+    if scheme.control_interpolation == "lagrange" and 0 not in scheme.control_points and sizes["u"]:
+        start = collocation.start_control_kernel(sizes, p, scheme)
+        specs.append(_equality("start_control", start, scheme.arity, 0, 1,
+                               tuple(f"u.{c}" for c in controls)))
     return specs
 
 
@@ -514,11 +549,19 @@ def _assign_offsets(blocks: list[ConstraintBlock]) -> tuple[ConstraintBlock, ...
 
 
 def _cost_blocks(model: Model, sizes: dict[str, int], p: ca.SX, ps: dict[str, ca.SX],
-                 N: int) -> tuple[CostBlock, ...]:
-    """Effort at every node; duration over the N − 1 intervals; contact penalties at every node."""
-    costs = [CostBlock("effort", collocation.effort_kernel(sizes, p, ps["h"], ps["effort_weight"]), 1, 0, N)]
+                 N: int, scheme: Scheme) -> tuple[CostBlock, ...]:
+    """Effort: backward Euler's h_k‖u_k‖² at every node, other schemes their quadrature per
+    interval (collocation.effort_quadrature_kernel); duration h_k at every interval's last
+    point; contact penalties at every point (unweighted by the quadrature, as always)."""
+    stride, intervals = scheme.stride, (N - 1) // scheme.stride
+    if scheme.name == schemes.DEFAULT_SCHEME:
+        costs = [CostBlock("effort", collocation.effort_kernel(sizes, p, ps["h"], ps["effort_weight"]), 1, 0, N)]
+    else:
+        kernel = collocation.effort_quadrature_kernel(sizes, p, ps["h"], ps["effort_weight"], scheme)
+        costs = [CostBlock("effort", kernel, scheme.arity, 0, intervals, stride)]
     if "time_weight" in ps:
-        costs.append(CostBlock("time", collocation.time_kernel(sizes, p, ps["h"], ps["time_weight"]), 1, 1, N - 1))
+        costs.append(CostBlock("time", collocation.time_kernel(sizes, p, ps["h"], ps["time_weight"]), 1,
+                               stride, intervals, stride))
     if model.contacts:
         kernel = collocation.penalty_kernel(sizes, p, ps["penalty_weight"], ps["contact_penalties"])
         costs.append(CostBlock("penalty", kernel, 1, 0, N))

@@ -189,11 +189,18 @@ class Result:
 
     @property
     def t(self) -> np.ndarray:
-        """Node times (N,), s: t_0 = 0 and t_k = t_{k−1} + h·s_k (s ≡ 1 without time scaling)."""
+        """Times of every point (N,), s: t_0 = 0 and t_k = t_{k−1} + h·s_k·Δτ_k (s ≡ 1 without
+        time scaling; Δτ_k ≡ 1 for implicit Euler and trapezoidal, else the spacing of point k
+        in its interval, layout ``collocation.tau``)."""
         h = self.param("h")[0]
+        spacing = _point_spacing(self.layout)
         if not _has_block(self.layout, "s"):
-            return h * np.arange(self.layout["N"])
+            if spacing is None:
+                return h * np.arange(self.layout["N"])
+            return np.concatenate([[0.0], np.cumsum(h * spacing)])
         steps = h * self["s"][1:, 0]
+        if spacing is not None:
+            steps = steps * spacing
         return np.concatenate([[0.0], np.cumsum(steps)])
 
     def param(self, name: str) -> np.ndarray:
@@ -437,7 +444,7 @@ class Solver:
         lay = self.layout
         nodes = np.zeros((lay["N"], lay["nz"]))
         ends = self._end_postures(p)
-        duration = self._step(p) * (lay["N"] - 1)
+        duration = self._step(p) * (lay["N"] - 1) / lay.get("collocation", {}).get("stride", 1)
         if lay.get("guess_in_joint_space"):
             # a nonlinear joint-space map (3D): the straight line in joint space, every node
             # mapped, so each guessed posture satisfies the joint constraints φ(q) = 0
@@ -469,8 +476,10 @@ class Solver:
         noise = np.random.default_rng(seed).normal(0.0, spread, size=(N, lay["nj"]))
         noise[[0, -1]] = 0.0
         q = q + _apply_maps(self.joint_jacobian(self.joints_of_q(q)), noise)
-        v = np.vstack([nodes[:1, _slice(lay, "v")], np.diff(q, axis=0) / h])
-        a = np.vstack([np.zeros((1, q.shape[1])), np.diff(v, axis=0) / h])
+        spacing = _point_spacing(lay)
+        dt = h if spacing is None else h * spacing[:, None]
+        v = np.vstack([nodes[:1, _slice(lay, "v")], np.diff(q, axis=0) / dt])
+        a = np.vstack([np.zeros((1, q.shape[1])), np.diff(v, axis=0) / dt])
         nodes[:, _slice(lay, "q")], nodes[:, _slice(lay, "v")], nodes[:, _slice(lay, "a")] = q, v, a
         return nodes.ravel()
 
@@ -854,7 +863,7 @@ class _Progress:
 
 def _carry_over_problem(src: Mapping[str, Any], dst: Mapping[str, Any]) -> str | None:
     """Why a solution of ``src`` cannot be carried over to ``dst`` (None: it can)."""
-    for key in ("model", "N", "joints"):
+    for key in ("model", "N", "joints", "collocation"):
         if src.get(key) != dst.get(key):
             return f"{key} differs ({src.get(key)!r} vs {dst.get(key)!r})"
     src_params = [(b["name"], b["size"]) for b in src.get("params", ())]
@@ -949,7 +958,7 @@ def _carry_constraints(src: Mapping[str, Any], dst: Mapping[str, Any], lam_g: np
             reset.append(f"lam_g[{c['name']}]")
             continue
         rows = lam_g[other["offset"]:other["offset"] + other["count"] * other["rows"]].reshape(c["count"], -1)
-        Ms = M[c["first"]:c["first"] + c["count"]]
+        Ms = M[c["first"]:c["first"] + c["count"] * c.get("stride", 1):c.get("stride", 1)]
         lam[c["offset"]:c["offset"] + c["count"] * c["rows"]] = _map_multipliers(c["name"], rows, Ms).ravel()
         carried.append(f"lam_g[{c['name']}]")
     return lam, carried, reset
@@ -1283,6 +1292,15 @@ def _check_layout_consistency(layout: Mapping[str, Any], where: str) -> None:
 def _bounds_array(values: list[float | None], sign: float) -> np.ndarray:
     """JSON bounds (null = unbounded) as floats, null → sign·∞."""
     return np.array([sign * math.inf if v is None else v for v in values], dtype=float)
+
+
+def _point_spacing(layout: Mapping[str, Any]) -> np.ndarray | None:
+    """Δτ of points 1 … N − 1 (fractions of their interval's step h·s) for a scheme with
+    interior points, layout ``collocation``; None where every point is a mesh node (Δτ ≡ 1)."""
+    entry = layout.get("collocation")
+    if not entry or entry["stride"] == 1:
+        return None
+    return np.tile(np.diff(entry["tau"]), entry["intervals"])
 
 
 def _has_block(layout: Mapping[str, Any], name: str) -> bool:

@@ -12,6 +12,8 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+from absgen.schemes import DEFAULT_SCHEME
+
 from . import geometry
 from .checks import FREE, REST, topological_order
 from .joints import (
@@ -196,6 +198,7 @@ def _build_task(spec: Mapping[str, Any], n_coordinates: int) -> Task:
         final_joint_bounds=tuple((name, float(lo), float(hi)) for name, (lo, hi)
                                  in spec.get("final_bounds", {}).get("joints", {}).items()),
         final_body_bounds=_body_bounds(spec.get("final_bounds", {}).get("bodies", {})),
+        collocation=str(spec.get("collocation", DEFAULT_SCHEME)),
     )
 
 

@@ -261,6 +261,9 @@ class Task:
     final_body_bounds: (body, angle, lower, upper) inequalities on a body's world Euler angle at
     the last node, angle one of ``Model.world_angle_names`` (pitch in the plane; yaw, roll,
     pitch in space), e.g. a thigh pitched forward: ("thigh", "pitch", 0.01, inf).
+    collocation: the collocation scheme (``absgen.schemes.SCHEMES``): implicit_euler (the
+    default), trapezoidal, hermite_simpson or radau3. ``nodes`` counts mesh nodes (interval
+    ends) whatever the scheme; a scheme with interior points has (N − 1)·stride + 1 points.
     """
 
     nodes: int
@@ -276,6 +279,7 @@ class Task:
     ground_height: float = 0.0
     final_joint_bounds: tuple[tuple[str, float, float], ...] = ()
     final_body_bounds: tuple[tuple[str, str, float, float], ...] = ()
+    collocation: str = "implicit_euler"
 
 
 @dataclass(frozen=True)
