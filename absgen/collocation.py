@@ -1,4 +1,5 @@
-"""Per-node kernels of the implicit (backward) Euler direct collocation.
+"""Per-node kernels of the direct collocation (implicit Euler by default; the other schemes of
+``absgen.schemes`` change only the per-interval defect and effort kernels, see ``defect_kernel``).
 
 Every kernel is a CasADi Function ``(w, p) -> out`` where ``w`` stacks the decision variables of
 ``arity`` consecutive nodes and ``p`` is the full runtime parameter vector. The driver calls the
