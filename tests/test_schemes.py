@@ -412,3 +412,18 @@ def test_build_records_the_scheme_and_rebuilds_for_another(tmp_path: Path) -> No
     assert not second.reused
     assert json.loads((second.path / "build.json").read_text())["collocation"] == "radau3"
     assert load(second.path).layout["N"] == 13
+
+
+def test_compare_passes_the_scheme_through(tmp_path: Path) -> None:
+    """``absgen compare --scheme hermite_simpson --nodes 8``: both formulations transcribed with
+    15 points (8 mesh nodes, one midpoint per interval, counted here by hand), the scheme in
+    summary.json's options."""
+    from absgen.cli import main
+
+    out = tmp_path / "r"
+    result = CliRunner().invoke(main, ["compare", str(REPO / "examples" / "pendulum2.yaml"), "--out", str(out),
+                                       "--skip-solve", "--nodes", "8", "--scheme", "hermite_simpson"])
+    assert result.exit_code == 0, result.output
+    data = json.loads((out / "summary.json").read_text())
+    assert data["options"]["collocation"] == "hermite_simpson"
+    assert data["sizes"]["absolute"]["N"] == data["sizes"]["relative"]["N"] == 15

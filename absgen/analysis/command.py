@@ -15,6 +15,7 @@ fast and absgen's core never needs it.
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 import shutil
 from contextlib import contextmanager
@@ -24,6 +25,7 @@ from typing import Any, Iterator
 import click
 
 from absgen.analysis.timing import SWEEP_FAMILIES
+from absgen.schemes import SCHEMES
 from absgen.model.types import FORMULATIONS, Model
 
 
@@ -41,10 +43,13 @@ from absgen.model.types import FORMULATIONS, Model
               help="Largest n of the sweep.")
 @click.option("--nodes", "-n", type=click.IntRange(min=2),
               help="Collocation nodes (default: the model file's; the sweep uses it too).")
+@click.option("--scheme", type=click.Choice(tuple(SCHEMES)),
+              help="Collocation scheme of both formulations (default: the model file's "
+                   "task.collocation); the --sweep chains keep implicit Euler.")
 @click.option("--skip-solve", is_flag=True,
               help="Only the symbolic measurements: no compiler, no Ipopt, no timing or motion.")
 def compare(model: str, out_dir: str, seeds: int, jobs: int, sweep: str | None, sweep_max: int,
-            nodes: int | None, skip_solve: bool) -> None:
+            nodes: int | None, scheme: str | None, skip_solve: bool) -> None:
     """Compare absolute and relative coordinates for MODEL; write a report into --out.
 
     \b
@@ -84,12 +89,15 @@ def compare(model: str, out_dir: str, seeds: int, jobs: int, sweep: str | None, 
         raise UsageProblem("--sweep times solves, so it cannot be combined with --skip-solve")
     require_matplotlib("absgen compare draws its figures")
     loaded = load_model_file(model)
+    if scheme is not None:
+        loaded = dataclasses.replace(loaded, task=dataclasses.replace(loaded.task, collocation=scheme))
     out = Path(out_dir)
     if not is_replaceable(out):
         raise UsageProblem(f"--out {out}: exists and is not an absgen compare report (no "
                            "summary.json); it would be replaced as a whole, so choose a new folder")
     options = _run_options(seeds, jobs, nodes if nodes is not None else loaded.task.nodes,
                            sweep, sweep_max, nodes, skip_solve)
+    options["collocation"] = loaded.task.collocation
     with build_errors(model), staging(out) as stage:
         comparison = run_comparison(loaded, stage, options)
     err.print(f"[green]wrote[/] {escape(str(out / 'report.md'))} and {escape(str(out / 'summary.json'))}")
