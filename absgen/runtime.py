@@ -342,12 +342,20 @@ def _signature(layout: Mapping[str, Any]) -> tuple[Any, ...]:
     return (layout.get("model"), layout.get("formulation"), layout.get("N"), layout.get("n_x"),
             layout.get("n_g"),
             tuple((b["name"], b["size"], tuple(b.get("names", ()))) for b in layout.get("node", ())),
-            tuple((c["name"], c["count"], c["rows"]) for c in layout.get("constraints", ())))
+            tuple((c["name"], c["count"], c["rows"]) for c in layout.get("constraints", ())),
+            (layout.get("collocation") or {}).get("scheme"))
 
 
 def _problem_text(layout: Mapping[str, Any]) -> str:
     return (f"model {layout.get('model')!r}, {layout.get('formulation')} formulation, "
-            f"N = {layout.get('N')}, n_x = {layout.get('n_x')}, n_g = {layout.get('n_g')}")
+            f"N = {layout.get('N')}, n_x = {layout.get('n_x')}, n_g = {layout.get('n_g')}"
+            f"{_scheme_text(layout)}")
+
+
+def _scheme_text(layout: Mapping[str, Any]) -> str:
+    """``, radau3 collocation`` for a layout of a scheme other than implicit Euler, else ''."""
+    entry = layout.get("collocation")
+    return f", {entry['scheme']} collocation" if entry else ""
 
 
 # --------------------------------------------------------------------------------- solver
