@@ -427,3 +427,22 @@ def test_compare_passes_the_scheme_through(tmp_path: Path) -> None:
     data = json.loads((out / "summary.json").read_text())
     assert data["options"]["collocation"] == "hermite_simpson"
     assert data["sizes"]["absolute"]["N"] == data["sizes"]["relative"]["N"] == 15
+
+
+@pytest.mark.compile
+@pytest.mark.parametrize("name", ["hermite_simpson", "radau3"])
+def test_c_initial_guess_equals_the_python_one(hop_builds: dict[str, Path], name: str) -> None:
+    """NAME_initial_guess (C, called through the folder's cffi module) writes the same x as
+    Solver.initial_guess for a scheme with interior points (rate over h · intervals)."""
+    import sys
+
+    folder = hop_builds[name]
+    solver = load(folder)
+    ext = next(m for m in list(sys.modules.values())
+               if Path(getattr(m, "__file__", None) or "/").parent == folder.resolve()
+               and Path(m.__file__).name.startswith(f"_{folder.name}_cffi"))
+    prefix = folder.name
+    handle = ext.ffi.gc(getattr(ext.lib, f"{prefix}_create")(), getattr(ext.lib, f"{prefix}_free"))
+    x = np.full(solver.layout["n_x"], np.nan)
+    assert getattr(ext.lib, f"{prefix}_initial_guess")(handle, ext.ffi.from_buffer("double[]", x)) == 0
+    np.testing.assert_allclose(x, solver.initial_guess(), rtol=1e-15, atol=1e-15)
