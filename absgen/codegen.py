@@ -26,7 +26,7 @@ import casadi as ca
 import jinja2
 
 from absgen import __version__, escape
-from absgen.kernels import joint_map_functions, kernel_functions, kinematics_function
+from absgen.kernels import dynamics_terms_function, joint_map_functions, kernel_functions, kinematics_function
 from absgen.layout import layout_of
 from absgen.problem import Problem
 
@@ -43,6 +43,8 @@ TEMPLATES: dict[str, str] = {
 """Every rendered file: template name → output name (``{name}`` is the problem's name)."""
 
 RUNTIME_COPY = "_absgen_runtime.py"
+AUDIT_COPY = "_absgen_audit.py"
+"""A verbatim copy of ``absgen/audit.py`` (numpy only), which the runtime copy's Result.audit imports."""
 
 
 def templates_dir() -> Path:
@@ -83,6 +85,7 @@ def casadi_sources(problem: Problem, functions: dict[str, dict[str, ca.Function]
     added = [fs[role] for fs in functions.values() for role in ("value", "jac", "hess")]
     added.append(kinematics_function(problem))
     added += list(joint_map_functions(problem).values())
+    added.append(dynamics_terms_function(problem))
     for f in added:
         cg.add(f)
     c_text = _casadi_prolog() + cg.dump() + _CASADI_EPILOG
@@ -239,6 +242,7 @@ def generated_files(problem: Problem) -> dict[str, bytes]:
         **render_templates(context),
         "layout.json": layout_json(context["layout"]),
         RUNTIME_COPY: (Path(__file__).parent / "runtime.py").read_text(),
+        AUDIT_COPY: (Path(__file__).parent / "audit.py").read_text(),
     }
     return {name: texts[name].encode() for name in sorted(texts)}
 

@@ -103,3 +103,26 @@ def joint_map_functions(problem: Problem) -> dict[str, ca.Function]:
             ["q", "v"], ["joints", "joint_rates"], CSE),
         "joint_jacobian": ca.Function(f"{name}_joint_jacobian_kernel", [j], [jacobian], ["joints"], ["dq_djoints"], CSE),
     }
+
+
+DYNAMICS_TERMS_OUTPUTS = ("M", "h", "B", "JL", "Jc", "Jc_dot_v", "phi", "energy")
+"""Outputs of ``dynamics_terms_function`` in order (the C API's argument order after q, v)."""
+
+
+def dynamics_terms_function(problem: Problem) -> ca.Function:
+    """The terms of seed eq. 3.1 at one state, for re-simulating a result (absgen.audit) and for
+    C users: (q, v) (nq each) → M (nq × nq), h = C q̇ + G (nq), B (nq × nu), J_L (nl × nq,
+    nl = dimension · ncontact), J_c (nc × nq), J̇_c q̇ (nc), φ(q) (nc) and energy (2: kinetic,
+    potential), every output dense, matrices column by column (CasADi's order).
+
+    With them M q̈ = B u + J_Lᵀ λ + J_cᵀ T_c − h, and in absolute coordinates T_c follows from
+    the KKT system with J_c q̈ = −J̇_c q̇ (φ̈ = 0). The C API's ``<name>_dynamics_terms`` wraps
+    this ``_kernel``; it is not an NLP block, so the driver never calls it during a solve.
+    """
+    dyn = problem.dynamics
+    q, v = ca.SX.sym("q", dyn.nq), ca.SX.sym("v", dyn.nq)
+    own = [dyn.M, dyn.Cv + dyn.G, dyn.B, dyn.JL, dyn.Jc, ca.jtimes(dyn.Jc @ dyn.v, dyn.q, dyn.v),
+           dyn.phi, ca.vertcat(dyn.kinetic, dyn.potential)]
+    at_state = ca.Function("terms", [dyn.q, dyn.v], own)(q, v)
+    return ca.Function(f"{problem.name}_dynamics_terms_kernel", [q, v], [ca.densify(t) for t in at_state],
+                       ["q", "v"], list(DYNAMICS_TERMS_OUTPUTS), CSE)

@@ -181,6 +181,9 @@ class Result:
     solver: Any = field(default=None, repr=False, compare=False)
     """The Solver whose joint-space maps (``joints_of_q``) give ``joint_angles``: set by
     ``Solver.solve``; for a loaded result pass it to ``Result.load`` or assign it."""
+    last_audit: Any = field(default=None, repr=False, compare=False)
+    """The ``Audit`` of the last ``audit()`` call (None before one; not saved), which
+    ``summary`` reports."""
 
     @property
     def success(self) -> bool:
@@ -254,9 +257,24 @@ class Result:
         return solver.guess_from(self)
 
     def summary(self) -> str:
-        """One line for people: status, objective, iterations and time."""
+        """One line for people: status, objective, iterations, time, and the verdict of the
+        physics audit once ``audit()`` has run (``audit not run`` before)."""
+        verdict = "audit not run" if self.last_audit is None else self.last_audit.summary()
         return (f"{self.status_name}: objective {self.objective:.6g}, {self.iterations} iterations, "
-                f"{1e3 * self.solve_time:.1f} ms, max violation {self.constr_viol:.1e}")
+                f"{1e3 * self.solve_time:.1f} ms, max violation {self.constr_viol:.1e}; {verdict}")
+
+    def audit(self, position_tolerance: float | None = None, energy_tolerance: float | None = None) -> Any:
+        """Re-simulate every interval with an accurate integrator of the true dynamics and compare
+        (``absgen.audit``: per-interval joint-space position and velocity errors, energy balance
+        against the work of the actuators and contact forces, the worst intervals, PASS/FAIL
+        against POSITION_TOLERANCE, 1e-3 m or rad, and ENERGY_TOLERANCE, 1 % of the motion's
+        energy scale). Needs the result's solver (its compiled dynamics terms): attached by
+        ``Solver.solve``, or ``Result.load(path, solver=...)``. Stored as ``last_audit``."""
+        module = _audit_module()
+        given = {k: v for k, v in (("position_tolerance", position_tolerance),
+                                   ("energy_tolerance", energy_tolerance)) if v is not None}
+        self.last_audit = module.audit(self, **given)
+        return self.last_audit
 
     def plot(self, path: str | Path | None = None) -> Any:
         """The trajectories as a matplotlib Figure, also written as PNG to ``path`` if given
@@ -291,6 +309,16 @@ class Result:
             layout = json.loads(str(data["layout"]))
         result = cls(layout=layout, **arrays, **meta)
         return result.attach(solver) if solver is not None else result
+
+
+def _audit_module() -> Any:
+    """The audit module beside this runtime: a generated folder's ``_absgen_audit`` copy, or
+    ``absgen.audit`` for absgen's own runtime (both need only numpy)."""
+    import importlib
+
+    if __name__.endswith("._absgen_runtime") and __package__:
+        return importlib.import_module(f"{__package__}._absgen_audit")
+    return importlib.import_module("absgen.audit")
 
 
 _SCALARS = ("status", "status_name", "iterations", "objective", "constr_viol", "dual_inf",
@@ -365,6 +393,7 @@ class Solver:
         self._handle = ffi.gc(handle, self._fn["free"])
         self._stats_type = f"{prefix}_stats *"
         self._g_bounds = _constraint_bounds(layout)
+        self._terms_buffers: _TermsBuffers | None = None
 
     @property
     def name(self) -> str:
@@ -628,6 +657,29 @@ class Solver:
             out[i] = buf.reshape(nj, nq).T  # CasADi writes dense matrices column by column
         return out if np.ndim(joints) == 2 else out[0]
 
+    def dynamics_terms(self, q: Any, v: Any) -> dict[str, Any]:
+        """The terms of M(q) q̈ + C(q, q̇) q̇ + G(q) = B u + J_Lᵀ λ + J_cᵀ T_c at one state, through
+        the compiled ``<name>_dynamics_terms`` (no casadi): q, v (nq,) → named arrays "M" (nq × nq),
+        "h" = C q̇ + G (nq,), "B" (nq × nu), "JL" (nl × nq, the contact points' world Jacobian,
+        nl = dimension · contacts), "Jc" (nc × nq), "Jc_dot_v" = J̇_c q̇ (nc,), "phi" = φ(q)
+        (nc,), and the floats "kinetic" and "potential" (J). Rows of q and v ((rows × nq) each)
+        give arrays with a leading rows axis (floats become (rows,) arrays)."""
+        nq = self.layout["nq"]
+        rows_q, rows_v = self._rows(q, nq, "q"), self._rows(v, nq, "v")
+        if rows_q.shape != rows_v.shape:
+            raise ValueError(f"v: expected the shape of q, {np.shape(q)}, got {np.shape(v)}")
+        terms = [self._terms_unchecked(a, b) for a, b in zip(rows_q, rows_v)]
+        if np.ndim(q) == 1:
+            return terms[0]
+        return {key: np.array([t[key] for t in terms]) for key in terms[0]}
+
+    def _terms_unchecked(self, q: np.ndarray, v: np.ndarray) -> dict[str, Any]:
+        """``dynamics_terms`` of one state, q and v float64 (nq,) arrays, unchecked: the audit's
+        inner loop calls this at every integrator stage, so the buffers are made once per handle."""
+        if self._terms_buffers is None:
+            self._terms_buffers = _TermsBuffers(self)
+        return self._terms_buffers.call(q, v)
+
     def _map(self, fn: str, a: Any, b: Any, n_in: int, n_out: int, names: tuple[str, str]) -> Any:
         """Rows of (a, b) through the two-input, two-output compiled map ``fn``."""
         rows_a = self._rows(a, n_in, names[0])
@@ -791,6 +843,36 @@ class Solver:
 
     def _out(self, array: np.ndarray) -> Any:
         return self._ffi.from_buffer("double[]", array, require_writable=True)
+
+
+class _TermsBuffers:
+    """Input and output arrays of one handle's ``<name>_dynamics_terms``, with their C pointers."""
+
+    def __init__(self, solver: Solver) -> None:
+        lay = solver.layout
+        nq, nu, nc = lay["nq"], lay["nu"], lay["nc"]
+        nl = len(lay.get("contacts", ())) * int(lay.get("dimension", 2))
+        self._shapes = {"M": (nq, nq), "h": (nq,), "B": (nq, nu), "JL": (nl, nq), "Jc": (nc, nq),
+                        "Jc_dot_v": (nc,), "phi": (nc,), "energy": (2,)}
+        self._solver = solver
+        self._q, self._v = np.zeros(nq), np.zeros(nq)
+        # + 1: never an empty buffer (cffi needs an address even for a 0-row Jacobian)
+        self._out = {key: np.zeros(int(np.prod(shape)) + 1) for key, shape in self._shapes.items()}
+        self._args = [solver._handle, solver._in(self._q), solver._in(self._v),
+                      *(solver._out(buf) for buf in self._out.values())]
+
+    def call(self, q: np.ndarray, v: np.ndarray) -> dict[str, Any]:
+        self._q[:], self._v[:] = q, v
+        if self._solver._fn["dynamics_terms"](*self._args):
+            raise RuntimeError(f"{self._solver._prefix}_dynamics_terms failed")
+        terms: dict[str, Any] = {}
+        for key, shape in self._shapes.items():
+            flat = self._out[key][:-1].copy()
+            # CasADi writes dense matrices column by column
+            terms[key] = flat.reshape(shape[::-1]).T if len(shape) == 2 else flat
+        energy = terms.pop("energy")
+        terms["kinetic"], terms["potential"] = float(energy[0]), float(energy[1])
+        return terms
 
 
 def _constraint_bounds(layout: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
@@ -1243,6 +1325,7 @@ def _check_compiled_layout(lib: Any, layout: Mapping[str, Any], prefix: str) -> 
     expected = {"ABSOLUTE": int(layout.get("formulation") == "absolute"), "N": layout.get("N"),
                 "NZ": layout.get("nz"), "NQ": layout.get("nq"), "NJ": layout.get("nj"), "NU": layout.get("nu"),
                 "NX": layout.get("n_x"), "NG": layout.get("n_g"), "NP": layout.get("n_p"),
+                "NC": layout.get("nc"), "NL": len(layout.get("contacts", ())) * int(layout.get("dimension", 2)),
                 "NNZ_JAC": layout.get("nnz_jac"), "NNZ_HESS": layout.get("nnz_hess"),
                 "N_POINTS": 2 * len(layout.get("bodies", ()))}
     for b in layout.get("node", ()):
@@ -1308,7 +1391,7 @@ def _x_place(layout: Mapping[str, Any], i: int) -> str:
 _C_FUNCTIONS = ("create", "free", "set_params", "set_bounds", "get_bounds", "set_option_str",
                 "set_option_int", "set_option_num", "clear_options", "set_progress", "solve",
                 "get_solution", "get_stats", "status_string", "eval", "kinematics",
-                "q_of_joints", "joints_of_q", "joint_jacobian",
+                "q_of_joints", "joints_of_q", "joint_jacobian", "dynamics_terms",
                 "jacobian_structure", "hessian_structure", "eval_jacobian", "eval_hessian")
 
 
