@@ -125,11 +125,13 @@ def _folders(target: str, formulation: str | None, out_dir: str, nodes: int | No
                    "solution.")
 @click.option("--seeds", type=click.IntRange(min=1), help="Multi-start: solve from K seeded random "
               "guesses (seeds 0..K-1) and keep the best; the success rate is printed.")
+@click.option("--no-audit", "no_audit", is_flag=True, help="Skip the physics audit (a re-simulation of "
+              "every interval with an accurate integrator; docs/architecture.md, The audit).")
 @click.option("--quiet", "-q", is_flag=True, help="No progress display (the result table stays).")
 @click.option("--verbose", "-v", is_flag=True, help="Show Ipopt's iteration log.")
 def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None, name: str | None,
           params: Sequence[str], options: Sequence[str], save: str | None, guess_file: str | None,
-          seeds: int | None, quiet: bool, verbose: bool) -> None:
+          seeds: int | None, no_audit: bool, quiet: bool, verbose: bool) -> None:
     """Solve TARGET: a generated folder, or a model file (built first if needed).
 
     \b
@@ -141,6 +143,10 @@ def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None,
       absgen solve examples/pendulum4.yaml --formulation both
       absgen solve generated/pendulum4 --param h=0.04 --option max_iter=500 --save swing.npz
       absgen solve generated/pendulum4 --param q_final=3,0,0,0 --guess swing.npz
+
+    \b
+    After each solve the physics audit prints two lines (PASS/FAIL, the worst position and
+    energy errors and their intervals); it does not change the exit status.
 
     \b
     Exit status: 0 solved, 1 user error (bad folder, file, --param, --option, --guess or
@@ -167,6 +173,8 @@ def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None,
             except (KeyError, ValueError, TypeError) as exc:
                 raise UsageProblem(error_text(exc)) from None
         results.append((solver, res))
+        if not no_audit:
+            print_audit(solver, res)
         _report_one(solver, res, saves.get(solver.formulation, saves.get("*")))
     print_results(results)
     if not all(res.success for _, res in results):
@@ -188,6 +196,20 @@ def _report_one(solver: Any, res: Any, save: Path | None) -> None:
     if save is not None:
         write_atomically(save, res.save, "--save")
         err.print(f"saved {save}", markup=False)
+
+
+def print_audit(solver: Any, res: Any) -> None:
+    """The physics audit of one result in two lines (``Audit.short``), or why there is none."""
+    if not hasattr(res, "audit"):
+        err.print(f"audit of {solver.name}: not available, the folder was built before the audit "
+                  "existed; rebuild it", markup=False)
+        return
+    try:
+        lines = res.audit().short()
+    except (ValueError, RuntimeError) as exc:
+        err.print(f"audit of {solver.name}: not run: {error_text(exc)}", markup=False)
+        return
+    err.print(f"audit of {solver.name}: {lines[0]}\n  " + "\n  ".join(lines[1:]), markup=False)
 
 
 def print_results(results: list[tuple[Any, Any]]) -> None:
