@@ -231,8 +231,9 @@ class Audit:
             return [head, f"{bad.size} interval(s) could not be re-simulated, first {self.interval_text(int(bad[0]))}"]
         ip, ie = int(np.argmax(self.position_error)), int(np.argmax(np.abs(self.energy_error)))
         coord = self.coordinates[int(np.argmax(np.abs(self.joint_position_error[ip])))] if self.coordinates else "?"
-        return [head, f"worst position error {self.position_error[ip]:.3g} ({coord}) at {self.interval_text(ip)}; "
-                      f"worst energy error {self.energy_error[ie]:+.3g} J at {self.interval_text(ie)}"]
+        worst = (f"worst position error {self.position_error[ip]:.3g} ({coord}) at {self.interval_text(ip)}; "
+                 f"worst energy error {self.energy_error[ie]:+.3g} J at {self.interval_text(ie)}")
+        return [head, worst]
 
 
 def audit(result: Any, position_tolerance: float = POSITION_TOLERANCE,

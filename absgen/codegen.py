@@ -26,7 +26,12 @@ import casadi as ca
 import jinja2
 
 from absgen import __version__, escape
-from absgen.kernels import dynamics_terms_function, joint_map_functions, kernel_functions, kinematics_function
+from absgen.kernels import (
+    dynamics_terms_function,
+    joint_map_functions,
+    kernel_functions,
+    kinematics_function,
+)
 from absgen.layout import layout_of
 from absgen.problem import Problem
 

@@ -8,7 +8,10 @@ construction (CVODES sampled at the nodes) or fail at one known interval.
 
 from __future__ import annotations
 
+import json
 import math
+import subprocess
+import sys
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
@@ -17,6 +20,7 @@ import casadi as ca
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from conftest import EXAMPLES
 
 from absgen import audit as audit_module
 from absgen.build import build
@@ -24,8 +28,6 @@ from absgen.cli import main
 from absgen.dynamics import Dynamics, derive
 from absgen.model import WORLD, Body, Contact, Joint, Model, State, Task, load_model
 from absgen.runtime import Result, load
-
-from conftest import EXAMPLES
 
 pytestmark = [pytest.mark.compile, pytest.mark.solve]
 
@@ -42,8 +44,9 @@ def leg3d() -> Model:
 
     joints = (Joint("hip", "hooke", WORLD, "thigh", (0, 0, 0), (0, 0, 0), True, 25.0, None, dimension=3),
               Joint("knee", "revolute", "thigh", "shank", (0, 0, -0.5), (0, 0, 0), True, 25.0, None, dimension=3))
-    free = State((None,) * 3, (None,) * 3)
-    return Model("leg3d", 3, "absolute", G0, (rod("thigh"), rod("shank")), joints, Task(6, 0.05, free, free),
+    # one given coordinate at each end: a block of zero rows would print an empty C initialiser
+    start, end = State((0.3, None, None), (None,) * 3), State((None, None, 0.5), (None,) * 3)
+    return Model("leg3d", 3, "absolute", G0, (rod("thigh"), rod("shank")), joints, Task(6, 0.05, start, end),
                  (Contact("foot", "shank", (0.0, 0.0, -0.5), 1.0),))
 
 
@@ -253,7 +256,8 @@ def test_a_spatial_absolute_leg_with_contact_forces_passes_and_keeps_phi_zero(fo
     N, h = lay["N"], float(case.solver.default_params()["h"][0])
     joints0 = np.array([0.3, -0.2, 0.5])
     q0, v0 = case.solver.q_of_joints(joints0, np.array([0.5, 1.0, -1.0]))
-    controls = np.tile([3.0, -2.0, 1.0], (N, 1))
+    t = h * np.arange(N)
+    controls = np.column_stack([3.0 + np.sin(9 * t), -2.0 * np.cos(7 * t), 1.0 + t])
     weight = lay["force_scale"]
     fn = np.full((N, 1), 0.4)                                       # body weights, normal
     friction = np.zeros((N, 1, len(lay["friction_basis"]["blocks"])))
@@ -342,3 +346,66 @@ def test_solve_prints_the_audit_and_no_audit_skips_it(folders: dict[str, Any]) -
     assert "worst position error" in shown.output and "worst energy error" in shown.output
     skipped = CliRunner().invoke(main, ["solve", folder, "-q", "--no-audit"], catch_exceptions=False)
     assert skipped.exit_code == 0 and "audit of" not in skipped.output
+
+
+def test_c_dynamics_terms_from_a_c_program_equal_python(folders: dict[str, Any], tmp_path: Path) -> None:
+    """tests/c/check_dynamics_terms.c, compiled with -std=c99 -Wall -Wextra -Werror -pedantic
+    against the 3D leg's folder: the C API's argument order and column-major matrices are the
+    ones Solver.dynamics_terms reads, and NULL outputs are allowed."""
+    from test_capi import CC, HERE, compile_c_program
+
+    if CC is None:
+        pytest.skip("no C compiler")
+    case = folders["leg3d"]
+    exe = compile_c_program(HERE / "c" / "check_dynamics_terms.c", case.path, tmp_path / "terms")
+    rng = np.random.default_rng(11)
+    q, v = rng.normal(0, 1, case.dyn.nq), rng.normal(0, 1, case.dyn.nq)
+    proc = subprocess.run([str(exe), *(repr(float(x)) for x in np.concatenate([q, v]))],
+                          capture_output=True, text=True, timeout=60, check=False)
+    assert proc.returncode == 0, proc.stderr
+    printed = {line.split()[0]: np.array(line.split()[1:], dtype=float) for line in proc.stdout.splitlines()}
+    want = case.solver.dynamics_terms(q, v)
+    for name in ("M", "B", "JL", "Jc"):
+        assert np.array_equal(printed[name], want[name].T.ravel()), name  # column by column
+    for name in ("h", "Jc_dot_v", "phi"):
+        assert np.array_equal(printed[name], want[name]), name
+    assert np.array_equal(printed["energy"], [want["kinetic"], want["potential"]])
+
+
+def test_a_generated_folder_audits_without_casadi_or_absgen(folders: dict[str, Any]) -> None:
+    """The folder's own runtime copy and its _absgen_audit.py: a process where importing casadi
+    or absgen fails solves and audits, with the numbers of the in-process audit."""
+    path = folders["pendulum2"].path
+    script = (
+        "import sys, json\n"
+        "sys.modules['casadi'] = None; sys.modules['absgen'] = None; sys.modules['scipy'] = None\n"
+        f"sys.path.insert(0, {str(path.parent)!r})\n"
+        f"import {path.name} as pkg\n"
+        "res = pkg.solver().solve()\n"
+        "report = res.audit()\n"
+        "print(json.dumps({'module': type(report).__module__, 'passed': report.passed,\n"
+        "                  'energy': report.energy_error.tolist(), 'summary': res.summary()}))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, check=False)
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout.splitlines()[-1])
+    assert out["module"] == f"{path.name}._absgen_audit" and out["passed"] is False
+    here = folders["pendulum2"].solver.solve().audit()
+    assert np.allclose(out["energy"], here.energy_error, rtol=1e-6, atol=1e-9)
+    assert "audit FAIL" in out["summary"]
+
+
+def test_starting_rates_off_the_constraints_are_projected_by_an_ideal_impulse(folders: dict[str, Any]) -> None:
+    """q̇ with J_c q̇ ≠ 0 becomes the M-nearest q̇ with J_c q̇ = 0: what it loses is M⁻¹J_cᵀ·impulse,
+    so it keeps every M-weighted component along the constraint manifold and loses kinetic energy."""
+    case = folders["leg3d"]
+    rng = np.random.default_rng(8)
+    q = case.solver.q_of_joints(np.array([0.4, 0.1, -0.6]))
+    v = rng.normal(0, 1, case.dyn.nq)
+    projected, rate = audit_module._project_rates(case.solver, q, v)
+    terms = case.solver.dynamics_terms(q, v)
+    assert rate == pytest.approx(np.max(np.abs(terms["Jc"] @ v)), rel=1e-12) and rate > 0.1
+    assert np.max(np.abs(terms["Jc"] @ projected)) < 1e-12
+    null = np.linalg.svd(terms["Jc"])[2][terms["Jc"].shape[0]:].T          # basis of J_c w = 0
+    assert np.max(np.abs(null.T @ terms["M"] @ (v - projected))) < 1e-12
+    assert projected @ terms["M"] @ projected < v @ terms["M"] @ v

@@ -198,6 +198,7 @@ def _casadi_generate(problem: Problem, folder: Path) -> dict[str, str]:
     cg.add(kernels.kinematics_function(problem))
     for f in kernels.joint_map_functions(problem).values():
         cg.add(f)
+    cg.add(kernels.dynamics_terms_function(problem))
     cg.generate(str(folder) + "/")
     return {f"{stem}.c": codegen.mark_unused_parameters((folder / f"{stem}.c").read_text()),
             f"{stem}.h": (folder / f"{stem}.h").read_text()}

@@ -36,6 +36,8 @@ CDEF = """
 #define PENDULUM2_NQ 2
 #define PENDULUM2_NJ 2
 #define PENDULUM2_NU 2
+#define PENDULUM2_NC 0
+#define PENDULUM2_NL 0
 #define PENDULUM2_NX 320
 #define PENDULUM2_NG 244
 #define PENDULUM2_NP 10
@@ -141,6 +143,8 @@ int pendulum2_kinematics(pendulum2_solver* s, const double* q, double* points);
 int pendulum2_q_of_joints(pendulum2_solver* s, const double* joints, const double* joint_rates, double* q, double* v);
 int pendulum2_joints_of_q(pendulum2_solver* s, const double* q, const double* v, double* joints, double* joint_rates);
 int pendulum2_joint_jacobian(pendulum2_solver* s, const double* joints, double* dq_djoints);
+int pendulum2_dynamics_terms(pendulum2_solver* s, const double* q, const double* v, double* M, double* h,
+    double* B, double* JL, double* Jc, double* Jc_dot_v, double* phi, double* energy);
 """
 
 

@@ -29,6 +29,14 @@
  * NULL (input: zero; output: not written). pendulum2_joint_jacobian(s, joints, J) writes
  * J = dq/djoints, NQ x NJ, column by column: J[i + NQ * j] = dq_i / djoint_j. All return 0.
  *
+ * Dynamics, M(q) qdd + C(q, qd) qd + G(q) = B u + J_L' lam + J_c' T_c (what the audit of a result
+ * re-simulates): pendulum2_dynamics_terms(s, q, v, M, h, B, JL, Jc, Jc_dot_v, phi, energy) writes,
+ * at q and v = qd (NQ each), M (NQ x NQ), h = C qd + G (NQ), B (NQ x NU), JL (NL x NQ: the
+ * contact points' world Jacobian, NL = POINT_DIM * contacts), Jc = dphi/dq (NC x NQ), Jc_dot_v
+ * = dJc/dt qd (NC), phi(q) (NC, the joint constraints) and energy (2: kinetic, potential, J).
+ * Matrices are dense, column by column (M[i + NQ * j] = M_ij); any output may be NULL (not
+ * written); returns 0.
+ *
  * pendulum2_initial_guess writes NX doubles for the handle's current parameters (returns 0):
  * the end postures q_init and q_final (joint coordinates; a final entry the task leaves free
  * keeps its q_init value) are mapped to q by pendulum2_q_of_joints, q moves in a straight line
@@ -61,6 +69,8 @@ extern "C" {
 #define PENDULUM2_NQ 2
 #define PENDULUM2_NJ 2
 #define PENDULUM2_NU 2
+#define PENDULUM2_NC 0
+#define PENDULUM2_NL 0
 #define PENDULUM2_NX 320
 #define PENDULUM2_NG 244
 #define PENDULUM2_NP 10
@@ -166,6 +176,8 @@ int pendulum2_kinematics(pendulum2_solver* s, const double* q, double* points);
 int pendulum2_q_of_joints(pendulum2_solver* s, const double* joints, const double* joint_rates, double* q, double* v);
 int pendulum2_joints_of_q(pendulum2_solver* s, const double* q, const double* v, double* joints, double* joint_rates);
 int pendulum2_joint_jacobian(pendulum2_solver* s, const double* joints, double* dq_djoints);
+int pendulum2_dynamics_terms(pendulum2_solver* s, const double* q, const double* v, double* M, double* h,
+    double* B, double* JL, double* Jc, double* Jc_dot_v, double* phi, double* energy);
 
 #ifdef __cplusplus
 } /* extern "C" */

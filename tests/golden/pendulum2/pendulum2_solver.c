@@ -80,6 +80,8 @@ static const kernel KINEMATICS = { pendulum2_body_points, pendulum2_body_points_
 static const kernel JOINT_JACOBIAN = { pendulum2_joint_jacobian_kernel, pendulum2_joint_jacobian_kernel_work, pendulum2_joint_jacobian_kernel_sparsity_out };
 static const kernel JOINTS_OF_Q = { pendulum2_joints_of_q_kernel, pendulum2_joints_of_q_kernel_work, pendulum2_joints_of_q_kernel_sparsity_out };
 static const kernel Q_OF_JOINTS = { pendulum2_q_of_joints_kernel, pendulum2_q_of_joints_kernel_work, pendulum2_q_of_joints_kernel_sparsity_out };
+static const kernel DYNAMICS_TERMS = { pendulum2_dynamics_terms_kernel, pendulum2_dynamics_terms_kernel_work,
+                                       pendulum2_dynamics_terms_kernel_sparsity_out };
 
 /* Default bounds of one node's variables (repeated at every node) and parameter defaults. */
 static const double NODE_LOWER[PENDULUM2_NZ] = { -INFINITY, -INFINITY, -INFINITY, -INFINITY, -INFINITY, -INFINITY, -25.0, -25.0 };
@@ -397,6 +399,7 @@ static int allocate_work(pendulum2_solver* s) {
     grow_work(&JOINT_JACOBIAN, &sz_arg, &sz_res, &sz_iw, &sz_w);
     grow_work(&JOINTS_OF_Q, &sz_arg, &sz_res, &sz_iw, &sz_w);
     grow_work(&Q_OF_JOINTS, &sz_arg, &sz_res, &sz_iw, &sz_w);
+    grow_work(&DYNAMICS_TERMS, &sz_arg, &sz_res, &sz_iw, &sz_w);
     s->arg = (const double**)calloc((size_t)sz_arg, sizeof(double*));
     s->res = (double**)calloc((size_t)sz_res, sizeof(double*));
     s->iw = (int*)calloc((size_t)sz_iw + 1, sizeof(int));
@@ -766,4 +769,21 @@ int pendulum2_joint_jacobian(pendulum2_solver* s, const double* joints, double* 
     s->arg[0] = joints;
     s->res[0] = dq_djoints;
     return call(s, &JOINT_JACOBIAN);
+}
+
+/* The terms of M qdd + C qd + G = B u + J_L' lam + J_c' T_c at (q, v), every output dense and
+ * column by column; a NULL output is not written. */
+int pendulum2_dynamics_terms(pendulum2_solver* s, const double* q, const double* v, double* M, double* h,
+    double* B, double* JL, double* Jc, double* Jc_dot_v, double* phi, double* energy) {
+    s->arg[0] = q;
+    s->arg[1] = v;
+    s->res[0] = M;
+    s->res[1] = h;
+    s->res[2] = B;
+    s->res[3] = JL;
+    s->res[4] = Jc;
+    s->res[5] = Jc_dot_v;
+    s->res[6] = phi;
+    s->res[7] = energy;
+    return call(s, &DYNAMICS_TERMS);
 }
