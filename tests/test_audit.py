@@ -57,6 +57,7 @@ def folders(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     out = tmp_path_factory.mktemp("audit")
     cases = {"pendulum2": (load_model(EXAMPLES / "pendulum2.yaml"), "relative", 40),
              "cartpole": (load_model(EXAMPLES / "cartpole.yaml"), "absolute", None),
+             "cartpole_relative": (load_model(EXAMPLES / "cartpole.yaml"), "relative", None),
              "leg3d": (leg3d(), "absolute", None)}
     made = {}
     for key, (model, formulation, nodes) in cases.items():
@@ -290,6 +291,11 @@ def test_cartpole_absolute_re_simulation_keeps_its_joint_constraint(folders: dic
     assert np.all(np.abs(report.simulation_residual) <= 1e-7 * report.energy_scale)
     assert report.start_constraint_rate.shape == (res.layout["N"] - 1,)
     assert np.isfinite(report.position_error).all() and report.resolved.all()
+    # the same motion in relative coordinates (no constraint, no KKT) audits the same, in joint space
+    relative = folders["cartpole_relative"].solver
+    same = relative.solve(guess=relative.guess_from(res)).audit()
+    assert np.allclose(same.joint_position_error, report.joint_position_error, rtol=1e-4, atol=1e-7)
+    assert np.allclose(same.energy_error, report.energy_error, rtol=1e-4, atol=1e-7)
 
 
 # ------------------------------------------------------------------------------- surfaces
@@ -409,3 +415,20 @@ def test_starting_rates_off_the_constraints_are_projected_by_an_ideal_impulse(fo
     null = np.linalg.svd(terms["Jc"])[2][terms["Jc"].shape[0]:].T          # basis of J_c w = 0
     assert np.max(np.abs(null.T @ terms["M"] @ (v - projected))) < 1e-12
     assert projected @ terms["M"] @ projected < v @ terms["M"] @ v
+
+
+def test_terms_and_contact_forces_reproduce_the_nlps_dynamics_rows(folders: dict[str, Any]) -> None:
+    """At a random x the compiled NLP's own ``dynamics`` rows (collocation kernels, another code
+    path) equal M a + h − B u − J_Lᵀ λ − J_cᵀ T_c from the dynamics terms and the audit's λ."""
+    case = folders["leg3d"]
+    solver, lay = case.solver, case.solver.layout
+    x = np.random.default_rng(4).uniform(-1, 1, lay["n_x"])
+    _, g = solver.evaluate(x)
+    res = Result(layout=lay, x=x, g=g, lam_g=np.zeros(lay["n_g"]), lam_x=np.zeros(lay["n_x"]),
+                 params=solver.param_vector(), status=0, status_name="Random", iterations=0, objective=0.0,
+                 constr_viol=0.0, dual_inf=0.0, solve_time=0.0, eval_time=0.0, solver=solver)
+    lam = audit_module.contact_forces(res)
+    for k in range(lay["N"]):
+        t = solver.dynamics_terms(res["q"][k], res["v"][k])
+        mine = t["M"] @ res["a"][k] + t["h"] - t["B"] @ res["u"][k] - t["JL"].T @ lam[k] - t["Jc"].T @ res["Tc"][k]
+        assert np.allclose(mine, res.constraint("dynamics")[k], rtol=1e-12, atol=1e-11)
