@@ -51,7 +51,7 @@ INTEGRATOR_TOLERANCE = 1e-9
 """Relative and absolute local error tolerance of the re-simulation (SI units): a million
 times below POSITION_TOLERANCE, so the audit's own error never decides a verdict."""
 
-MAX_STEPS = 20000
+MAX_STEPS = 5000
 """Accepted plus rejected integrator steps allowed per interval; an interval needing more
 (a stiff or exploding motion) is reported unresolved and fails."""
 

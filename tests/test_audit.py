@@ -432,3 +432,18 @@ def test_terms_and_contact_forces_reproduce_the_nlps_dynamics_rows(folders: dict
         t = solver.dynamics_terms(res["q"][k], res["v"][k])
         mine = t["M"] @ res["a"][k] + t["h"] - t["B"] @ res["u"][k] - t["JL"].T @ lam[k] - t["Jc"].T @ res["Tc"][k]
         assert np.allclose(mine, res.constraint("dynamics")[k], rtol=1e-12, atol=1e-11)
+
+
+def test_an_interval_that_cannot_be_re_simulated_fails_and_is_named(folders: dict[str, Any]) -> None:
+    """A non-finite state (a failed solve's last iterate) leaves the intervals next to it
+    unresolved: they fail, the others are still judged."""
+    case = folders["pendulum2"]
+    N, h = case.solver.layout["N"], float(case.solver.default_params()["h"][0])
+    res = hand_made(case.solver, case.dyn, swing_controls(N, h), np.array([0.2, -0.1]), np.array([1.0, 0.0]))
+    q = next(b for b in res.layout["node"] if b["name"] == "q")
+    res.x[5 * res.layout["nz"] + q["offset"]] = math.nan
+    report = res.audit()
+    assert list(np.flatnonzero(~report.resolved)) == [4, 5]
+    assert list(report.failing) == [4, 5] and report.worst(2) == [4, 5]
+    assert "2 interval(s) could not be re-simulated, first nodes 4->5" in report.summary()
+    assert np.max(report.position_error[report.resolved]) < 1e-7
