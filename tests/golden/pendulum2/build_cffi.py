@@ -37,7 +37,7 @@ BUNDLED_INCLUDE = HERE / "include" / "coin-or"
 BUNDLED = "bundled"
 UNITS = [
     ("pendulum2_solver.c", ["-O2"]),
-    ("pendulum2_kernels.c", ["-O2"]),  # 68622 bytes
+    ("pendulum2_kernels.c", ["-O2"]),  # 74040 bytes
 ]
 """Every C file of the module with its optimisation flags: the driver, then the kernels largest
 first (absgen's codegen.optimisation_flags chose the level from the file's size)."""
@@ -50,6 +50,8 @@ CDEF = """
 #define PENDULUM2_NQ 2
 #define PENDULUM2_NJ 2
 #define PENDULUM2_NU 2
+#define PENDULUM2_NC 0
+#define PENDULUM2_NL 0
 #define PENDULUM2_NX 320
 #define PENDULUM2_NG 244
 #define PENDULUM2_NP 10
@@ -155,6 +157,8 @@ int pendulum2_kinematics(pendulum2_solver* s, const double* q, double* points);
 int pendulum2_q_of_joints(pendulum2_solver* s, const double* joints, const double* joint_rates, double* q, double* v);
 int pendulum2_joints_of_q(pendulum2_solver* s, const double* q, const double* v, double* joints, double* joint_rates);
 int pendulum2_joint_jacobian(pendulum2_solver* s, const double* joints, double* dq_djoints);
+int pendulum2_dynamics_terms(pendulum2_solver* s, const double* q, const double* v, double* M, double* h,
+    double* B, double* JL, double* Jc, double* Jc_dot_v, double* phi, double* energy);
 """
 
 
