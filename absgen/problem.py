@@ -540,9 +540,13 @@ def _contact_specs(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, ps: dict[str,
 
 
 def _assign_offsets(blocks: list[ConstraintBlock]) -> tuple[ConstraintBlock, ...]:
-    """The blocks with their first rows in g, in sequence."""
+    """The blocks with their first rows in g, in sequence; a block without rows (e.g. the final
+    state of a drop test, every entry free) is left out: it constrains nothing, and C has no
+    zero-length arrays for its bounds."""
     placed, offset = [], 0
     for block in blocks:
+        if block.rows == 0:
+            continue
         placed.append(replace(block, offset=offset))
         offset += block.count * block.rows
     return tuple(placed)

@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Callable
 
 import casadi as ca
@@ -348,3 +349,17 @@ def test_a_constraint_block_refuses_row_names_that_do_not_name_its_rows() -> Non
     for names in ((block.row_names[0],), (*block.row_names, "extra"), (block.row_names[0],) * 2):
         with pytest.raises(RuntimeError, match="row names"):
             replace(block, row_names=names)
+
+
+def test_a_boundary_without_given_entries_has_no_block() -> None:
+    """The drop test leaves the whole final state free: no `final` block (it would have no rows,
+    and its bounds would be a zero-length C array, which ISO C forbids), and g has no empty block."""
+    from absgen.model import load_model
+
+    model = load_model(Path(__file__).parent.parent / "examples" / "monoped3d.yaml")
+    assert all(v is None for v in model.task.final.q + model.task.final.v)
+    for formulation in ("absolute", "relative"):
+        problem = transcribe(model, formulation)
+        names = [c.name for c in problem.constraints]
+        assert "initial" in names and "final" not in names
+        assert all(c.rows > 0 for c in problem.constraints)
