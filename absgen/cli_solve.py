@@ -15,7 +15,7 @@ from typing import Any, Iterable, Sequence
 import click
 from rich.table import Table
 
-from absgen.cli_build import FORMULATION, NAME, NODES, OUT, build_all
+from absgen.cli_build import FORMULATION, NAME, NODES, OUT, SCHEME, build_all
 from absgen.cli_common import (EXIT_NOT_CONVERGED, UsageProblem, check_writable_file, err,
                                error_text, load_result_file, load_solver_folder, out,
                                write_atomically)
@@ -102,10 +102,13 @@ def solve_one(solver: Any, params: dict[str, Any], options: dict[str, Any], seed
 
 
 def _folders(target: str, formulation: str | None, out_dir: str, nodes: int | None,
-             name: str | None, quiet: bool) -> list[Path]:
+             name: str | None, quiet: bool, scheme: str | None = None) -> list[Path]:
     if Path(target).is_dir():
+        if scheme is not None:
+            raise UsageProblem(f"--scheme applies to a model file; {target} was built with its own "
+                               "scheme (see its layout.json), so build the model again with --scheme")
         return [Path(target)]
-    return [r.path for r in build_all(target, formulation, out_dir, nodes, name, False, quiet)]
+    return [r.path for r in build_all(target, formulation, out_dir, nodes, name, False, quiet, scheme=scheme)]
 
 
 @click.command()
@@ -113,6 +116,7 @@ def _folders(target: str, formulation: str | None, out_dir: str, nodes: int | No
 @FORMULATION
 @OUT
 @NODES
+@SCHEME
 @NAME
 @click.option("--param", "-p", "params", multiple=True, metavar="NAME=V1,V2,...",
               help="Override a runtime parameter (h, q_init, v_init, q_final, v_final, effort_weight).")
@@ -129,7 +133,8 @@ def _folders(target: str, formulation: str | None, out_dir: str, nodes: int | No
               "every interval with an accurate integrator; docs/architecture.md, The audit).")
 @click.option("--quiet", "-q", is_flag=True, help="No progress display (the result table stays).")
 @click.option("--verbose", "-v", is_flag=True, help="Show Ipopt's iteration log.")
-def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None, name: str | None,
+def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None, scheme: str | None,
+          name: str | None,
           params: Sequence[str], options: Sequence[str], save: str | None, guess_file: str | None,
           seeds: int | None, no_audit: bool, quiet: bool, verbose: bool) -> None:
     """Solve TARGET: a generated folder, or a model file (built first if needed).
@@ -141,8 +146,9 @@ def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None,
     \b
     Examples:
       absgen solve examples/pendulum4.yaml --formulation both
-      absgen solve generated/pendulum4 --param h=0.04 --option max_iter=500 --save swing.npz
-      absgen solve generated/pendulum4 --param q_final=3,0,0,0 --guess swing.npz
+      absgen solve generated/pendulum4_absolute --param h=0.04 --option max_iter=500 --save swing.npz
+      absgen solve generated/pendulum4_absolute --param q_final=3,0,0,0 --guess swing.npz
+      absgen solve examples/pendulum2.yaml --scheme hermite_simpson
 
     \b
     After each solve the physics audit prints two lines (PASS/FAIL, the worst position and
@@ -163,7 +169,7 @@ def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None,
     saves = save_paths(save, several, ["absolute", "relative"] if several else ["*"])
     guess = load_result_file(guess_file, "--guess") if guess_file else None
     results = []
-    for folder in _folders(target, formulation, out_dir, nodes, name, quiet):
+    for folder in _folders(target, formulation, out_dir, nodes, name, quiet, scheme):
         solver = load_solver_folder(folder)
         if guess is not None:
             check_guess(guess, solver, guess_file or "")

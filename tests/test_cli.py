@@ -75,6 +75,25 @@ def test_solve_builds_solves_and_saves(tmp_path: Path) -> None:
 
 
 @pytest.mark.compile
+def test_solve_builds_with_the_scheme_asked_for(tmp_path: Path) -> None:
+    """--scheme reaches the build (layout.json records it, 2 points per interval for
+    Hermite–Simpson) and is refused, before any work, on a folder built already."""
+    import json
+
+    model = tmp_path / "pendulum1.yaml"
+    model.write_text(chain_yaml(1, nodes=8, torque_limit=10.0))
+    out = tmp_path / "gen"
+    result = run("solve", str(model), "--out", str(out), "--param", "q_final=3.0", "--scheme", "hermite_simpson",
+                 "--no-audit")
+    assert result.exit_code == 0, result.output
+    folder = next(out.iterdir())
+    layout = json.loads((folder / "layout.json").read_text())
+    assert (layout["collocation"]["scheme"], layout["N"]) == ("hermite_simpson", 2 * 7 + 1)
+    again = run("solve", str(folder), "--scheme", "radau3")
+    assert again.exit_code == 1 and "--scheme applies to a model file" in again.output
+
+
+@pytest.mark.compile
 def test_solve_reports_a_bad_parameter_without_traceback(tmp_path: Path) -> None:
     model = tmp_path / "pendulum1.yaml"
     model.write_text(chain_yaml(1, nodes=10))
