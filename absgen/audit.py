@@ -89,6 +89,45 @@ interval i, from the per-node arrays u (N × nu) and λ (N × nl). A new colloca
 entry here (interior collocation points read their own node blocks the same way)."""
 
 
+def _lagrange(nodes: list[float], x: float) -> list[float]:
+    """Weights of the Lagrange polynomial through ``nodes`` at ``x``."""
+    weights = []
+    for j, xj in enumerate(nodes):
+        w = 1.0
+        for m, xm in enumerate(nodes):
+            if m != j:
+                w *= (x - xm) / (xj - xm)
+        weights.append(w)
+    return weights
+
+
+def table_inputs(entry: Mapping[str, Any], u: np.ndarray, lam: np.ndarray, i: int) -> IntervalInputs:
+    """A multi-point scheme (layout.json ``collocation``: tau, stride, control_interpolation,
+    control_points): audit interval i runs between consecutive points i → i + 1, the j-th
+    sub-interval (j = i mod stride) of mesh interval m = i div stride, so τ of the sub-interval
+    maps to τ_mesh = tau_j + τ (tau_{j+1} − tau_j); u and λ are the scheme's interpolation over
+    the mesh interval's points (every point carries its forces), e.g. the Lagrange polynomial
+    through Hermite–Simpson's three points or through Radau's three collocation points."""
+    stride, tau = int(entry["stride"]), [float(t) for t in entry["tau"]]
+    m, j = divmod(i, stride)
+    first = m * stride
+    kind = entry["control_interpolation"]
+    points = [int(p) for p in entry.get("control_points", range(stride + 1))]
+
+    def weights(t: float) -> list[tuple[int, float]]:
+        x = tau[j] + t * (tau[j + 1] - tau[j])
+        if kind == "zero_order_hold_end":
+            return [(first + stride, 1.0)]
+        if kind == "linear":
+            return [(first, 1.0 - x), (first + stride, x)]
+        return [(first + p, w) for p, w in zip(points, _lagrange([tau[p] for p in points], x))]
+
+    def at(values: np.ndarray) -> Callable[[float], np.ndarray]:
+        return lambda t: sum((w * values[k] for k, w in weights(t)), np.zeros(values.shape[1]))
+
+    return IntervalInputs(at(u.copy()), at(lam.copy()))
+
+
 def scheme_of(layout: Mapping[str, Any]) -> str:
     """The collocation scheme a layout was built with: ``layout["collocation"]["scheme"]`` (or a
     plain string there); layouts written before schemes existed are implicit Euler."""
@@ -252,14 +291,19 @@ def audit(result: Any, position_tolerance: float = POSITION_TOLERANCE,
     start = time.perf_counter()
     lay = result.layout
     scheme = scheme_of(lay)
-    if scheme not in SCHEMES:
+    entry = lay.get("collocation")
+    table = isinstance(entry, Mapping) and "tau" in entry
+    if scheme not in SCHEMES and not table:
         raise ValueError(f"the audit does not know the collocation scheme {scheme!r} of this result "
-                         f"(known: {', '.join(SCHEMES)})")
+                         f"(known: {', '.join(SCHEMES)}, or a layout collocation table)")
     q, v, u = (np.ascontiguousarray(result[b], dtype=float) for b in ("q", "v", "u"))
     lam = contact_forces(result)
     durations = interval_durations(result)
-    runs = [_simulate_interval(solver, q[i], v[i], durations[i], SCHEMES[scheme](u, lam, i))
-            for i in range(lay["N"] - 1)]
+
+    def inputs(i: int) -> IntervalInputs:
+        return table_inputs(entry, u, lam, i) if table else SCHEMES[scheme](u, lam, i)
+
+    runs = [_simulate_interval(solver, q[i], v[i], durations[i], inputs(i)) for i in range(lay["N"] - 1)]
     return _assemble(result, solver, scheme, q, v, durations, runs, float(position_tolerance),
                      float(energy_tolerance), start)
 

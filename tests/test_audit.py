@@ -447,3 +447,23 @@ def test_an_interval_that_cannot_be_re_simulated_fails_and_is_named(folders: dic
     assert list(report.failing) == [4, 5] and report.worst(2) == [4, 5]
     assert "2 interval(s) could not be re-simulated, first nodes 4->5" in report.summary()
     assert np.max(report.position_error[report.resolved]) < 1e-7
+
+
+@pytest.mark.compile
+@pytest.mark.solve
+def test_multi_point_schemes_are_audited_through_their_layout_table(tmp_path: Path) -> None:
+    """Hermite–Simpson and Radau results audit every point-to-point interval under the layout's
+    own control interpolation (Lagrange through the interval's points); on pendulum2 (relative,
+    20 mesh nodes) their worst re-simulation errors are over 10 times below implicit Euler's,
+    as fourth- and fifth-order schemes should be against a first-order one."""
+    model = load_model(EXAMPLES / "pendulum2.yaml")
+    worst = {}
+    for scheme in ("implicit_euler", "hermite_simpson", "radau3"):
+        folder = build(model, formulation="relative", out=tmp_path, name=f"p2_{scheme}", nodes=20, scheme=scheme).path
+        res = load(folder).solve()
+        assert res.success
+        report = res.audit()
+        assert report.position_error.shape == (res.layout["N"] - 1,)
+        worst[scheme] = float(report.position_error.max())
+    assert worst["hermite_simpson"] < 0.1 * worst["implicit_euler"]
+    assert worst["radau3"] < 0.1 * worst["implicit_euler"]
