@@ -90,7 +90,9 @@ entry here (interior collocation points read their own node blocks the same way)
 
 
 def _lagrange(nodes: list[float], x: float) -> list[float]:
-    """Weights of the Lagrange polynomial through ``nodes`` at ``x``."""
+    """Weights of the Lagrange polynomial through ``nodes`` at ``x`` (the rule of
+    ``absgen.schemes.lagrange_weights``, restated: this module must import nothing of absgen,
+    since it runs alone inside generated folders)."""
     weights = []
     for j, xj in enumerate(nodes):
         w = 1.0
