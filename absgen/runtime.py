@@ -41,6 +41,13 @@ WARM_START_OPTIONS: dict[str, Any] = {
 }
 """Ipopt options for a start from a previous result's primal and dual solution."""
 
+SPATIAL_OPTIONS: dict[str, Any] = {"mu_strategy": "adaptive"}
+"""Ipopt options of a cold start of a spatial model (layout dimension 3), under the caller's.
+Ipopt's default monotone barrier took 1331 iterations (absolute) or failed in restoration
+(relative) on the spatial monoped's drop test from the straight-line guess; the adaptive barrier
+update takes about 100 in either (docs/benchmarks.md, "Spatial monoped"). 2D models keep the
+monotone default, on which their recorded results rest."""
+
 ERROR_INPUT = -1003
 """NAME_ERROR_INPUT: the C driver refused a non-finite or out-of-range number."""
 
@@ -496,7 +503,8 @@ class Solver:
         and dual solution unless warm_start=False), a Start from ``guess_from`` (another
         formulation's result carried over), a dict of per-node blocks (others from the straight
         line), or a full x vector (n_x). options: Ipopt options (name → str, int, float or bool;
-        True/False mean "yes"/"no"), checked against the linked Ipopt's own option list.
+        True/False mean "yes"/"no"), checked against the linked Ipopt's own option list,
+        over DEFAULT_OPTIONS (and SPATIAL_OPTIONS on a spatial model's cold start).
         progress: called with an ``Iteration`` after every Ipopt iteration (iteration 0 too);
         returning False stops the solve (status User_Requested_Stop); an exception raised in it
         stops the solve and is re-raised here.
@@ -510,7 +518,7 @@ class Solver:
         if options is not None and not isinstance(options, Mapping):
             raise TypeError(f"options: expected a mapping of Ipopt option name to value, e.g. "
                             f"{{'max_iter': 100}}, got {_describe(options)}")
-        warm = WARM_START_OPTIONS if lam_g0 is not None else {}
+        warm = WARM_START_OPTIONS if lam_g0 is not None else self._cold_options()
         merged = self._checked_options({**DEFAULT_OPTIONS, **warm, **(options or {})})
         self._set_options(merged)
         self._set_params(p)
@@ -518,6 +526,10 @@ class Solver:
             self._fn["solve"](self._handle, self._in(x0), self._in(lam_g0), self._in(lam_x0))
         watch.reraise()
         return self._result(p, iterated=watch.reported > 0)
+
+    def _cold_options(self) -> dict[str, Any]:
+        """Defaults of a start without multipliers: SPATIAL_OPTIONS for a spatial model."""
+        return dict(SPATIAL_OPTIONS) if self.layout.get("dimension") == 3 else {}
 
     def guess_from(self, result: Any) -> Start:
         """Carry a solution of another formulation of the same model and task over to this one.
