@@ -13,9 +13,12 @@ formulations, against checks written here rather than taken from the code under 
   body points to within RESIM_TOL.
 - The generated solver (absolute; compiling the relative one takes 2–4 minutes here, so the
   benchmark covers it) converges from its default start with its default options in far fewer
-  iterations than before SPATIAL_OPTIONS (1331).
+  iterations (about 110) than the monotone barrier's Restoration_Failed after 442.
+- A 2D model written as a 3D model (examples/pendulum2.yaml's double pendulum, 12 nodes,
+  revolute joints about +y): the same objective (1e-6), joint angles and torques (1e-5) in
+  each formulation.
 
-Both optima come from CasADi's own nlpsol on ``Problem.flat_nlp`` (no compiler), with the
+All optima come from CasADi's own nlpsol on ``Problem.flat_nlp`` (no compiler), with the
 generated solver's spatial default (adaptive barrier), wrapped in a Result with the problem's
 own layout so that the consistency report reads rows by name exactly as for a generated
 solver's result. About 40 s for the two solves, plus one absolute build (15–45 s).
@@ -200,8 +203,9 @@ def test_optimum_resimulates(drops: dict, form: str) -> None:
 
 
 def test_generated_solver_converges_from_its_default_start(tmp_path: Path) -> None:
-    """The compiled absolute drop test, default start and options: before SPATIAL_OPTIONS
-    Ipopt's monotone barrier took 1331 iterations here."""
+    """The compiled absolute drop test, default start and options: with Ipopt's monotone
+    barrier (the default before SPATIAL_OPTIONS) it ends in Restoration_Failed after 442
+    iterations; with the adaptive one it converges in about 110."""
     solver = load(build(EXAMPLE, formulation="absolute", out=tmp_path, name="drop_absolute").path)
     res = solver.solve()
     assert res.success, res.status_name
@@ -209,3 +213,91 @@ def test_generated_solver_converges_from_its_default_start(tmp_path: Path) -> No
     report = consistency(res, tol=1e-3)
     assert report["max_force_off_ground"] < FORCE_TOL * 6.0 * 9.81
     assert report["max_joint_constraint_residual"] < AXIS_TOL
+
+
+# ------------------------------------------------ a 2D model written as a 3D model (axes along y)
+
+PENDULUM_2D = """
+name: swing2
+dimension: 2
+formulation: relative
+bodies:
+  upper: {mass: 1.0, length: 0.5, com: [0, -0.25], inertia: 0.0208333}
+  lower: {mass: 1.0, length: 0.5}
+joints:
+  shoulder: {parent: world, child: upper, parent_point: [0, 0], torque_limit: 20}
+  elbow: {parent: upper, child: lower, torque_limit: 10, range: [-3.0, 3.0]}
+task:
+  nodes: 12
+  time_step: 0.15
+  initial: {q: [0, 0], v: [0, 0]}
+  final: {q: [3.141592653589793, 0]}
+  objective: {effort: 1.0}
+"""
+"""examples/pendulum2.yaml's double pendulum swing-up on 12 nodes (for speed)."""
+
+PENDULUM_3D = """
+name: swing3
+dimension: 3
+formulation: relative
+bodies:
+  upper: {mass: 1.0, length: 0.5, com: [0, 0, -0.25], inertia: [0.0208333, 0.0208333, 0.001]}
+  lower: {mass: 1.0, length: 0.5, inertia: [0.0208333333333333, 0.0208333333333333, 0.001]}
+joints:
+  shoulder: {type: revolute, axis: [0, 1, 0], parent: world, child: upper, parent_point: [0, 0, 0], torque_limit: 20}
+  elbow: {type: revolute, axis: [0, 1, 0], parent: upper, child: lower, torque_limit: 10, range: [-3.0, 3.0]}
+task:
+  nodes: 12
+  time_step: 0.15
+  initial: {q: [0, 0], v: [0, 0]}
+  final: {q: [3.141592653589793, 0]}
+  objective: {effort: 1.0}
+"""
+"""The same in space: revolute joints about +y (a positive angle turns +z towards +x, as in the
+plane), Iyy as the 2D inertia (0.5²/12; the default rod's for the lower link), Ixx and Izz
+arbitrary (a planar motion never excites them)."""
+
+
+def swing(text: str, form: str) -> tuple[Result, np.ndarray]:
+    """The optimum of ``text`` in ``form`` and its joint angles (N × 2)."""
+    from absgen.model import parse_model
+    problem = transcribe(parse_model(text), form)
+    res = nlpsol_plain(problem)
+    joints = joint_map_functions(problem)["joints_of_q"]
+    return res, np.array([np.asarray(joints(q, 0 * q)[0]).ravel() for q in res["q"]])
+
+
+def nlpsol_plain(problem: Problem) -> Result:
+    """nlpsol from the straight line in joint space (every node mapped), Ipopt's defaults."""
+    task = problem.model.task
+    q0, q1 = np.array(task.initial.q, float), np.array(task.final.q, float)
+    qmap = joint_map_functions(problem)["q_of_joints"]
+    z = np.zeros((problem.N, problem.nz))
+    rate = (q1 - q0) / (task.time_step * (problem.N - 1))
+    for k, j in enumerate(np.linspace(q0, q1, problem.N)):
+        q, v = qmap(j, rate)
+        z[k, problem.node_block("q").slice] = np.asarray(q).ravel()
+        z[k, problem.node_block("v").slice] = np.asarray(v).ravel()
+    x, p, f, g = problem.flat_nlp()
+    lbx, ubx, lbg, ubg = problem.bounds()
+    solver = ca.nlpsol("swing", "ipopt", {"x": x, "p": p, "f": f, "g": g},
+                       {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False, "ipopt.tol": 1e-10})
+    sol = solver(x0=z.ravel(), p=problem.param_defaults(), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    status = solver.stats()["return_status"]
+    return Result(layout=layout_of(problem, kernel_functions(problem)), x=np.asarray(sol["x"]).ravel(),
+                  g=np.asarray(sol["g"]).ravel(), lam_g=np.asarray(sol["lam_g"]).ravel(),
+                  lam_x=np.asarray(sol["lam_x"]).ravel(), params=problem.param_defaults(),
+                  status=0 if status == "Solve_Succeeded" else -1, status_name=status,
+                  iterations=int(solver.stats()["iter_count"]), objective=float(sol["f"]),
+                  constr_viol=0.0, dual_inf=float("nan"), solve_time=0.0, eval_time=0.0)
+
+
+@pytest.mark.parametrize("form", FORMULATIONS)
+def test_planar_model_written_in_3d_gives_the_same_solution(form: str) -> None:
+    flat, flat_joints = swing(PENDULUM_2D, form)
+    space, space_joints = swing(PENDULUM_3D, form)
+    assert flat.success and space.success, (flat.status_name, space.status_name)
+    assert abs(flat.objective - space.objective) <= 1e-6 * max(1.0, abs(flat.objective))
+    # the spatial absolute joint angles are atan2 values in (−π, π]: the upright π may read −π
+    np.testing.assert_allclose(np.angle(np.exp(1j * (space_joints - flat_joints))), 0.0, atol=1e-5)
+    np.testing.assert_allclose(space["u"], flat["u"], atol=1e-5 * max(1.0, np.max(np.abs(flat["u"]))))
