@@ -383,7 +383,9 @@ def test_generated_swing_reaches_nlpsols_optimum(swing_solvers: dict[str, Any], 
     lbx, ubx, lbg, ubg = problem.bounds()
     sol = nlp(x0=x0, p=problem.param_defaults(), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     assert nlp.stats()["return_status"] == "Solve_Succeeded"
-    res = solver.solve(options={"tol": 1e-10})
+    # nlpsol's options (Ipopt's monotone barrier), not the runtime's SPATIAL_OPTIONS: node 0's
+    # a and Tc are not unique, so the same path is what gives the same x there
+    res = solver.solve(options={"tol": 1e-10, "mu_strategy": "monotone"})
     assert res.success
     assert abs(res.objective - float(sol["f"])) <= 1e-8 * max(1.0, abs(float(sol["f"])))
     np.testing.assert_allclose(res.x, np.array(sol["x"]).ravel(), atol=1e-6)
