@@ -41,7 +41,7 @@ def run(out: Path, seeds: int, max_iter: int, force: bool) -> dict:
         runs = [solver.solve(guess=solver.random_guess(k), options=options) for k in range(seeds)]
         ok = [r for r in runs if r.success]
         entry = {
-            "build_s": build_s, "build_report": str(report),
+            "build_s": build_s, "build_reused": report.reused, "build_timings": report.timings,
             "n_x": lay["n_x"], "n_g": lay["n_g"], "jac_nnz": lay.get("nnz_jac"), "hess_nnz": lay.get("nnz_hess"),
             "cold": {"status": cold.status_name, "iterations": cold.iterations, "solve_s": cold.solve_time,
                      "objective": cold.objective},
@@ -56,11 +56,12 @@ def run(out: Path, seeds: int, max_iter: int, force: bool) -> dict:
         print(form, json.dumps(entry, indent=1, default=str), flush=True)
     seed_total = SEED_LIBRARY_S["derive"] + SEED_LIBRARY_S["pyomo"] + SEED_LIBRARY_S["solve"]
     for form, e in record["formulations"].items():
-        print(f"{form}: build {e['build_s']:.1f} s + cold solve {e['cold']['solve_s']:.2f} s "
+        reused = " (REUSED: not a build time; pass --force)" if e["build_reused"] else ""
+        print(f"{form}: build {e['build_s']:.1f} s{reused} + cold solve {e['cold']['solve_s']:.2f} s "
               f"({e['cold']['iterations']} it) = {e['end_to_end_cold_s']:.1f} s; "
-              f"{seed_total / e['end_to_end_cold_s']:.1f}x faster than the seed's {seed_total:.0f} s; "
-              f"seeds: {e['successes']}/{seeds} solved, median {e['median_iterations']} it, "
-              f"{e['median_solve_s']:.2f} s")
+              f"{seed_total / e['end_to_end_cold_s']:.1f}x faster than the seed's {seed_total:.0f} s"
+              + (f"; seeds: {e['successes']}/{seeds} solved, median {e['median_iterations']} it, "
+                 f"{e['median_solve_s']:.2f} s" if seeds else ""))
     return record
 
 
