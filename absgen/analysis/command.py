@@ -98,6 +98,10 @@ def compare(model: str, out_dir: str, seeds: int, jobs: int, sweep: str | None, 
     options = _run_options(seeds, jobs, nodes if nodes is not None else loaded.task.nodes,
                            sweep, sweep_max, nodes, skip_solve)
     options["collocation"] = loaded.task.collocation
+    if loaded.dimension == 3:
+        from absgen.analysis.timing import ipopt_options
+
+        options["ipopt"] = ipopt_options(dimension=3)
     with build_errors(model), staging(out) as stage:
         comparison = run_comparison(loaded, stage, options)
     err.print(f"[green]wrote[/] {escape(str(out / 'report.md'))} and {escape(str(out / 'summary.json'))}")

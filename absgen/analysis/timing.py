@@ -23,7 +23,7 @@ from typing import Any, Callable, Iterable, Mapping
 import numpy as np
 
 from absgen.model.types import FORMULATIONS, Model
-from absgen.runtime import DEFAULT_OPTIONS, Solver, load
+from absgen.runtime import DEFAULT_OPTIONS, SPATIAL_OPTIONS, Solver, load
 
 SWEEP_FAMILIES = ("chain",)
 """Model families ``--sweep`` accepts: ``chain`` is the n-link pendulum swing-up."""
@@ -167,9 +167,12 @@ def summarise(records: Iterable[SolveRecord], formulation: str, folder: str | No
     )
 
 
-def ipopt_options(extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """The Ipopt options every timing solve uses: the runtime's defaults plus ``extra``."""
-    return {**DEFAULT_OPTIONS, **(extra or {})}
+def ipopt_options(extra: Mapping[str, Any] | None = None, dimension: int = 2) -> dict[str, Any]:
+    """The Ipopt options every timing solve uses: the runtime's defaults, for a spatial model
+    with the runtime's cold-start SPATIAL_OPTIONS (every timing solve is a cold start from a
+    seeded guess), plus ``extra``."""
+    spatial = SPATIAL_OPTIONS if dimension == 3 else {}
+    return {**DEFAULT_OPTIONS, **spatial, **(extra or {})}
 
 
 SWEEP_TORQUE_LIMIT = 25.0
