@@ -62,6 +62,8 @@ def plot(result_file: str, png: str | None, gif: str | None, strip: str | None,
     png_path = check_writable_file(png or Path(result_file).with_suffix(".png"), "--out")
     gif_path = check_writable_file(gif, "--animate") if gif else None
     strip_path = check_writable_file(strip, "--filmstrip") if strip else None
+    _refuse_one_file_twice({"--out": png_path, "--animate": gif_path, "--filmstrip": strip_path},
+                           given_out=png is not None)
     result = load_result_file(result_file, "RESULT")
     from absgen import plot as plots
 
@@ -83,6 +85,20 @@ def plot(result_file: str, png: str | None, gif: str | None, strip: str | None,
     written = [str(p) for p in (png_path, gif_path, strip_path) if p is not None]
     err.print("wrote " + ", ".join(written[:-1]) + (" and " if len(written) > 1 else "") + written[-1],
               markup=False)
+
+
+def _refuse_one_file_twice(paths: dict[str, Path | None], given_out: bool) -> None:
+    """Two outputs may not share one file (the second would silently replace the first); the
+    default --out (RESULT.png) names itself so the user knows which option to set."""
+    seen: dict[Path, str] = {}
+    for option, path in paths.items():
+        if path is None:
+            continue
+        key = Path(path).resolve()
+        if key in seen:
+            first = seen[key] if given_out or seen[key] != "--out" else "--out (default: RESULT.png)"
+            raise UsageProblem(f"{option} {path}: the same file as {first}; give each output its own file")
+        seen[key] = option
 
 
 def _model_for(path: str, result: object) -> object:

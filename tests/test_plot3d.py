@@ -318,8 +318,8 @@ def test_spatial_joint_space_names_of_an_absolute_layout() -> None:
 
 
 def test_plot_command_writes_a_filmstrip(tmp_path: Path) -> None:
-    """`absgen plot --filmstrip` (here for the planar monoped file: spatial model files come
-    with h/model's format) writes the still, and refuses without the body geometry."""
+    """`absgen plot --filmstrip` (here for the planar monoped file) writes the still, and refuses
+    without the body geometry or onto the file of another output."""
     from click.testing import CliRunner
     from conftest import EXAMPLES
 
@@ -340,6 +340,12 @@ def test_plot_command_writes_a_filmstrip(tmp_path: Path) -> None:
     run = CliRunner().invoke(main, ["plot", str(saved), "--filmstrip", str(tmp_path / "x.png")])
     assert run.exit_code == 1 and "--filmstrip needs the body geometry" in run.output
     assert not (tmp_path / "x.png").exists()
+    # the still may not land on the default --out (hop.png beside the result): refused, nothing written
+    (tmp_path / "hop.png").unlink()
+    run = CliRunner().invoke(main, ["plot", str(saved), "--model", str(EXAMPLES / "monoped2d.yaml"),
+                                    "--filmstrip", str(tmp_path / "hop.png")])
+    assert run.exit_code == 1 and "the same file as --out (default: RESULT.png)" in run.output
+    assert not (tmp_path / "hop.png").exists()
 
 
 class KinematicsStub:
