@@ -54,16 +54,24 @@ COMPILE_GROWTH = 0.6
 COMPILE_BYTES_PER_BYTE = 400
 DERIVE_BYTES_PER_BYTE = 25
 BASE_MEMORY_BYTES = 200 * 2**20
+# The build splits every kernel over codegen.SPLIT_BYTES into its own file and compiles large files
+# at -O1 or -O0 (codegen.compile_flags), so its compile time grows about linearly with C rather
+# than like the single -O2 file of COMPILE_RATE. Measured on the spatial quadruped (gcc CPU
+# seconds, summed over the files, getrusage of the children; benchmarks/bench_quadruped.py):
+# 39.7 s for 6.58 MB (absolute, -O2/-O1) and 42.6 s for 21.3 MB (relative, -O1/-O0): 6.0 and
+# 2.0 µs per byte. Spatial models use 8 µs per byte (erring high; the -O2 and -O1 files cost
+# about 4 µs per byte, -O0 ones 1.4). Planar models keep the formula above (their kernels are
+# small enough to compile at -O2).
+COMPILE_SECONDS_PER_BYTE_SPATIAL = 8e-6
 
 # Spatial (dimension 3) models: the coupling term per (body, ancestor) pair is far larger (3 × 3
-# rotations, three angles per body, gyroscopic terms). Measured on this machine: CasADi C of the
-# dynamics residual with its Jacobian and Hessian (no other kernels) is 39 kB / 73 kB for
-# monoped2d (absolute / relative) and 0.51 MB / 2.3 MB for monoped3d (S = 10), 5.2 MB / 22 MB for
-# quadruped3d (S = 70). Absolute: 75 kB per unit of S (5.2 MB / 70, rounded up). Relative:
-# provisional 200 kB per unit, below the dynamics-only 317 kB, so that the quadruped is not
-# refused before its real kernels (absgen.problem, spatial: in progress) are measured; recalibrate
-# both then. A 3D contact has 8 friction directions (2 in the plane): 3 × the C of a planar one.
-C_BYTES_PER_COUPLING_SPATIAL = {"absolute": 75_000, "relative": 200_000}
+# rotations, three angles per body, gyroscopic terms). Measured on this machine, the kernels' C
+# (every ``*_kernels*`` file) of the examples: monoped3d (S = 10) 0.96 MB absolute / 2.48 MB
+# relative, quadruped3d (S = 70) 6.58 MB / 21.3 MB. Per unit of S, after the base, link and
+# contact terms: absolute 79 kB (monoped) and 87 kB (quadruped), relative 229 kB and 296 kB;
+# rounded up to 90 kB and 300 kB so that the estimate errs high on both. A 3D contact has 8
+# friction directions (2 in the plane): 3 × the C of a planar one.
+C_BYTES_PER_COUPLING_SPATIAL = {"absolute": 90_000, "relative": 300_000}
 C_BYTES_PER_CONTACT_SPATIAL = 60_000
 FRICTION_DIRECTIONS = {2: 2, 3: 8}
 """K, the friction directions of a contact's polygonal cone, by dimension."""
@@ -77,8 +85,9 @@ SOLVE_BYTES_PER_ENTRY = 100
 class BuildEstimate:
     """What building and solving one formulation of a model is expected to cost.
 
-    c_bytes: generated C, bytes. compile_seconds: gcc -O2 on it. build_memory: peak bytes while
-    deriving and compiling. solve_memory: bytes Ipopt and MUMPS need for ``nodes`` nodes.
+    c_bytes: generated C, bytes. compile_seconds: gcc on it (one -O2 file in the plane; the split
+    build for a spatial model). build_memory: peak bytes while deriving and compiling.
+    solve_memory: bytes Ipopt and MUMPS need for ``nodes`` nodes.
     """
 
     formulation: str
@@ -130,7 +139,8 @@ def estimate_build(model: Model, nodes: int | None = None, formulation: str | No
     per_contact = C_BYTES_PER_CONTACT_SPATIAL if spatial else C_BYTES_PER_CONTACT
     c_bytes = (C_BYTES_BASE[form] + C_BYTES_PER_LINK[form] * len(model.bodies)
                + per_contact * len(model.contacts) + per_coupling * coupling(model))
-    compile_seconds = COMPILE_RATE * c_bytes * (c_bytes / C_REF) ** COMPILE_GROWTH
+    compile_seconds = (COMPILE_SECONDS_PER_BYTE_SPATIAL * c_bytes if spatial
+                       else COMPILE_RATE * c_bytes * (c_bytes / C_REF) ** COMPILE_GROWTH)
     build_memory = BASE_MEMORY_BYTES + (COMPILE_BYTES_PER_BYTE + DERIVE_BYTES_PER_BYTE) * c_bytes
     solve_memory = BASE_MEMORY_BYTES + SOLVE_BYTES_PER_ENTRY * n_nodes * variables_per_node(model, form) ** 2
     return BuildEstimate(form, n_nodes, c_bytes, compile_seconds, build_memory, solve_memory)
