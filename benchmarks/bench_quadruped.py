@@ -9,14 +9,14 @@ Subcommands (run with the worktree's absgen on PYTHONPATH):
   kernels' C size, and whether the kernels' files generated at N = 10 and N = 40 are
   byte-identical (the generated C is flat in N).
 * ``solve FOLDER [--seeds 0-9] [--no-default] [--save DIR]``: the default start, then the seeds
-  (``Solver.random_guess``):
-  status, iterations, solve time and objective of each, the NLP's sizes and non-zeros, the
-  consistency report's worst residuals and the singularity warnings of the default solve.
+  (``Solver.random_guess``): status, iterations, solve time (wall, and CPU seconds of this
+  process) and objective of each, the NLP's sizes and non-zeros, the consistency report and the
+  singularity warnings; then the median over the solved seeds.
 
-Both print one JSON line per result and, with ``--seed-ratios``, the ratios against the seed
-library's numbers measured on the same 2-core machine (issue 9): 788 s derive + 104 s build,
-717 s solve, 163 iterations, 6,409 variables, 95,579 Jacobian non-zeros. The machine is shared
-(load ~4-6 on 2 cores): wall seconds are inflated; CPU seconds are the steadier measure.
+Build rows carry the ratio against the seed library's build, the seeds' summary the ratio against
+its solve, measured on the same 2-core machine (issue 9): 788 s derive + 104 s build, 717 s solve,
+163 iterations, 6,409 variables, 95,579 Jacobian non-zeros. The machine is shared
+(load 5-10 on 2 cores): wall seconds are inflated; CPU seconds are the steadier measure.
 """
 
 from __future__ import annotations
@@ -99,10 +99,12 @@ def run_solve(folder: Path, seeds: list[int], options: dict, default: bool, save
     starts = ([("default", None)] if default else []) + [(f"seed {s}", s) for s in seeds]
     for label, seed in starts:
         guess = None if seed is None else solver.random_guess(seed)
+        cpu0 = time.process_time()
         res = solver.solve(guess=guess, options=options, progress=report_progress(f"{solver.formulation} {label}"))
+        cpu = time.process_time() - cpu0
         row = {"formulation": solver.formulation, "start": label, "status": res.status,
-               "success": res.success, "iterations": res.iterations,
-               "solve_s": round(res.solve_time, 2), "objective": res.objective, **sizes_of(solver),
+               "success": res.success, "iterations": res.iterations, "solve_s": round(res.solve_time, 2),
+               "solve_cpu_s": round(cpu, 2), "objective": res.objective, **sizes_of(solver),
                "consistency": consistency.consistency(res),
                "singularity_warnings": consistency.singularity_warnings(res)}
         if save is not None:
@@ -110,11 +112,13 @@ def run_solve(folder: Path, seeds: list[int], options: dict, default: bool, save
             res.save(save / f"{solver.formulation}_{label.replace(' ', '')}.npz")
         print(json.dumps(row, default=str), flush=True)
         rows.append(row)
-    times = [r["solve_s"] for r in rows if r["start"] != "default" and r["success"]]
-    if times:
-        print(json.dumps({"formulation": solver.formulation, "seeds": seeds, "solved": len(times),
-                          "median_solve_s": statistics.median(times),
-                          "vs_seed_solve": round(SEED["solve_s"] / statistics.median(times), 1)}), flush=True)
+    solved = [r for r in rows if r["start"] != "default" and r["success"]]
+    if solved:
+        median = {key: statistics.median(r[key] for r in solved) for key in ("solve_s", "solve_cpu_s", "iterations")}
+        print(json.dumps({"formulation": solver.formulation, "seeds": seeds, "solved": len(solved),
+                          **{f"median_{k}": v for k, v in median.items()},
+                          "vs_seed_solve_wall": round(SEED["solve_s"] / median["solve_s"], 1),
+                          "vs_seed_solve_cpu": round(SEED["solve_s"] / median["solve_cpu_s"], 1)}), flush=True)
     return rows
 
 
@@ -141,13 +145,17 @@ def main(argv: list[str] | None = None) -> int:
     s.add_argument("--no-default", action="store_true", help="skip the default (straight-line) start")
     s.add_argument("--save", type=Path, default=None, help="folder receiving every Result (.npz)")
     s.add_argument("--max-iter", type=int, default=3000)
+    s.add_argument("--max-wall-time", type=float, default=None, help="Ipopt's max_wall_time per solve, s")
     args = parser.parse_args(argv)
     if args.command == "build":
         forms = ["absolute", "relative"] if args.formulation == "both" else [args.formulation]
         for form in forms:
             print(json.dumps(run_build(args.model, form, args.out)), flush=True)
     else:
-        run_solve(args.folder, parse_seeds(args.seeds), {"max_iter": args.max_iter}, not args.no_default, args.save)
+        options = {"max_iter": args.max_iter}
+        if args.max_wall_time is not None:
+            options["max_wall_time"] = args.max_wall_time
+        run_solve(args.folder, parse_seeds(args.seeds), options, not args.no_default, args.save)
     return 0
 
 

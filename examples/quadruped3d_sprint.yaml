@@ -6,6 +6,8 @@
 # The task is the 2D chapter task's (examples/monoped2d_chapter.yaml): 50 nodes of 0.04 s, steps
 # free within 0.8-1.2 h, effort weight 1, penalty 1000; the final state fixes only the body
 # level (roll = pitch = 0). Reference: docs/model-format.md.
+# Status: builds in both formulations; no solve has finished yet (stopped after ~10 min on a
+# loaded machine, both still descending; docs/benchmarks.md, "Spatial quadruped").
 #
 # Conventions: z up, gravity along -z, +x forward, +y to the left. A body's orientation is the
 # ZXY Euler sequence R = Rz(yaw) Rx(roll) Ry(pitch) (singular only at roll = +-pi/2). A positive

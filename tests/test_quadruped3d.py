@@ -107,6 +107,9 @@ def test_sizes_per_node_from_the_model(drop: dict[str, Problem]) -> None:
         assert problem.dynamics.nq == nq and problem.dynamics.nc == nc
         assert problem.nz == 3 * nq + 18 + nc + 1 + 4 * 13
         assert problem.n_x == 20 * problem.nz
+        # one bound per variable of a node: a per-joint (not per-coordinate) torque limit once made
+        # these shorter than nz, and the runtime refused the layout ("bounds have nz entries")
+        assert len(problem.lower) == len(problem.upper) == problem.nz
         assert block(problem, "contact").rows == 4 * (8 + 4)
         assert block(problem, "dynamics").rows == nq and block(problem, "defect").rows == 2 * nq
         assert ("joint_constraint" in {c.name for c in problem.constraints}) == bool(nc)
