@@ -70,9 +70,10 @@ COMPILE_SECONDS_PER_BYTE_SPATIAL = 8e-6
 # (every ``*_kernels*`` file) of the examples: monoped3d (S = 10) 0.96 MB absolute / 2.48 MB
 # relative, quadruped3d (S = 70) 6.58 MB / 21.3 MB. Per unit of S, after the base, link and
 # contact terms: absolute 79 kB (monoped) and 87 kB (quadruped), relative 229 kB and 296 kB;
-# rounded up to 90 kB and 300 kB so that the estimate errs high on both. A 3D contact has 8
+# rounded up to 90 kB and 300 kB so that the estimate errs high on both; absolute 95 kB since
+# the audit's dynamics-terms kernel (quadruped3d absolute: 6.94 MB in all). A 3D contact has 8
 # friction directions (2 in the plane): 3 × the C of a planar one.
-C_BYTES_PER_COUPLING_SPATIAL = {"absolute": 90_000, "relative": 300_000}
+C_BYTES_PER_COUPLING_SPATIAL = {"absolute": 95_000, "relative": 300_000}
 C_BYTES_PER_CONTACT_SPATIAL = 60_000
 FRICTION_DIRECTIONS = {2: 2, 3: 8}
 """K, the friction directions of a contact's polygonal cone, by dimension."""
