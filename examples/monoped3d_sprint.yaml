@@ -7,6 +7,14 @@
 # free within 0.8-1.2 h, effort weight 1, penalty 1000; the final state fixes only the trunk
 # level (roll = pitch = 0), as the 2D one fixes its pitch. Reference: docs/model-format.md.
 #
+# The one change from the chapter's task: running, not crawling, tumbling or wandering off.
+# As in examples/monoped2d.yaml, the floating base's range bounds the trunk at every node (see
+# joints.base below): its centre (the hip) at least 0.4 m up, its roll and pitch within a lean
+# (0.5 and 0.7 rad), its heading within 0.5 rad of +x and its centre within 0.5 m of the start
+# line (y). Without them the chapter's task converges to motions that are not runs: the trunk
+# drifts metres sideways, turns many radians in yaw, rolls through the ZXY singularity
+# (roll = +-pi/2) or ends lying on the ground (docs/benchmarks.md, "The sprint").
+#
 # Conventions: z up, gravity along -z. A body's orientation is the ZXY Euler sequence
 # R = Rz(yaw) Rx(roll) Ry(pitch) (singular only at roll = +-pi/2). A positive pitch turns +z
 # towards +x, so a hanging link with positive pitch swings its lower end towards -x.
@@ -33,8 +41,21 @@ bodies:
 # = 117.72 N m on every actuated coordinate; no-load speed 20 rad/s.
 joints:
   # The floating base: 6 coordinates base.x, base.y, base.z (m), base.yaw, base.roll,
-  # base.pitch (rad), always the first six.
-  base: {type: floating, parent: world, child: body}
+  # base.pitch (rad), always the first six. Its range (not in the chapter's task, see the top)
+  # holds at every node:
+  #   z in [0.4, inf): the hip at least 0.4 m (80 % of the 0.5 m leg) above the ground, so the
+  #     trunk never lies on it (the 2D sprint's bound); the start, 0.4605 m, is inside;
+  #   roll in [-0.5, 0.5], pitch in [-0.7, 0.7]: the trunk leans at most 29 and 40 degrees
+  #     (pitch as in 2D), far from the ZXY singularity at roll = +-pi/2, so no tumbling;
+  #   yaw in [-0.5, 0.5]: it heads within 29 degrees of +x (turning round is no run forward);
+  #   y in [-0.5, 0.5]: it stays within 0.5 m of the line y = 0 (a 1 m wide lane), so the 5 m
+  #     are covered along +x, not by a sideways drift.
+  base:
+    type: floating
+    parent: world
+    child: body
+    range: {y: [-0.5, 0.5], z: [0.4, .inf], yaw: [-0.5, 0.5], roll: [-0.5, 0.5],
+            pitch: [-0.7, 0.7]}
   # Hooke's hip under the trunk's centre: first hip.roll (abduction, about the trunk's x), then
   # hip.pitch (about the turned y); both actuated.
   hip:
@@ -76,7 +97,7 @@ task:
     q: [0, 0, 0.4605304970014426, 0, 0, 0, 0, 0.4, 0.8]
     v: rest
   final:
-    q: [free, free, free, free, 0, 0, free, free, free]   # anywhere, the trunk level
+    q: [free, free, free, free, 0, 0, free, free, free]   # anywhere (in the ranges), level
     v: free                                               # still running
   objective: {effort: 1.0, time: 0.0, penalty: 1000.0}
   contact_penalties: {contact: 1.0, friction: 0.1, slip: 0.1}
