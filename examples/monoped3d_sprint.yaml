@@ -15,6 +15,11 @@
 # drifts metres sideways, turns many radians in yaw, rolls through the ZXY singularity
 # (roll = +-pi/2) or ends lying on the ground (docs/benchmarks.md, "The sprint").
 #
+# Solve it with Ipopt's monotone barrier update, e.g.
+#   absgen solve examples/monoped3d_sprint.yaml --formulation both --option mu_strategy=monotone
+# (absolute 879 iterations, relative 1091): the spatial default, the adaptive update, converges
+# only in the relative formulation (1422 iterations) and not in the absolute one in 3000.
+#
 # Conventions: z up, gravity along -z. A body's orientation is the ZXY Euler sequence
 # R = Rz(yaw) Rx(roll) Ry(pitch) (singular only at roll = +-pi/2). A positive pitch turns +z
 # towards +x, so a hanging link with positive pitch swings its lower end towards -x.
