@@ -281,8 +281,11 @@ def compile_units(name: str, sources: dict[str, str]) -> list[dict[str, Any]]:
     return [{"source": f, "bytes": sizes[f], "flags": optimisation_flags(sizes[f])} for f in order]
 
 
-O2_MAX_BYTES = 512_000
-"""Kernels files up to this size compile at -O2 (every 2D model's do: flags as before)."""
+O2_MAX_BYTES = 192_000
+"""Kernels files up to this size compile at -O2: every 2D example's (64–184 KB; flags as before).
+Above it -O1: on the spatial monoped's 187–438 KB files -O2 cost 1.5–1.9x the gcc time of -O1
+(7.4 against 4.3 CPU s in all) for no faster kernels, and its first build + solve went from
+7.0 s to 6.4 s on an idle machine (medians of 3; the solve itself unchanged, 1.19 s)."""
 O1_MAX_BYTES = 4_000_000
 """Larger ones, up to this size, at -O1; beyond it at -O0."""
 
