@@ -25,17 +25,17 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterator
 
 from absgen import __version__, codegen, schemes, staging
 from absgen.model import Model, load_model
 from absgen.model.limits import check_size
 from absgen.model.names import check_name
 from absgen.problem import Problem, transcribe
-from absgen.staging import replace_folder
 from absgen.staging import new_staging_folder as staging_folder
+from absgen.staging import replace_folder
 
 __all__ = ["BuildError", "BuildReport", "build", "is_up_to_date", "replace_folder", "staging_folder"]
 
@@ -280,7 +280,9 @@ def _build_into(target: Path, files: dict[str, bytes], digest: str, problem: Pro
         for fname, data in files.items():
             (stage / fname).write_bytes(data)
         if bundle:
-            from absgen.bundle import bundle_libraries  # before compiling: the module links the copies
+            from absgen.bundle import (
+                bundle_libraries,  # before compiling: the module links the copies
+            )
             bundle_libraries(stage)
         staging.checkpoint("staged")
         module = compile_module(stage)

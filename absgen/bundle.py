@@ -129,7 +129,7 @@ def header_closure(root: str, include: Path) -> list[str]:
         if name in seen or not (include / name).is_file():
             continue
         seen.append(name)
-        pending.extend(re.findall(r'^\s*#\s*include\s+"([^"]+)"', (include / name).read_text(), re.M))
+        pending.extend(re.findall(r'^\s*#\s*include\s+"([^"]+)"', (include / name).read_text(), re.MULTILINE))
     if root not in seen:
         raise BundleError(f"no {root} in {include}: the casadi package has no Ipopt C headers")
     return sorted(seen)

@@ -9,8 +9,9 @@ at the first iteration and then at most once per ``interval`` seconds of solve t
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Any, Iterator
+from typing import Any
 
 from rich.console import Console
 from rich.markup import escape

@@ -9,16 +9,25 @@ from __future__ import annotations
 import inspect
 import math
 import sys
+from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any
 
 import click
 from rich.table import Table
 
 from absgen.cli_build import FORMULATION, NAME, NODES, OUT, SCHEME, build_all
-from absgen.cli_common import (EXIT_NOT_CONVERGED, UsageProblem, check_writable_file, err,
-                               error_text, load_result_file, load_solver_folder, out,
-                               write_atomically)
+from absgen.cli_common import (
+    EXIT_NOT_CONVERGED,
+    UsageProblem,
+    check_writable_file,
+    err,
+    error_text,
+    load_result_file,
+    load_solver_folder,
+    out,
+    write_atomically,
+)
 from absgen.cli_progress import solve_display
 
 

@@ -28,8 +28,10 @@ import jinja2
 
 from absgen import __version__, escape
 from absgen.kernels import (
+    JOINT_MAP_ROLES,
     dynamics_terms_function,
     joint_map_functions,
+    joint_map_name,
     kernel_functions,
     kinematics_function,
 )
@@ -187,7 +189,7 @@ def _work_sizes(c_text: str, name: str) -> dict[str, str]:
     code generator's own sizes: SX work variables become locals, so sz_w is usually 0)."""
     match = re.search(rf"^CASADI_SYMBOL_EXPORT int {name}_work\(.*\{{\n"
                       r"  if \(sz_arg\) \*sz_arg = (\d+);\n  if \(sz_res\) \*sz_res = (\d+);\n"
-                      r"  if \(sz_iw\) \*sz_iw = (\d+);\n  if \(sz_w\) \*sz_w = (\d+);\n", c_text, re.M)
+                      r"  if \(sz_iw\) \*sz_iw = (\d+);\n  if \(sz_w\) \*sz_w = (\d+);\n", c_text, re.MULTILINE)
     if match is None:  # internal: CasADi changed its output format
         raise RuntimeError(f"no {name}_work definition in CasADi's generated C")
     return dict(zip(("sz_arg", "sz_res", "sz_iw", "sz_w"), match.groups()))
@@ -255,7 +257,7 @@ def render_context(problem: Problem, functions: dict[str, dict[str, ca.Function]
         "param_default": [v for b in layout["params"] for v in b["default"]],
         "max_arity": max(b["arity"] for b in blocks),
         "kinematics": f"{problem.name}_body_points",
-        "joint_maps": {role: f.name() for role, f in joint_map_functions(problem).items()},
+        "joint_maps": {role: joint_map_name(problem.name, role) for role in JOINT_MAP_ROLES},
         "n_points": 2 * len(problem.model.bodies),
         "point_dim": layout["dimension"],
         "joint_space_guess": bool(layout.get("guess_in_joint_space", False)),

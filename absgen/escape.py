@@ -25,13 +25,15 @@ from __future__ import annotations
 
 import math
 import re
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import jinja2
 from markupsafe import Markup
 
-from absgen.model.names import C_KEYWORDS  # the one list (C99 to C23) the name rule refuses
-
+from absgen.model.names import (
+    C_KEYWORDS,  # the one list (C99 to C23) the name rule refuses
+)
 
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 _PLAIN = re.compile(r"[A-Za-z0-9_.,+\- {}]*\Z")

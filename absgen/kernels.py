@@ -72,6 +72,15 @@ def kinematics_function(problem: Problem) -> ca.Function:
     return ca.Function(f"{problem.name}_body_points", [q], [ca.densify(f(q))], ["q"], ["points"], CSE)
 
 
+JOINT_MAP_ROLES: tuple[str, ...] = ("q_of_joints", "joints_of_q", "joint_jacobian")
+"""The joint-space maps' roles, in generation order (``joint_map_functions``)."""
+
+
+def joint_map_name(prefix: str, role: str) -> str:
+    """The CasADi (and C) name of the joint-space map ``role`` of model ``prefix``."""
+    return f"{prefix}_{role}_kernel"
+
+
 def joint_map_functions(problem: Problem) -> dict[str, ca.Function]:
     """The maps between joint coordinates (nj, the task's and the user's common ground) and the
     formulation's q (nq), keyed by role:
@@ -95,13 +104,13 @@ def joint_map_functions(problem: Problem) -> dict[str, ca.Function]:
     jacobian = ca.densify(ca.jacobian(q_of_j, j))
     return {
         "q_of_joints": ca.Function(
-            f"{name}_q_of_joints_kernel", [j, jd], [ca.densify(q_of_j), ca.densify(ca.jtimes(q_of_j, j, jd))],
+            joint_map_name(name, "q_of_joints"), [j, jd], [ca.densify(q_of_j), ca.densify(ca.jtimes(q_of_j, j, jd))],
             ["joints", "joint_rates"], ["q", "v"], CSE),
         "joints_of_q": ca.Function(
-            f"{name}_joints_of_q_kernel", [dyn.q, dyn.v],
+            joint_map_name(name, "joints_of_q"), [dyn.q, dyn.v],
             [ca.densify(joint_angle), ca.densify(ca.jtimes(joint_angle, dyn.q, dyn.v))],
             ["q", "v"], ["joints", "joint_rates"], CSE),
-        "joint_jacobian": ca.Function(f"{name}_joint_jacobian_kernel", [j], [jacobian], ["joints"], ["dq_djoints"], CSE),
+        "joint_jacobian": ca.Function(joint_map_name(name, "joint_jacobian"), [j], [jacobian], ["joints"], ["dq_djoints"], CSE),
     }
 
 

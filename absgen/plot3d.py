@@ -19,7 +19,8 @@ box otherwise). matplotlib is imported only inside the functions, as in ``absgen
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 

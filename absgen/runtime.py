@@ -24,9 +24,10 @@ import os
 import re
 import tempfile
 import threading
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -239,7 +240,7 @@ class Result:
             return self["v"].copy()
         return self._maps().joints_of_q(self["q"], self["v"])[1]
 
-    def attach(self, solver: "Solver") -> "Result":
+    def attach(self, solver: Solver) -> Result:
         """Give this result its problem's solver, whose joint-space maps ``joint_angles``,
         ``joint_rates`` and ``Solver.guess_from`` use; ValueError for another problem's solver."""
         if _signature(solver.layout) != _signature(self.layout):
@@ -248,7 +249,7 @@ class Result:
         self.solver = solver
         return self
 
-    def _maps(self) -> "Solver":
+    def _maps(self) -> Solver:
         """The solver that maps this result's q to joint coordinates, checked to be its problem's."""
         if self.solver is None:
             raise ValueError("this Result has no solver to map q to joint coordinates (a loaded "
@@ -265,7 +266,7 @@ class Result:
         rows = self.g[block["offset"]:block["offset"] + block["count"] * block["rows"]]
         return rows.reshape(block["count"], block["rows"])
 
-    def to(self, solver: "Solver") -> "Start":
+    def to(self, solver: Solver) -> Start:
         """This solution carried over to ``solver`` (another formulation of the same model and
         task): see ``Solver.guess_from``."""
         return solver.guess_from(self)
@@ -314,7 +315,7 @@ class Result:
                      meta=json.dumps(meta), layout=json.dumps(self.layout))
 
     @classmethod
-    def load(cls, path: str | Path, solver: "Solver | None" = None) -> "Result":
+    def load(cls, path: str | Path, solver: Solver | None = None) -> Result:
         """Read a result written by ``save``; ``solver`` (its problem's, optional) gives it the
         joint-space maps that ``joint_angles`` and ``Solver.guess_from`` need."""
         with np.load(path) as data:
@@ -933,7 +934,7 @@ class _Progress:
         self._callback: Any = None
         self.reported = 0
 
-    def __enter__(self) -> "_Progress":
+    def __enter__(self) -> _Progress:
         s = self._solver
         self._callback = s._ffi.callback(f"{s._prefix}_progress_fn", self._call)
         s._fn["set_progress"](s._handle, self._callback, s._ffi.NULL)
@@ -951,7 +952,7 @@ class _Progress:
             return 0
         return 0 if keep is False or keep is np.False_ else 1
 
-    def __exit__(self, *exc: Any) -> None:
+    def __exit__(self, *exc: object) -> None:
         s = self._solver
         s._fn["set_progress"](s._handle, s._ffi.NULL, s._ffi.NULL)
 
@@ -1196,7 +1197,7 @@ def _parse_option_documentation(text: str) -> dict[str, dict[str, Any]]:
             listed = chunk.split("Possible values:", 1)[1] if "Possible values:" in chunk else ""
             inline = listed.split("\n", 1)[0].strip()  # "yes, no" for boolean options
             values = ([v.strip() for v in inline.split(",")] if inline
-                      else re.findall(r"^ - ([^:\s]+):", listed, re.M))
+                      else re.findall(r"^ - ([^:\s]+):", listed, re.MULTILINE))
             entry["values"] = None if not values or "*" in values else [v.lower() for v in values]
         table[name] = entry
     return table

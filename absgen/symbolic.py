@@ -10,7 +10,7 @@ an SX expression into sympy by replaying the expression graph instruction by ins
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import casadi as ca
 import sympy

@@ -18,15 +18,16 @@ from __future__ import annotations
 import dataclasses
 import inspect
 import shutil
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import click
 
 from absgen.analysis.timing import SWEEP_FAMILIES
-from absgen.schemes import SCHEMES
 from absgen.model.types import FORMULATIONS, Model
+from absgen.schemes import SCHEMES
 
 
 @click.command("compare")
@@ -83,7 +84,13 @@ def compare(model: str, out_dir: str, seeds: int, jobs: int, sweep: str | None, 
     """
     from rich.markup import escape
 
-    from absgen.cli_common import UsageProblem, build_errors, err, load_model_file, require_matplotlib
+    from absgen.cli_common import (
+        UsageProblem,
+        build_errors,
+        err,
+        load_model_file,
+        require_matplotlib,
+    )
 
     if sweep and skip_solve:
         raise UsageProblem("--sweep times solves, so it cannot be combined with --skip-solve")
@@ -96,12 +103,8 @@ def compare(model: str, out_dir: str, seeds: int, jobs: int, sweep: str | None, 
         raise UsageProblem(f"--out {out}: exists and is not an absgen compare report (no "
                            "summary.json); it would be replaced as a whole, so choose a new folder")
     options = _run_options(seeds, jobs, nodes if nodes is not None else loaded.task.nodes,
-                           sweep, sweep_max, nodes, skip_solve)
+                           sweep, sweep_max, nodes, skip_solve, loaded.dimension)
     options["collocation"] = loaded.task.collocation
-    if loaded.dimension == 3:
-        from absgen.analysis.timing import ipopt_options
-
-        options["ipopt"] = ipopt_options(dimension=3)
     with build_errors(model), staging(out) as stage:
         comparison = run_comparison(loaded, stage, options)
     err.print(f"[green]wrote[/] {escape(str(out / 'report.md'))} and {escape(str(out / 'summary.json'))}")
@@ -118,7 +121,7 @@ def print_answer(comparison: Any) -> None:
 
 
 def _run_options(seeds: int, jobs: int, nodes: int, sweep: str | None, sweep_max: int,
-                 sweep_nodes: int | None, skip_solve: bool) -> dict[str, Any]:
+                 sweep_nodes: int | None, skip_solve: bool, dimension: int = 2) -> dict[str, Any]:
     """Every option of this run, as recorded in the report. nodes: the model's (effective);
     sweep_nodes: ``--nodes`` as given (None: the chain's own default)."""
     from absgen.analysis.timing import ipopt_options
@@ -127,7 +130,7 @@ def _run_options(seeds: int, jobs: int, nodes: int, sweep: str | None, sweep_max
     spread = inspect.signature(Solver.random_guess).parameters["spread"].default
     return {
         "seeds_count": seeds, "seeds": list(range(seeds)), "jobs": jobs, "nodes": nodes,
-        "random_guess_spread_rad": spread, "ipopt": ipopt_options(),
+        "random_guess_spread_rad": spread, "ipopt": ipopt_options(dimension=dimension),
         "motion_guess": "straight line (Solver.initial_guess)", "sweep": sweep,
         "sweep_sizes": list(range(2, sweep_max + 1)) if sweep else [],
         "sweep_nodes": sweep_nodes, "skip_solve": skip_solve,
@@ -185,8 +188,14 @@ def run_comparison(model: Model, folder: Path, options: dict[str, Any]) -> Any:
 
 def _progress(console: Any) -> Any:
     """A rich progress display on ``console``: spinner, description, bar, count, elapsed time."""
-    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, SpinnerColumn,
-                               TextColumn, TimeElapsedColumn)
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        SpinnerColumn,
+        TextColumn,
+        TimeElapsedColumn,
+    )
 
     return Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
                     MofNCompleteColumn(), TimeElapsedColumn(), console=console)

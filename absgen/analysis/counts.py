@@ -22,8 +22,8 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 
-from absgen.kernels import kernel_functions
 from absgen.dynamics import Dynamics
+from absgen.kernels import kernel_functions
 from absgen.problem import Problem
 
 EXCLUDED_OPS = (ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST)

@@ -19,8 +19,9 @@ Every function writes one PNG and returns its path; ``DPI`` keeps files small.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -28,9 +29,9 @@ from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 
 from absgen.analysis.counts import OpCount
+from absgen.analysis.report import SweepRow
 from absgen.analysis.sizes import ProblemSize
 from absgen.analysis.sparsity import ContactPattern, HessianPattern, Pattern
-from absgen.analysis.report import SweepRow
 from absgen.analysis.timing import SolveRecord, TimingStats
 
 DPI = 100

@@ -11,9 +11,10 @@ from ``Solver.kinematics``; written as an animated GIF with matplotlib's ``Pillo
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 

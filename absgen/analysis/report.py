@@ -13,9 +13,10 @@ import math
 import os
 import platform
 import re
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 from absgen.analysis.counts import OpCount, reduction
 from absgen.analysis.motion import Motion

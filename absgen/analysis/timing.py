@@ -16,9 +16,10 @@ successful solves only; the success rate says how many that is.
 from __future__ import annotations
 
 import multiprocessing
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -56,7 +57,7 @@ class Quartiles:
     q3: float
 
     @classmethod
-    def of(cls, values: Iterable[float]) -> "Quartiles":
+    def of(cls, values: Iterable[float]) -> Quartiles:
         """Quartiles of ``values`` (numpy's linear interpolation)."""
         arr = np.asarray(list(values), dtype=float)
         if arr.size == 0:
