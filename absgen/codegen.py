@@ -80,10 +80,17 @@ def _environment() -> jinja2.Environment:
 
 SPLIT_BYTES = 50_000
 """A kernel function whose C exceeds this many bytes is its own translation unit
-``<name>_kernels_<kernel>.c``; the smaller ones share ``<name>_kernels.c``. Units compile in
-parallel (build_cffi.py, CMake ``--parallel``), so one huge Hessian no longer serialises the
-build behind it; a small model keeps one kernels file (one compiler start). See
-docs/benchmarks.md, "Compile time as models grow"."""
+``<name>_kernels_<kernel>.c``; the smaller ones share ``<name>_kernels.c`` (and, when there are
+many, ``<name>_kernels_shared_<i>.c``: SHARED_UNIT_BYTES). Units compile in parallel
+(build_cffi.py, CMake ``--parallel``), so one huge Hessian no longer serialises the build behind
+it; a small model keeps one kernels file (one compiler start). See docs/benchmarks.md, "Compile
+time as models grow"."""
+SHARED_UNIT_BYTES = 200_000
+"""The small kernels are spread over ⌊total / SHARED_UNIT_BYTES⌋ shared units (at least one) of
+about equal size, so every shared unit has at least this many bytes: a second shared unit only
+appears where each half is still above O2_MAX_BYTES and compiles at -O1 as the single file did.
+The spatial monoped's 438 KB of small kernels were one -O1 file, 1.9 s of gcc while the other
+core had finished; as two 219 KB units they balance the two cores (docs/benchmarks.md)."""
 
 
 def kernel_list(problem: Problem, functions: dict[str, dict[str, ca.Function]]) -> list[ca.Function]:
@@ -113,11 +120,12 @@ def _unit_suffix(prefix: str, name: str) -> str:
 
 def kernel_units(problem: Problem, functions: dict[str, dict[str, ca.Function]]
                  ) -> list[tuple[str, list[ca.Function], str]]:
-    """The translation units of the kernels: (stem, functions, C text), the shared
-    ``<name>_kernels`` first, then one unit per function over SPLIT_BYTES in kernel_list order.
-    Sizes are those of the function's C alone, so the split is a pure function of the problem."""
+    """The translation units of the kernels: (stem, functions, C text), the shared units first
+    (``<name>_kernels``, then ``<name>_kernels_shared_<i>``: shared_units), then one unit per
+    function over SPLIT_BYTES in kernel_list order. Sizes are those of the function's C alone,
+    so the split is a pure function of the problem."""
     stem = f"{problem.name}_kernels"
-    small: list[ca.Function] = []
+    small: list[tuple[ca.Function, int]] = []
     large: list[tuple[str, list[ca.Function], str]] = []
     for f in kernel_list(problem, functions):
         own_stem = f"{stem}_{_unit_suffix(problem.name, f.name())}"
@@ -125,8 +133,28 @@ def kernel_units(problem: Problem, functions: dict[str, dict[str, ca.Function]]
         if len(text) > SPLIT_BYTES:
             large.append((own_stem, [f], text))
         else:
-            small.append(f)
-    return [(stem, small, _dump(stem, small)), *large]
+            small.append((f, len(text)))
+    shared = [(unit_stem, fs, _dump(unit_stem, fs)) for unit_stem, fs in shared_units(stem, small)]
+    stems = [unit_stem for unit_stem, _, _ in shared + large]
+    if len(set(stems)) != len(stems):  # a kernel named like a shared unit: never silently overwrite
+        raise RuntimeError(f"two kernels translation units would share a name: {sorted(stems)}")
+    return [*shared, *large]
+
+
+def shared_units(stem: str, small: list[tuple[ca.Function, int]]) -> list[tuple[str, list[ca.Function]]]:
+    """The small kernels (function, bytes of its C alone) spread over ⌊total / SHARED_UNIT_BYTES⌋
+    units (at least one): largest first, each onto the unit with the fewest bytes so far (the
+    first such), and kept in kernel_list order inside a unit. Stems ``<stem>``, then
+    ``<stem>_shared_<i>`` (i = 2, 3, ...): a model with one shared unit keeps its file name."""
+    count = max(1, sum(size for _, size in small) // SHARED_UNIT_BYTES)
+    load = [0] * count
+    members: list[list[int]] = [[] for _ in range(count)]
+    for index in sorted(range(len(small)), key=lambda i: (-small[i][1], i)):
+        unit = load.index(min(load))
+        members[unit].append(index)
+        load[unit] += small[index][1]
+    names = [stem, *(f"{stem}_shared_{i}" for i in range(2, count + 1))]
+    return [(name, [small[i][0] for i in sorted(indices)]) for name, indices in zip(names, members)]
 
 
 def casadi_sources(problem: Problem, functions: dict[str, dict[str, ca.Function]]) -> dict[str, str]:
@@ -275,12 +303,24 @@ DRIVER_FLAGS = ["-O2"]
 
 
 def compile_units(name: str, sources: dict[str, str]) -> list[dict[str, Any]]:
-    """Every kernels C file, largest first (so a parallel build starts the longest job first):
-    its file name, size in bytes and optimisation flags (optimisation_flags). The driver
-    ``<name>_solver.c`` is not listed: the templates compile it with DRIVER_FLAGS."""
+    """Every kernels C file, the longest to compile first (so a parallel build starts the
+    longest jobs first and the short ones fill in; expected_compile_cost): its file name, size in
+    bytes and optimisation flags (optimisation_flags). The driver ``<name>_solver.c`` is not
+    listed: the templates compile it with DRIVER_FLAGS, last."""
     sizes = {f: len(t) for f, t in sources.items() if f.endswith(".c")}
-    order = sorted(sizes, key=lambda f: (-sizes[f], f))
+    order = sorted(sizes, key=lambda f: (-expected_compile_cost(sizes[f]), f))
     return [{"source": f, "bytes": sizes[f], "flags": optimisation_flags(sizes[f])} for f in order]
+
+
+COMPILE_COST_PER_BYTE = {"-O2": 2.0, "-O1": 1.0, "-O0": 0.25}
+"""Relative gcc time per byte of a kernels file at each level, rounded from the spatial
+monoped's files (11, 4–8 and 1.4 s per MB at -O2, -O1, -O0): only the order matters. Ordering by
+size alone started its 187 KB -O2 Jacobian (2.1 s) after the 219 KB -O1 units (1 s each)."""
+
+
+def expected_compile_cost(size: int) -> float:
+    """A kernels file's gcc time in arbitrary units (COMPILE_COST_PER_BYTE at its level)."""
+    return size * COMPILE_COST_PER_BYTE[optimisation_flags(size)[0]]
 
 
 O2_MAX_BYTES = 192_000

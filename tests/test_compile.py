@@ -42,20 +42,50 @@ def test_optimisation_level_follows_the_file_size() -> None:
     assert codegen.optimisation_flags(codegen.O1_MAX_BYTES + 1) == ["-O0"]
 
 
-def test_units_are_listed_largest_first_with_their_flags(monkeypatch: pytest.MonkeyPatch) -> None:
-    """compile_units: every kernels .c file once, by decreasing size, flags from its own size."""
+def test_units_are_listed_longest_to_compile_first_with_their_flags(monkeypatch: pytest.MonkeyPatch) -> None:
+    """compile_units: every kernels .c file once, by decreasing size × per-level cost (an -O2
+    file before an -O1 one up to twice its size), flags from its own size."""
     monkeypatch.setattr(codegen, "SPLIT_BYTES", 2000)
     problem = transcribe(load_model(REPO / "examples" / "hop2d.yaml"), "absolute", nodes=4)
     sources = codegen.casadi_sources(problem, codegen.kernel_functions(problem))
     units = codegen.compile_units(problem.name, sources)
     assert sorted(u["source"] for u in units) == sorted(n for n in sources if n.endswith(".c"))
-    assert [u["bytes"] for u in units] == sorted((len(sources[u["source"]]) for u in units), reverse=True)
+    per_byte = {"-O2": 2.0, "-O1": 1.0, "-O0": 0.25}
+    costs = [u["bytes"] * per_byte[u["flags"][0]] for u in units]
+    assert costs == sorted(costs, reverse=True)
     assert all(u["flags"] == codegen.optimisation_flags(u["bytes"]) for u in units)
+    assert codegen.expected_compile_cost(codegen.O2_MAX_BYTES) > codegen.expected_compile_cost(codegen.O2_MAX_BYTES + 1)
+
+
+def test_small_kernels_are_spread_over_shared_units_of_at_least_the_unit_size(monkeypatch: pytest.MonkeyPatch) -> None:
+    """shared_units: ⌊total / SHARED_UNIT_BYTES⌋ units (one when the small kernels total less
+    than twice it), every small kernel in exactly one of them, in kernel_list order inside each,
+    no unit below SHARED_UNIT_BYTES, and the first keeps the name <name>_kernels."""
+    problem = transcribe(load_model(REPO / "examples" / "hop2d.yaml"), "absolute", nodes=4)
+    functions = codegen.kernel_functions(problem)
+    order = [f.name() for f in codegen.kernel_list(problem, functions)]
+    alone = {n: len(codegen._dump("x", [f])) for n, f in zip(order, codegen.kernel_list(problem, functions))}
+    small = [n for n in order if alone[n] <= codegen.SPLIT_BYTES]
+    total = sum(alone[n] for n in small)
+    assert [stem for stem, _, _ in codegen.kernel_units(problem, functions)][:1] == ["hop2d_kernels"]
+    assert len([1 for stem, _, _ in codegen.kernel_units(problem, functions) if "_shared_" in stem]) == \
+        max(1, total // codegen.SHARED_UNIT_BYTES) - 1
+    monkeypatch.setattr(codegen, "SHARED_UNIT_BYTES", total // 3)
+    shared = [(stem, [f.name() for f in fs]) for stem, fs, _ in codegen.kernel_units(problem, functions)
+              if stem == "hop2d_kernels" or "_shared_" in stem]
+    assert [stem for stem, _ in shared] == ["hop2d_kernels", "hop2d_kernels_shared_2", "hop2d_kernels_shared_3"]
+    members = [n for _, names in shared for n in names]
+    assert sorted(members) == sorted(small)
+    for _, names in shared:
+        assert names == [n for n in order if n in names]
+        assert sum(alone[n] for n in names) >= total // 3 - max(alone[n] for n in small)
 
 
 def split_files(monkeypatch: pytest.MonkeyPatch) -> dict[str, bytes]:
-    """hop2d (contacts, 4 nodes) with every kernel over 2000 bytes in a file of its own."""
-    monkeypatch.setattr(codegen, "SPLIT_BYTES", 2000)
+    """hop2d (contacts, 4 nodes) with every kernel over 6000 bytes in a file of its own and the
+    smaller ones spread over shared units of at least 20000 bytes."""
+    monkeypatch.setattr(codegen, "SPLIT_BYTES", 6000)
+    monkeypatch.setattr(codegen, "SHARED_UNIT_BYTES", 20000)
     return codegen.generated_files(transcribe(load_model(REPO / "examples" / "hop2d.yaml"), "absolute", nodes=4))
 
 
@@ -67,6 +97,7 @@ def test_split_kernels_are_deterministic_self_contained_and_warning_free(
     assert split_files(monkeypatch) == files
     sources = sorted(n for n in files if n.endswith(".c"))
     assert len([n for n in sources if n.startswith("hop2d_kernels_")]) >= 5, sources
+    assert len([n for n in sources if n.startswith("hop2d_kernels_shared_")]) >= 1, sources
     for name, data in files.items():
         (tmp_path / name).write_bytes(data)
     include = Path(ca.__file__).parent / "include" / "coin-or"

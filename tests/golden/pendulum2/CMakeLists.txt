@@ -99,7 +99,7 @@ endif()
 
 include(GNUInstallDirs)
 
-# The driver and the kernels, largest first; each kernels file at the optimisation level absgen
+# The driver and the kernels, longest to compile first; each kernels file at the optimisation level absgen
 # chose from its size (codegen.optimisation_flags), after the build type's own flags so it wins.
 # Not applied in Debug builds or with compilers other than GCC and Clang. Build with
 # `cmake --build <dir> --parallel` to compile them side by side.

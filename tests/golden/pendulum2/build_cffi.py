@@ -36,11 +36,12 @@ BUNDLED_LIBRARY = HERE / "lib" / "libipopt.so.3"
 BUNDLED_INCLUDE = HERE / "include" / "coin-or"
 BUNDLED = "bundled"
 UNITS = [
-    ("pendulum2_solver.c", ["-O2"]),
     ("pendulum2_kernels.c", ["-O2"]),  # 74040 bytes
+    ("pendulum2_solver.c", ["-O2"]),
 ]
-"""Every C file of the module with its optimisation flags: the driver, then the kernels largest
-first (absgen's codegen.optimisation_flags chose the level from the file's size)."""
+"""Every C file of the module with its optimisation flags, in the order they start compiling: the
+kernels longest to compile first (absgen's codegen.compile_units: -O2 costs about twice -O1 per
+byte, so a smaller -O2 file may come before a larger -O1 one), then the small driver."""
 CFLAGS = ["-g0"]
 """Flags of every C file."""
 
@@ -289,10 +290,10 @@ def _start(source: str, flags: list[str], include_dirs: list[Path], work: Path
 def compile_objects(include_dirs: list[Path], work: Path,
                     progress: Callable[[int, int, str], None] = _report_to_absgen) -> list[Path]:
     """Every file of UNITS compiled to an object in ``work``, jobs() compiler processes at a
-    time, largest file first; the objects in UNITS order. progress(done, total, source) after
-    each one. The processes are started and reaped from this one thread (gcc's output was not
+    time, in UNITS order (the longest first); the objects in UNITS order. progress(done, total,
+    source) after each one. The processes are started and reaped from this one thread (gcc's output was not
     reproducible when started from worker threads)."""
-    pending = sorted(UNITS, key=lambda u: -(HERE / u[0]).stat().st_size)
+    pending = list(UNITS)
     running: dict[str, tuple[subprocess.Popen, list[str], Path, Path]] = {}
     objects: dict[str, Path] = {}
     try:
