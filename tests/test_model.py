@@ -866,3 +866,38 @@ def test_schema_limits_match_absgen_model_limits() -> None:
     assert document["properties"]["bodies"]["maxProperties"] == limits.MAX_BODIES
     assert document["properties"]["joints"]["maxProperties"] == limits.MAX_BODIES
     assert document["properties"]["contacts"]["maxProperties"] == limits.MAX_CONTACTS
+
+
+# --------------------------------------------------------------------------------------------
+# task.ipopt: default Ipopt options of the task
+
+IPOPT_LINE = "  final: {q: [1, 2], v: [3, 4]}\n"
+
+
+def _with_ipopt(block: str) -> str:
+    assert MINIMAL.count(IPOPT_LINE) == 1
+    return MINIMAL.replace(IPOPT_LINE, IPOPT_LINE + "  ipopt:\n" + block)
+
+
+def test_task_ipopt_options_keep_their_file_order_and_types() -> None:
+    task = parse_model(_with_ipopt("    mu_strategy: monotone\n    max_iter: 5000\n    tol: 1.0e-9\n")).task
+    assert task.ipopt_options == (("mu_strategy", "monotone"), ("max_iter", 5000), ("tol", 1e-9))
+    assert [type(v) for _, v in task.ipopt_options] == [str, int, float]
+    assert parse_model(MINIMAL).task.ipopt_options == ()
+
+
+@pytest.mark.parametrize("block, expected", [
+    ("    Mu_Strategy: monotone\n", "task.ipopt"),
+    ("    mu_strategy: [monotone]\n", "task.ipopt.mu_strategy"),
+    ("    warm_start_init_point: true\n", "task.ipopt.warm_start_init_point"),
+    ("    tol: .inf\n", "task.ipopt.tol: expected a finite number"),
+    ("    tol: .nan\n", "task.ipopt.tol: expected a finite number"),
+    ("    output_file: \"a\\u00e9b\"\n", "task.ipopt.output_file"),
+    ("    output_file: \"" + "x" * 101 + "\"\n", "task.ipopt.output_file"),
+    ("".join(f"    o{i}: 1\n" for i in range(33)), "task.ipopt"),
+])
+def test_bad_task_ipopt_options_name_line_and_field(block: str, expected: str) -> None:
+    problems = _problems(_with_ipopt(block))
+    hits = [p for p in problems if expected in str(p)]
+    assert hits, [str(p) for p in problems]
+    assert all(p.line is not None and p.line >= 14 for p in hits), [str(p) for p in hits]

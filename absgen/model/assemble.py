@@ -199,7 +199,15 @@ def _build_task(spec: Mapping[str, Any], n_coordinates: int) -> Task:
                                  in spec.get("final_bounds", {}).get("joints", {}).items()),
         final_body_bounds=_body_bounds(spec.get("final_bounds", {}).get("bodies", {})),
         collocation=str(spec.get("collocation", DEFAULT_SCHEME)),
+        ipopt_options=tuple((str(k), _option_value(v)) for k, v in spec.get("ipopt", {}).items()),
     )
+
+
+def _option_value(value: Any) -> str | int | float:
+    """An Ipopt option's value as the schema admits it: text, integer or (finite) number."""
+    if isinstance(value, str):
+        return value
+    return int(value) if isinstance(value, int) else float(value)
 
 
 def _body_bounds(spec: Mapping[str, Mapping[str, list[float]]]) -> tuple[tuple[str, str, float, float], ...]:

@@ -264,6 +264,9 @@ class Task:
     collocation: the collocation scheme (``absgen.schemes.SCHEMES``): implicit_euler (the
     default), trapezoidal, hermite_simpson or radau3. ``nodes`` counts mesh nodes (interval
     ends) whatever the scheme; a scheme with interior points has (N − 1)·stride + 1 points.
+    ipopt_options: (name, value) Ipopt options every solve of the task starts from (file
+    order; value str, int or float), e.g. (("mu_strategy", "monotone"),): a task whose barrier
+    needs another strategy says so once, in its file, for Python and C alike.
     """
 
     nodes: int
@@ -280,6 +283,7 @@ class Task:
     final_joint_bounds: tuple[tuple[str, float, float], ...] = ()
     final_body_bounds: tuple[tuple[str, str, float, float], ...] = ()
     collocation: str = "implicit_euler"
+    ipopt_options: tuple[tuple[str, str | int | float], ...] = ()
 
 
 @dataclass(frozen=True)
