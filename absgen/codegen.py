@@ -53,6 +53,8 @@ TEMPLATES: dict[str, str] = {
 RUNTIME_COPY = "_absgen_runtime.py"
 AUDIT_COPY = "_absgen_audit.py"
 """A verbatim copy of ``absgen/audit.py`` (numpy only), which the runtime copy's Result.audit imports."""
+MESH_COPY = "_absgen_mesh.py"
+"""A verbatim copy of ``absgen/mesh.py`` (numpy only): the runtime copy's run-time mesh rules."""
 
 
 def templates_dir() -> Path:
@@ -262,6 +264,8 @@ def render_context(problem: Problem, functions: dict[str, dict[str, ca.Function]
         "point_dim": layout["dimension"],
         "joint_space_guess": bool(layout.get("guess_in_joint_space", False)),
         "strided": "collocation" in layout,
+        "mesh_stride": problem.scheme.stride,
+        "build_intervals": problem.intervals,
         "kernels_header": f"{problem.name}_kernels.h",
         "kernels_source": f"{problem.name}_kernels.c",
         "units": compile_units(problem.name, sources),
@@ -348,6 +352,7 @@ def generated_files(problem: Problem) -> dict[str, bytes]:
         "layout.json": layout_json(context["layout"]),
         RUNTIME_COPY: (Path(__file__).parent / "runtime.py").read_text(),
         AUDIT_COPY: (Path(__file__).parent / "audit.py").read_text(),
+        MESH_COPY: (Path(__file__).parent / "mesh.py").read_text(),
     }
     return {name: texts[name].encode() for name in sorted(texts)}
 

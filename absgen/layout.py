@@ -15,7 +15,7 @@ from typing import Any
 import casadi as ca
 
 from absgen import __version__, collocation
-from absgen.problem import Problem
+from absgen.problem import ConstraintBlock, CostBlock, Problem
 from absgen.schemes import DEFAULT_SCHEME
 
 LAYOUT_FORMAT = 2
@@ -108,14 +108,15 @@ def layout_of(problem: Problem, functions: dict[str, dict[str, ca.Function]]) ->
             {"name": c.name, "arity": c.arity, "first": c.first, "count": c.count,
              "offset": c.offset, "rows": c.rows, "row_names": list(c.row_names),
              "lower": _finite_or_none(c.lower), "upper": _finite_or_none(c.upper), **nnz[c.name],
-             **_stride_entry(problem, c.stride)}
+             **_stride_entry(problem, c.stride), **_mesh_entry(problem, c)}
             for c in problem.constraints
         ],
         "costs": [
             {"name": c.name, "arity": c.arity, "first": c.first, "count": c.count,
-             **nnz[c.name], **_stride_entry(problem, c.stride)}
+             **nnz[c.name], **_stride_entry(problem, c.stride), **_mesh_entry(problem, c)}
             for c in problem.costs
         ],
+        "max_intervals": max_intervals(problem, nnz),
         "bounds": {"lower": _finite_or_none(problem.lower), "upper": _finite_or_none(problem.upper)},
         "boundary": {
             name: {"q": [v is not None for v in state.q], "v": [v is not None for v in state.v]}
@@ -134,6 +135,51 @@ def layout_of(problem: Problem, functions: dict[str, dict[str, ca.Function]]) ->
         **_guess_entry(problem),
         **collocation_entry(problem),
     }
+
+
+MAX_INTERVALS = 1_000_000
+"""Largest interval count a compiled solver accepts at run time (fewer when a size would pass
+SIZE_LIMIT first; layout.json ``max_intervals``, NAME_MAX_INTERVALS)."""
+SIZE_LIMIT = 2**30
+"""Every run-time size (n_x, n_g, Jacobian and Hessian triplets) stays below this, far inside
+the C driver's and Ipopt's int indices."""
+
+
+def reads_step(problem: Problem, block: ConstraintBlock | CostBlock) -> bool:
+    """True when the block's kernel depends on the step parameter h: the driver then hands each
+    instance its interval's own step h_k on a non-uniform mesh (absgen.mesh)."""
+    h = next(b for b in problem.params if b.name == "h")
+    w = ca.SX.sym("w", block.kernel.size1_in(0))
+    p = ca.SX.sym("p", problem.n_p)
+    return bool(ca.depends_on(block.kernel(w, p), p[h.offset]))
+
+
+def _mesh_entry(problem: Problem, block: ConstraintBlock | CostBlock) -> dict[str, Any]:
+    """``{"rule": {"first": [f0, f1], "count": [c0, c1]}, "reads_h": bool}``: the block's
+    placement in the interval count m (Problem.rule) and whether its kernel reads h."""
+    return {"rule": problem.rule(block), "reads_h": reads_step(problem, block)}
+
+
+def max_intervals(problem: Problem, nnz: dict[str, dict[str, int]]) -> int:
+    """The largest m the compiled solver accepts: MAX_INTERVALS, or less where n_x, n_g or a
+    triplet count at m would reach SIZE_LIMIT (each is affine in m with these coefficients)."""
+    blocks = (*problem.constraints, *problem.costs)
+    stride = problem.scheme.stride
+    rules = {b.name: problem.rule(b)["count"] for b in blocks}
+    sizes = [
+        (problem.nz, problem.nz * stride),
+        (sum(rules[c.name][0] * c.rows for c in problem.constraints),
+         sum(rules[c.name][1] * c.rows for c in problem.constraints)),
+        (sum(rules[c.name][0] * nnz[c.name]["jac"] for c in problem.constraints),
+         sum(rules[c.name][1] * nnz[c.name]["jac"] for c in problem.constraints)),
+        (sum(rules[b.name][0] * nnz[b.name]["hess"] for b in blocks),
+         sum(rules[b.name][1] * nnz[b.name]["hess"] for b in blocks)),
+    ]
+    limit = MAX_INTERVALS
+    for constant, per_interval in sizes:
+        if per_interval > 0:
+            limit = min(limit, (SIZE_LIMIT - 1 - constant) // per_interval)
+    return int(limit)
 
 
 def _stride_entry(problem: Problem, stride: int) -> dict[str, int]:

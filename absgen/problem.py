@@ -85,6 +85,10 @@ class ConstraintBlock:
     upper: tuple[float, ...]
     row_names: tuple[str, ...]
     stride: int = 1
+    first_m: int = 0
+    """Placement rule in the interval count m: first = first0 + first_m·m (``Problem.rule``)."""
+    count_m: int = 0
+    """count = count0 + count_m·m: a per-point block has stride·m + 1 instances, a per-interval m."""
 
     def __post_init__(self) -> None:
         names = self.row_names
@@ -108,6 +112,9 @@ class CostBlock:
     first: int
     count: int
     stride: int = 1
+    first_m: int = 0
+    count_m: int = 0
+    """Placement rule in m, as ConstraintBlock's."""
 
 
 @dataclass(frozen=True)
@@ -135,6 +142,18 @@ class Problem:
     @property
     def formulation(self) -> str:
         return self.dynamics.formulation
+
+    def rule(self, block: ConstraintBlock | CostBlock) -> dict[str, list[int]]:
+        """The block's placement as affine rules in the interval count m (layout.json "rule"):
+        ``{"first": [first0, first1], "count": [count0, count1]}`` with first = first0 +
+        first1·m and count = count0 + count1·m; at this problem's m they give its first and
+        count. The run-time mesh (absgen.mesh, NAME_create_mesh) places blocks by them."""
+        m = self.intervals
+        first0, count0 = block.first - block.first_m * m, block.count - block.count_m * m
+        if first0 < 0 or count0 < 0:
+            raise RuntimeError(f"block {block.name!r}: placement rule gives first0 = {first0}, "
+                               f"count0 = {count0} at m = {m}")
+        return {"first": [first0, block.first_m], "count": [count0, block.count_m]}
 
     @property
     def nz(self) -> int:
@@ -403,25 +422,29 @@ def _constraint_specs(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, ps: dict[s
     points, the defect one instance per interval (``_defect_specs``)."""
     task = dyn.coords.model.task
     coords = dyn.coords.names
+    every, last = scheme.stride, scheme.stride  # count_m of a per-point block, first_m at the last node
     specs = [
         _boundary("initial", dyn, sizes, p, ps["q_init"], ps["v_init"], task.initial, 0),
-        _boundary("final", dyn, sizes, p, ps["q_final"], ps["v_final"], task.final, N - 1),
-        _equality("dynamics", collocation.dynamics_kernel(dyn, sizes, p), 1, 0, N, tuple(coords)),
+        replace(_boundary("final", dyn, sizes, p, ps["q_final"], ps["v_final"], task.final, N - 1),
+                first_m=last),
+        replace(_equality("dynamics", collocation.dynamics_kernel(dyn, sizes, p), 1, 0, N, tuple(coords)),
+                count_m=every),
         *_defect_specs(sizes, p, ps, N, scheme, tuple(coords), actuated_coordinates(dyn.coords.model)),
     ]
     if dyn.nc:
-        specs.append(_equality(JOINT_CONSTRAINT, collocation.joint_constraint_kernel(dyn, sizes, p), 1, 0, N,
-                               dyn.coords.constraint_names))
+        specs.append(replace(_equality(JOINT_CONSTRAINT, collocation.joint_constraint_kernel(dyn, sizes, p),
+                                       1, 0, N, dyn.coords.constraint_names), count_m=every))
         specs.append(_equality("joint_constraint_rate", collocation.joint_constraint_rate_kernel(dyn, sizes, p),
                                1, 0, 1, tuple(f"{name}.rate" for name in dyn.coords.constraint_names)))
-    specs += _path_specs(dyn, sizes, p, N)
+    specs += [replace(b, count_m=every) for b in _path_specs(dyn, sizes, p, N)]
     if dyn.coords.model.contacts:
-        specs += _contact_specs(dyn, sizes, p, ps, N)
+        specs += [replace(b, count_m=every) for b in _contact_specs(dyn, sizes, p, ps, N)]
     if task.distance is not None:
         kernel = collocation.distance_kernel(dyn, sizes, p, ps["q_init"][0], ps["distance"])
-        specs.append(_inequality("distance", kernel, 1, N - 1, 1, 0.0, float("inf"), ("distance",)))
+        specs.append(replace(_inequality("distance", kernel, 1, N - 1, 1, 0.0, float("inf"), ("distance",)),
+                             first_m=last))
     if task.final_joint_bounds or task.final_body_bounds:
-        specs.append(_final_bounds(dyn, sizes, p, N))
+        specs.append(replace(_final_bounds(dyn, sizes, p, N), first_m=last))
     return specs
 
 
@@ -435,7 +458,7 @@ def _defect_specs(sizes: dict[str, int], p: ca.SX, ps: dict[str, ca.SX], N: int,
     names = collocation.defect_row_names(coords, scheme, "s" in sizes)
     zeros = (0.0,) * kernel.size1_out(0)
     specs = [ConstraintBlock("defect", kernel, scheme.arity, 0, intervals, 0, zeros, zeros, names,
-                             scheme.stride)]
+                             scheme.stride, count_m=1)]
     if scheme.control_interpolation == "lagrange" and 0 not in scheme.control_points and sizes["u"]:
         start = collocation.start_control_kernel(sizes, p, scheme)
         specs.append(_equality("start_control", start, scheme.arity, 0, 1,
@@ -559,14 +582,15 @@ def _cost_blocks(model: Model, sizes: dict[str, int], p: ca.SX, ps: dict[str, ca
     point; contact penalties at every point (unweighted by the quadrature, as always)."""
     stride, intervals = scheme.stride, (N - 1) // scheme.stride
     if scheme.name == schemes.DEFAULT_SCHEME:
-        costs = [CostBlock("effort", collocation.effort_kernel(sizes, p, ps["h"], ps["effort_weight"]), 1, 0, N)]
+        costs = [CostBlock("effort", collocation.effort_kernel(sizes, p, ps["h"], ps["effort_weight"]), 1, 0, N,
+                           count_m=1)]
     else:
         kernel = collocation.effort_quadrature_kernel(sizes, p, ps["h"], ps["effort_weight"], scheme)
-        costs = [CostBlock("effort", kernel, scheme.arity, 0, intervals, stride)]
+        costs = [CostBlock("effort", kernel, scheme.arity, 0, intervals, stride, count_m=1)]
     if "time_weight" in ps:
         costs.append(CostBlock("time", collocation.time_kernel(sizes, p, ps["h"], ps["time_weight"]), 1,
-                               stride, intervals, stride))
+                               stride, intervals, stride, count_m=1))
     if model.contacts:
         kernel = collocation.penalty_kernel(sizes, p, ps["penalty_weight"], ps["contact_penalties"])
-        costs.append(CostBlock("penalty", kernel, 1, 0, N))
+        costs.append(CostBlock("penalty", kernel, 1, 0, N, count_m=stride))
     return tuple(costs)

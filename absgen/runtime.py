@@ -31,6 +31,13 @@ from typing import Any
 
 import numpy as np
 
+if __name__.endswith("._absgen_runtime") and __package__:  # a generated folder's copy
+    import importlib as _importlib
+
+    _mesh = _importlib.import_module(f"{__package__}._absgen_mesh")
+else:
+    from absgen import mesh as _mesh
+
 DEFAULT_OPTIONS: dict[str, Any] = {"print_level": 0, "sb": "yes"}
 """Ipopt options applied unless the caller overrides them: quiet by default."""
 
@@ -200,19 +207,29 @@ class Result:
 
     @property
     def t(self) -> np.ndarray:
-        """Times of every point (N,), s: t_0 = 0 and t_k = t_{k−1} + h·s_k·Δτ_k (s ≡ 1 without
-        time scaling; Δτ_k ≡ 1 for implicit Euler and trapezoidal, else the spacing of point k
-        in its interval, layout ``collocation.tau``)."""
+        """Times of every point (N,), s: t_0 = 0 and t_k = t_{k−1} + h_j·s_k·Δτ_k, h_j the
+        step of point k's interval (h on a uniform mesh, h·m·f_j on the layout's "mesh"; s ≡ 1
+        without time scaling; Δτ_k ≡ 1 for implicit Euler and trapezoidal, else the spacing of
+        point k in its interval, layout ``collocation.tau``)."""
         h = self.param("h")[0]
         spacing = _point_spacing(self.layout)
-        if not _has_block(self.layout, "s"):
+        uniform = self.layout.get("mesh") is None
+        if uniform and not _has_block(self.layout, "s"):
             if spacing is None:
                 return h * np.arange(self.layout["N"])
             return np.concatenate([[0.0], np.cumsum(h * spacing)])
-        steps = h * self["s"][1:, 0]
+        stride = _mesh.stride_of(self.layout)
+        steps = np.repeat(_mesh.layout_steps(self.layout, h), stride)
+        if _has_block(self.layout, "s"):
+            steps = steps * self["s"][1:, 0]
         if spacing is not None:
             steps = steps * spacing
         return np.concatenate([[0.0], np.cumsum(steps)])
+
+    @property
+    def mesh(self) -> np.ndarray:
+        """The fractions of the mesh this result was solved on (uniform 1/m when uniform)."""
+        return _mesh.fractions_of(self.layout)
 
     def param(self, name: str) -> np.ndarray:
         """The value of parameter block ``name`` used in this solve."""
@@ -379,13 +396,15 @@ def _signature(layout: Mapping[str, Any]) -> tuple[Any, ...]:
             layout.get("n_g"),
             tuple((b["name"], b["size"], tuple(b.get("names", ()))) for b in layout.get("node", ())),
             tuple((c["name"], c["count"], c["rows"]) for c in layout.get("constraints", ())),
-            (layout.get("collocation") or {}).get("scheme"))
+            (layout.get("collocation") or {}).get("scheme"),
+            None if layout.get("mesh") is None else tuple(layout["mesh"]))
 
 
 def _problem_text(layout: Mapping[str, Any]) -> str:
+    mesh = "" if layout.get("mesh") is None else ", a non-uniform mesh"
     return (f"model {layout.get('model')!r}, {layout.get('formulation')} formulation, "
             f"N = {layout.get('N')}, n_x = {layout.get('n_x')}, n_g = {layout.get('n_g')}"
-            f"{_scheme_text(layout)}")
+            f"{_scheme_text(layout)}{mesh}")
 
 
 def _scheme_text(layout: Mapping[str, Any]) -> str:
@@ -401,26 +420,78 @@ class Solver:
     """A compiled solver handle. Handles are independent: one per thread is safe.
 
     ``solve(params=..., guess=..., options=...)`` never rebuilds anything: parameters, bounds
-    and Ipopt options are runtime inputs of the generated C.
+    and Ipopt options are runtime inputs of the generated C, and so is the mesh
+    (``with_mesh``): ``layout`` is the effective layout at this solver's mesh (absgen.mesh).
     """
 
-    def __init__(self, ffi: Any, lib: Any, layout: dict[str, Any], prefix: str) -> None:
+    def __init__(self, ffi: Any, lib: Any, layout: dict[str, Any], prefix: str,
+                 intervals: int | None = None, fractions: Any = None) -> None:
+        """A handle at the build's mesh (``layout`` is the folder's layout.json), or at
+        ``intervals`` / ``fractions`` (absgen.mesh rules; None: the build's m, uniform)."""
         check_compiled_layout(lib, layout, prefix)
-        self.layout = layout
+        self._build_layout = layout
         self._ffi = ffi
+        self._lib = lib
         self._prefix = prefix
         self._fn = {name: getattr(lib, f"{prefix}_{name}") for name in _C_FUNCTIONS}
-        handle = self._fn["create"]()
+        if intervals is None and fractions is None:
+            self.layout = layout
+            handle = self._fn["create"]()
+        else:
+            self.layout = _mesh.layout_at_mesh(layout, intervals, fractions)
+            mesh = self.layout.get("mesh")
+            buffer = ffi.NULL if mesh is None else ffi.new("double[]", mesh)
+            handle = self._fn["create_mesh"](self.layout["intervals"], buffer)
         if handle == ffi.NULL:
             raise MemoryError(f"{prefix}_create failed: out of memory")
         self._handle = ffi.gc(handle, self._fn["free"])
+        self._check_mesh_sizes()
         self._stats_type = f"{prefix}_stats *"
-        self._g_bounds = _constraint_bounds(layout)
+        self._g_bounds = _constraint_bounds(self.layout)
         self._terms_buffers: _TermsBuffers | None = None
 
     @property
     def name(self) -> str:
         return self.layout["name"]
+
+    def with_mesh(self, intervals: int | None = None, fractions: Any = None) -> Solver:
+        """A new Solver on the same compiled library at ``intervals`` mesh intervals (None: this
+        solver's) with per-interval duration ``fractions`` (None: uniform; else m numbers > 0
+        summing to 1, interval k lasting h·m·f_k). No rebuild; this solver is untouched. A
+        uniform mesh of m intervals is exactly the NLP of a build with m intervals."""
+        m = self.intervals if intervals is None else _mesh.check_intervals(intervals, self._build_layout)
+        if fractions is not None:
+            _mesh.check_fractions(fractions, m)
+        if fractions is None and m == _mesh.build_intervals(self._build_layout):
+            return Solver(self._ffi, self._lib, self._build_layout, self._prefix)
+        return Solver(self._ffi, self._lib, self._build_layout, self._prefix, m, fractions)
+
+    @property
+    def intervals(self) -> int:
+        """Mesh intervals m (N = m·stride + 1 points)."""
+        return int(self._fn["intervals"](self._handle))
+
+    @property
+    def mesh(self) -> np.ndarray:
+        """Duration fractions of the intervals (m; uniform 1/m when the mesh is uniform)."""
+        return _mesh.fractions_of(self.layout)
+
+    def _check_mesh_sizes(self) -> None:
+        """The compiled handle's sizes must equal the effective layout's (both follow the same
+        placement rules), and nnz_hess_distinct is filled from the compiled structure when the
+        mesh is not the build's."""
+        lay = self.layout
+        compiled = {"N": self._fn["nodes"](self._handle), "n_x": self._fn["nx"](self._handle),
+                    "n_g": self._fn["ng"](self._handle), "nnz_jac": self._fn["nnz_jac"](self._handle),
+                    "nnz_hess": self._fn["nnz_hess"](self._handle)}
+        for key, value in compiled.items():
+            if lay[key] != value:
+                raise DamagedFolderError(f"{self._prefix}: {key} at {lay.get('intervals')} intervals is "
+                                         f"{value} in the compiled module but {lay[key]} by layout.json's "
+                                         "placement rules; rebuild the folder")
+        if lay.get("nnz_hess_distinct") is None:
+            rows, cols = self._structure("hessian_structure", lay["nnz_hess"])
+            lay["nnz_hess_distinct"] = int(np.unique(rows.astype(np.int64) * lay["n_x"] + cols).size)
 
     @property
     def formulation(self) -> str:
@@ -966,7 +1037,7 @@ class _Progress:
 
 def _carry_over_problem(src: Mapping[str, Any], dst: Mapping[str, Any]) -> str | None:
     """Why a solution of ``src`` cannot be carried over to ``dst`` (None: it can)."""
-    for key in ("model", "N", "joints", "collocation"):
+    for key in ("model", "N", "joints", "collocation", "mesh"):
         if src.get(key) != dst.get(key):
             return f"{key} differs ({src.get(key)!r} vs {dst.get(key)!r})"
     src_params = [(b["name"], b["size"]) for b in src.get("params", ())]
@@ -1427,7 +1498,7 @@ def _x_place(layout: Mapping[str, Any], i: int) -> str:
     return f"node {node}"
 
 
-_C_FUNCTIONS = ("create", "free", "set_params", "set_bounds", "get_bounds", "set_option_str",
+_C_FUNCTIONS = ("create", "create_mesh", "intervals", "nodes", "nx", "ng", "nnz_jac", "nnz_hess", "free", "set_params", "set_bounds", "get_bounds", "set_option_str",
                 "set_option_int", "set_option_num", "clear_options", "set_progress", "solve",
                 "get_solution", "get_stats", "status_string", "eval", "kinematics",
                 "q_of_joints", "joints_of_q", "joint_jacobian", "dynamics_terms",

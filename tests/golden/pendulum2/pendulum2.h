@@ -76,6 +76,9 @@ extern "C" {
 #define PENDULUM2_NP 10
 #define PENDULUM2_NNZ_JAC 1080
 #define PENDULUM2_NNZ_HESS 600
+#define PENDULUM2_INTERVALS 39
+#define PENDULUM2_MAX_INTERVALS 1000000
+#define PENDULUM2_N_CONSTRAINT_BLOCKS 4
 #define PENDULUM2_N_POINTS 4
 #define PENDULUM2_POINT_DIM 2
 #define PENDULUM2_ABSOLUTE 1
@@ -104,15 +107,19 @@ extern "C" {
 #define PENDULUM2_G_INITIAL_OFFSET 0
 #define PENDULUM2_G_INITIAL_ROWS 4
 #define PENDULUM2_G_INITIAL_COUNT 1
+#define PENDULUM2_G_INITIAL_INDEX 0
 #define PENDULUM2_G_FINAL_OFFSET 4
 #define PENDULUM2_G_FINAL_ROWS 4
 #define PENDULUM2_G_FINAL_COUNT 1
+#define PENDULUM2_G_FINAL_INDEX 1
 #define PENDULUM2_G_DYNAMICS_OFFSET 8
 #define PENDULUM2_G_DYNAMICS_ROWS 2
 #define PENDULUM2_G_DYNAMICS_COUNT 40
+#define PENDULUM2_G_DYNAMICS_INDEX 2
 #define PENDULUM2_G_DEFECT_OFFSET 88
 #define PENDULUM2_G_DEFECT_ROWS 4
 #define PENDULUM2_G_DEFECT_COUNT 39
+#define PENDULUM2_G_DEFECT_INDEX 3
 #define PENDULUM2_ERROR_OPTION -1000
 #define PENDULUM2_ERROR_MEMORY -1001
 #define PENDULUM2_ERROR_IPOPT -1002
@@ -147,6 +154,16 @@ typedef struct {
 typedef int (*pendulum2_progress_fn)(void* user_data, const pendulum2_iteration* it);
 
 pendulum2_solver* pendulum2_create(void);
+pendulum2_solver* pendulum2_create_mesh(int intervals, const double* fractions);
+int pendulum2_intervals(const pendulum2_solver* s);
+int pendulum2_nodes(const pendulum2_solver* s);
+int pendulum2_nx(const pendulum2_solver* s);
+int pendulum2_ng(const pendulum2_solver* s);
+int pendulum2_nnz_jac(const pendulum2_solver* s);
+int pendulum2_nnz_hess(const pendulum2_solver* s);
+int pendulum2_block_offset(const pendulum2_solver* s, int block);
+int pendulum2_block_count(const pendulum2_solver* s, int block);
+void pendulum2_get_mesh(const pendulum2_solver* s, double* fractions);
 void pendulum2_free(pendulum2_solver* s);
 
 int pendulum2_set_params(pendulum2_solver* s, const double* p);

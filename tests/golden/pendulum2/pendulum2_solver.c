@@ -4,10 +4,15 @@
  * Do not edit: regenerate with `absgen build`.
  *
  * The NLP is a list of blocks. A block applies one CasADi kernel (from pendulum2_kernels.c)
- * at `count` consecutive node positions; instance i reads the `arity` nodes starting at node
- * first + i, which are contiguous in x, and (for constraints) fills `rows` rows of g starting
+ * at `count` node positions; instance i reads the `arity` nodes starting at node
+ * first + i * stride, which are contiguous in x, and (for constraints) fills `rows` rows of g starting
  * at offset + i * rows. Jacobian and Hessian triplets are the kernels' own sparsity patterns
  * shifted by each instance's row and column offsets; Ipopt adds up duplicate Hessian entries.
+ *
+ * The mesh is chosen when a handle is created (pendulum2_create_mesh): m intervals, N = m * MESH_STRIDE + 1
+ * nodes, and every block's first and count affine in m (first0 + first1 * m, count0 + count1 * m);
+ * offsets in g are cumulative in block order. A block whose kernel reads the step h (reads_h) gets,
+ * on a non-uniform mesh, a copy of p whose h entry is its interval's step h * (m * f_k).
  */
 #define _POSIX_C_SOURCE 199309L
 
@@ -42,35 +47,45 @@ typedef struct {
     const char* name;
     enum block_kind kind;
     int arity;     /* consecutive nodes read by one instance */
-    int first;     /* first node read by instance 0 */
-    int count;     /* number of instances */
-    int offset;    /* first row of g (constraints only) */
+    int first0;    /* first node read by instance 0: first0 + first1 * m */
+    int first1;
+    int count0;    /* number of instances: count0 + count1 * m */
+    int count1;
     int rows;      /* rows of g per instance (constraints only) */
+    int stride;    /* nodes between the first nodes of consecutive instances */
+    int reads_h;   /* 1: the kernel reads p's step h (it gets its interval's h_k) */
     kernel value;  /* g(w, p) or f(w, p), dense */
     kernel jac;    /* dg/dw (sparse) or grad f (dense) */
     kernel hess;   /* tril of the Hessian of lam' g or sigma f, sparse */
 } block;
 
 #define N_BLOCKS 5
+#define MESH_STRIDE 1     /* nodes per interval after its start */
+#define FRACTION_SUM_TOLERANCE 1e-9
 
 static const block BLOCKS[N_BLOCKS] = {
-    {"initial", BLOCK_CONSTRAINT, 1, 0, 1, 0, 4,
+    {"initial", BLOCK_CONSTRAINT, 1, 0, 0, 1, 0, 4, 1, 0,
+
      {pendulum2_initial_g, pendulum2_initial_g_work, pendulum2_initial_g_sparsity_out},
      {pendulum2_initial_jac, pendulum2_initial_jac_work, pendulum2_initial_jac_sparsity_out},
      {pendulum2_initial_hess, pendulum2_initial_hess_work, pendulum2_initial_hess_sparsity_out}},
-    {"final", BLOCK_CONSTRAINT, 1, 39, 1, 4, 4,
+    {"final", BLOCK_CONSTRAINT, 1, 0, 1, 1, 0, 4, 1, 0,
+
      {pendulum2_final_g, pendulum2_final_g_work, pendulum2_final_g_sparsity_out},
      {pendulum2_final_jac, pendulum2_final_jac_work, pendulum2_final_jac_sparsity_out},
      {pendulum2_final_hess, pendulum2_final_hess_work, pendulum2_final_hess_sparsity_out}},
-    {"dynamics", BLOCK_CONSTRAINT, 1, 0, 40, 8, 2,
+    {"dynamics", BLOCK_CONSTRAINT, 1, 0, 0, 1, 1, 2, 1, 0,
+
      {pendulum2_dynamics_g, pendulum2_dynamics_g_work, pendulum2_dynamics_g_sparsity_out},
      {pendulum2_dynamics_jac, pendulum2_dynamics_jac_work, pendulum2_dynamics_jac_sparsity_out},
      {pendulum2_dynamics_hess, pendulum2_dynamics_hess_work, pendulum2_dynamics_hess_sparsity_out}},
-    {"defect", BLOCK_CONSTRAINT, 2, 0, 39, 88, 4,
+    {"defect", BLOCK_CONSTRAINT, 2, 0, 0, 0, 1, 4, 1, 1,
+
      {pendulum2_defect_g, pendulum2_defect_g_work, pendulum2_defect_g_sparsity_out},
      {pendulum2_defect_jac, pendulum2_defect_jac_work, pendulum2_defect_jac_sparsity_out},
      {pendulum2_defect_hess, pendulum2_defect_hess_work, pendulum2_defect_hess_sparsity_out}},
-    {"effort", BLOCK_COST, 1, 0, 40, 0, 1,
+    {"effort", BLOCK_COST, 1, 0, 0, 1, 1, 1, 1, 1,
+
      {pendulum2_effort_f, pendulum2_effort_f_work, pendulum2_effort_f_sparsity_out},
      {pendulum2_effort_grad, pendulum2_effort_grad_work, pendulum2_effort_grad_sparsity_out},
      {pendulum2_effort_hess, pendulum2_effort_hess_work, pendulum2_effort_hess_sparsity_out}}
@@ -120,6 +135,14 @@ typedef struct {
 
 struct pendulum2_solver {
     double p[PENDULUM2_NP];
+    double p_step[PENDULUM2_NP];  /* p with h replaced by an instance's interval step */
+    int intervals;                  /* m */
+    int nodes;                      /* N = m * MESH_STRIDE + 1 */
+    int nx, ng, nnz_jac, nnz_hess;
+    int first[N_BLOCKS];            /* placement of every block at this mesh */
+    int count[N_BLOCKS];
+    int offset[N_BLOCKS];
+    double* scale;                  /* m * f_k of every interval; NULL: the uniform mesh (h itself) */
     double* lbx;
     double* ubx;
     double* lbg;
@@ -210,6 +233,27 @@ static int call(const pendulum2_solver* s, const kernel* k) {
     return k->eval(s->arg, s->res, s->iw, s->w, 0);
 }
 
+/* First node read by instance i of block b. */
+static int node_of(const pendulum2_solver* s, int b, int i) { return s->first[b] + i * BLOCKS[b].stride; }
+
+/* The interval whose step instance i of block b reads: an instance of several points starting
+ * at node n, interval n / MESH_STRIDE; a one-point instance at node n, the interval ending there
+ * (0 for node 0); at most m - 1. */
+static int interval_of(const pendulum2_solver* s, int b, int i) {
+    int n = node_of(s, b, i);
+    int k = BLOCKS[b].arity > 1 ? n / MESH_STRIDE : (n + MESH_STRIDE - 1) / MESH_STRIDE - 1;
+    if (k < 0) k = 0;
+    return k < s->intervals ? k : s->intervals - 1;
+}
+
+/* The parameters instance i of block b sees: p itself, or on a non-uniform mesh for a block that
+ * reads h, p with h replaced by h * (m * f_k) of its interval. */
+static const double* params_of(pendulum2_solver* s, int b, int i) {
+    if (s->scale == NULL || !BLOCKS[b].reads_h) return s->p;
+    s->p_step[PENDULUM2_P_H_OFFSET] = s->p[PENDULUM2_P_H_OFFSET] * s->scale[interval_of(s, b, i)];
+    return s->p_step;
+}
+
 /* ---------------------------------------------------------------- NLP callbacks */
 
 static bool eval_f(ipindex n, ipnumber* x, bool new_x, ipnumber* obj, UserDataPtr data) {
@@ -218,12 +262,12 @@ static bool eval_f(ipindex n, ipnumber* x, bool new_x, ipnumber* obj, UserDataPt
     int b, i;
     (void)n; (void)new_x;
     *obj = 0.0;
-    s->arg[1] = s->p;
     s->res[0] = &f;
     for (b = 0; b < N_BLOCKS; ++b) {
         if (BLOCKS[b].kind != BLOCK_COST) continue;
-        for (i = 0; i < BLOCKS[b].count; ++i) {
-            s->arg[0] = x + (BLOCKS[b].first + i) * PENDULUM2_NZ;
+        for (i = 0; i < s->count[b]; ++i) {
+            s->arg[0] = x + node_of(s, b, i) * PENDULUM2_NZ;
+            s->arg[1] = params_of(s, b, i);
             if (call(s, &BLOCKS[b].value)) return false;
             *obj += f;
         }
@@ -239,14 +283,14 @@ static bool eval_grad_f(ipindex n, ipnumber* x, bool new_x, ipnumber* grad, User
     int b, i, k, width;
     (void)new_x;
     memset(grad, 0, (size_t)n * sizeof(double));
-    s->arg[1] = s->p;
     s->res[0] = s->scratch;
     for (b = 0; b < N_BLOCKS; ++b) {
         if (BLOCKS[b].kind != BLOCK_COST) continue;
         width = BLOCKS[b].arity * PENDULUM2_NZ;
-        for (i = 0; i < BLOCKS[b].count; ++i) {
-            double* out = grad + (BLOCKS[b].first + i) * PENDULUM2_NZ;
-            s->arg[0] = x + (BLOCKS[b].first + i) * PENDULUM2_NZ;
+        for (i = 0; i < s->count[b]; ++i) {
+            double* out = grad + node_of(s, b, i) * PENDULUM2_NZ;
+            s->arg[0] = x + node_of(s, b, i) * PENDULUM2_NZ;
+            s->arg[1] = params_of(s, b, i);
             if (call(s, &BLOCKS[b].jac)) return false;
             for (k = 0; k < width; ++k) out[k] += s->scratch[k];
         }
@@ -261,12 +305,12 @@ static bool eval_g(ipindex n, ipnumber* x, bool new_x, ipindex m, ipnumber* g, U
     double t0 = now_seconds();
     int b, i;
     (void)n; (void)new_x; (void)m;
-    s->arg[1] = s->p;
     for (b = 0; b < N_BLOCKS; ++b) {
         if (BLOCKS[b].kind != BLOCK_CONSTRAINT) continue;
-        for (i = 0; i < BLOCKS[b].count; ++i) {
-            s->arg[0] = x + (BLOCKS[b].first + i) * PENDULUM2_NZ;
-            s->res[0] = g + BLOCKS[b].offset + i * BLOCKS[b].rows;
+        for (i = 0; i < s->count[b]; ++i) {
+            s->arg[0] = x + node_of(s, b, i) * PENDULUM2_NZ;
+            s->arg[1] = params_of(s, b, i);
+            s->res[0] = g + s->offset[b] + i * BLOCKS[b].rows;
             if (call(s, &BLOCKS[b].value)) return false;
         }
     }
@@ -286,12 +330,12 @@ static bool eval_jac_g(ipindex n, ipnumber* x, bool new_x, ipindex m, ipindex ne
         memcpy(col, s->jac_col, (size_t)nele * sizeof(int));
         return true;
     }
-    s->arg[1] = s->p;
     for (b = 0; b < N_BLOCKS; ++b) {
         if (BLOCKS[b].kind != BLOCK_CONSTRAINT) continue;
         nnz = kernel_nnz(&BLOCKS[b].jac);
-        for (i = 0; i < BLOCKS[b].count; ++i) {
-            s->arg[0] = x + (BLOCKS[b].first + i) * PENDULUM2_NZ;
+        for (i = 0; i < s->count[b]; ++i) {
+            s->arg[0] = x + node_of(s, b, i) * PENDULUM2_NZ;
+            s->arg[1] = params_of(s, b, i);
             s->res[0] = values;
             if (call(s, &BLOCKS[b].jac)) return false;
             values += nnz;
@@ -314,12 +358,12 @@ static bool eval_h(ipindex n, ipnumber* x, bool new_x, ipnumber sigma, ipindex m
         memcpy(col, s->hess_col, (size_t)nele * sizeof(int));
         return true;
     }
-    s->arg[1] = s->p;
     for (b = 0; b < N_BLOCKS; ++b) {
         nnz = kernel_nnz(&BLOCKS[b].hess);
-        for (i = 0; i < BLOCKS[b].count; ++i) {
-            s->arg[0] = x + (BLOCKS[b].first + i) * PENDULUM2_NZ;
-            s->arg[2] = BLOCKS[b].kind == BLOCK_COST ? &sigma : lam + BLOCKS[b].offset + i * BLOCKS[b].rows;
+        for (i = 0; i < s->count[b]; ++i) {
+            s->arg[0] = x + node_of(s, b, i) * PENDULUM2_NZ;
+            s->arg[1] = params_of(s, b, i);
+            s->arg[2] = BLOCKS[b].kind == BLOCK_COST ? &sigma : lam + s->offset[b] + i * BLOCKS[b].rows;
             s->res[0] = values;
             if (call(s, &BLOCKS[b].hess)) return false;
             values += nnz;
@@ -359,13 +403,13 @@ static void fill_triplets(pendulum2_solver* s) {
         const block* bl = &BLOCKS[b];
         const int* jac_sp = bl->jac.sparsity_out(0);
         const int* hess_sp = bl->hess.sparsity_out(0);
-        for (i = 0; i < bl->count; ++i) {
-            base = (bl->first + i) * PENDULUM2_NZ;
+        for (i = 0; i < s->count[b]; ++i) {
+            base = node_of(s, b, i) * PENDULUM2_NZ;
             if (bl->kind == BLOCK_CONSTRAINT) {
                 nnz = sparsity_nnz(jac_sp);
                 for (k = 0; k < nnz; ++k, ++jac_k) {
                     sparsity_entry(jac_sp, k, &r, &c);
-                    s->jac_row[jac_k] = bl->offset + i * bl->rows + r;
+                    s->jac_row[jac_k] = s->offset[b] + i * bl->rows + r;
                     s->jac_col[jac_k] = base + c;
                 }
             }
@@ -409,47 +453,113 @@ static int allocate_work(pendulum2_solver* s) {
 
 static void default_bounds(pendulum2_solver* s) {
     int b, i, k;
-    for (i = 0; i < PENDULUM2_N; ++i) {
+    for (i = 0; i < s->nodes; ++i) {
         memcpy(s->lbx + i * PENDULUM2_NZ, NODE_LOWER, sizeof NODE_LOWER);
         memcpy(s->ubx + i * PENDULUM2_NZ, NODE_UPPER, sizeof NODE_UPPER);
     }
     for (b = 0; b < N_BLOCKS; ++b) {
         if (BLOCKS[b].kind != BLOCK_CONSTRAINT) continue;
-        for (i = 0; i < BLOCKS[b].count; ++i) {
+        for (i = 0; i < s->count[b]; ++i) {
             for (k = 0; k < BLOCKS[b].rows; ++k) {
-                s->lbg[BLOCKS[b].offset + i * BLOCKS[b].rows + k] = BLOCK_LOWER[b][k];
-                s->ubg[BLOCKS[b].offset + i * BLOCKS[b].rows + k] = BLOCK_UPPER[b][k];
+                s->lbg[s->offset[b] + i * BLOCKS[b].rows + k] = BLOCK_LOWER[b][k];
+                s->ubg[s->offset[b] + i * BLOCKS[b].rows + k] = BLOCK_UPPER[b][k];
             }
         }
     }
 }
 
-pendulum2_solver* pendulum2_create(void) {
-    pendulum2_solver* s = (pendulum2_solver*)calloc(1, sizeof(pendulum2_solver));
+/* 1 if the fractions (m of them; NULL: uniform) are finite, > 0 and sum to 1 within
+ * FRACTION_SUM_TOLERANCE, summed left to right (absgen.mesh.check_fractions does the same). */
+static int fractions_valid(int m, const double* fractions) {
+    double total = 0.0;
+    int k;
+    if (fractions == NULL) return 1;
+    for (k = 0; k < m; ++k) {
+        if (!isfinite(fractions[k]) || !(fractions[k] > 0.0)) return 0;
+        total += fractions[k];
+    }
+    return fabs(total - 1.0) <= FRACTION_SUM_TOLERANCE;
+}
+
+/* Sizes and block placement at m intervals (m in 1 .. PENDULUM2_MAX_INTERVALS, where every
+ * size stays far below INT_MAX). */
+static void place_blocks(pendulum2_solver* s, int m) {
+    int b, offset = 0;
+    s->intervals = m;
+    s->nodes = m * MESH_STRIDE + 1;
+    s->nx = s->nodes * PENDULUM2_NZ;
+    s->nnz_jac = 0;
+    s->nnz_hess = 0;
+    for (b = 0; b < N_BLOCKS; ++b) {
+        s->first[b] = BLOCKS[b].first0 + BLOCKS[b].first1 * m;
+        s->count[b] = BLOCKS[b].count0 + BLOCKS[b].count1 * m;
+        s->offset[b] = 0;
+        if (BLOCKS[b].kind == BLOCK_CONSTRAINT) {
+            s->offset[b] = offset;
+            offset += s->count[b] * BLOCKS[b].rows;
+            s->nnz_jac += s->count[b] * kernel_nnz(&BLOCKS[b].jac);
+        }
+        s->nnz_hess += s->count[b] * kernel_nnz(&BLOCKS[b].hess);
+    }
+    s->ng = offset;
+}
+
+pendulum2_solver* pendulum2_create(void) { return pendulum2_create_mesh(PENDULUM2_INTERVALS, NULL); }
+
+pendulum2_solver* pendulum2_create_mesh(int intervals, const double* fractions) {
+    pendulum2_solver* s;
+    int k;
+    if (intervals < 1 || intervals > PENDULUM2_MAX_INTERVALS || !fractions_valid(intervals, fractions)) return NULL;
+    s = (pendulum2_solver*)calloc(1, sizeof(pendulum2_solver));
     if (s == NULL) return NULL;
-    s->lbx = (double*)calloc(PENDULUM2_NX, sizeof(double));
-    s->ubx = (double*)calloc(PENDULUM2_NX, sizeof(double));
-    s->x = (double*)calloc(PENDULUM2_NX, sizeof(double));
-    s->z_l = (double*)calloc(PENDULUM2_NX, sizeof(double));
-    s->z_u = (double*)calloc(PENDULUM2_NX, sizeof(double));
-    s->lbg = (double*)calloc(PENDULUM2_NG, sizeof(double));
-    s->ubg = (double*)calloc(PENDULUM2_NG, sizeof(double));
-    s->g = (double*)calloc(PENDULUM2_NG, sizeof(double));
-    s->lam_g = (double*)calloc(PENDULUM2_NG, sizeof(double));
-    s->jac_row = (int*)calloc(PENDULUM2_NNZ_JAC + 1, sizeof(int));
-    s->jac_col = (int*)calloc(PENDULUM2_NNZ_JAC + 1, sizeof(int));
-    s->hess_row = (int*)calloc(PENDULUM2_NNZ_HESS + 1, sizeof(int));
-    s->hess_col = (int*)calloc(PENDULUM2_NNZ_HESS + 1, sizeof(int));
+    place_blocks(s, intervals);
+    s->lbx = (double*)calloc((size_t)s->nx, sizeof(double));
+    s->ubx = (double*)calloc((size_t)s->nx, sizeof(double));
+    s->x = (double*)calloc((size_t)s->nx, sizeof(double));
+    s->z_l = (double*)calloc((size_t)s->nx, sizeof(double));
+    s->z_u = (double*)calloc((size_t)s->nx, sizeof(double));
+    s->lbg = (double*)calloc((size_t)s->ng + 1, sizeof(double));
+    s->ubg = (double*)calloc((size_t)s->ng + 1, sizeof(double));
+    s->g = (double*)calloc((size_t)s->ng + 1, sizeof(double));
+    s->lam_g = (double*)calloc((size_t)s->ng + 1, sizeof(double));
+    s->jac_row = (int*)calloc((size_t)s->nnz_jac + 1, sizeof(int));
+    s->jac_col = (int*)calloc((size_t)s->nnz_jac + 1, sizeof(int));
+    s->hess_row = (int*)calloc((size_t)s->nnz_hess + 1, sizeof(int));
+    s->hess_col = (int*)calloc((size_t)s->nnz_hess + 1, sizeof(int));
     s->scratch = (double*)calloc(2 * PENDULUM2_NZ, sizeof(double));
+    if (fractions) s->scale = (double*)calloc((size_t)intervals, sizeof(double));
     if (!s->lbx || !s->ubx || !s->x || !s->z_l || !s->z_u || !s->lbg || !s->ubg || !s->g || !s->lam_g
-        || !s->jac_row || !s->jac_col || !s->hess_row || !s->hess_col || !s->scratch || !allocate_work(s)) {
+        || !s->jac_row || !s->jac_col || !s->hess_row || !s->hess_col || !s->scratch
+        || (fractions && !s->scale) || !allocate_work(s)) {
         pendulum2_free(s);
         return NULL;
     }
+    for (k = 0; fractions && k < intervals; ++k) s->scale[k] = (double)intervals * fractions[k];
     memcpy(s->p, PARAM_DEFAULT, sizeof PARAM_DEFAULT);
+    memcpy(s->p_step, PARAM_DEFAULT, sizeof PARAM_DEFAULT);
     default_bounds(s);
     fill_triplets(s);
     return s;
+}
+
+int pendulum2_intervals(const pendulum2_solver* s) { return s->intervals; }
+int pendulum2_nodes(const pendulum2_solver* s) { return s->nodes; }
+int pendulum2_nx(const pendulum2_solver* s) { return s->nx; }
+int pendulum2_ng(const pendulum2_solver* s) { return s->ng; }
+int pendulum2_nnz_jac(const pendulum2_solver* s) { return s->nnz_jac; }
+int pendulum2_nnz_hess(const pendulum2_solver* s) { return s->nnz_hess; }
+
+int pendulum2_block_offset(const pendulum2_solver* s, int block) {
+    return block >= 0 && block < PENDULUM2_N_CONSTRAINT_BLOCKS ? s->offset[block] : -1;
+}
+
+int pendulum2_block_count(const pendulum2_solver* s, int block) {
+    return block >= 0 && block < PENDULUM2_N_CONSTRAINT_BLOCKS ? s->count[block] : -1;
+}
+
+void pendulum2_get_mesh(const pendulum2_solver* s, double* fractions) {
+    int k;
+    for (k = 0; k < s->intervals; ++k) fractions[k] = s->scale ? s->scale[k] / (double)s->intervals : 1.0 / s->intervals;
 }
 
 void pendulum2_free(pendulum2_solver* s) {
@@ -458,7 +568,7 @@ void pendulum2_free(pendulum2_solver* s) {
     free(s->lbx); free(s->ubx); free(s->x); free(s->z_l); free(s->z_u);
     free(s->lbg); free(s->ubg); free(s->g); free(s->lam_g);
     free(s->jac_row); free(s->jac_col); free(s->hess_row); free(s->hess_col);
-    free((void*)s->arg); free(s->res); free(s->iw); free(s->w); free(s->scratch);
+    free((void*)s->arg); free(s->res); free(s->iw); free(s->w); free(s->scratch); free(s->scale);
     free(s);
 }
 
@@ -477,6 +587,7 @@ static int params_in_range(const double* p) {
 int pendulum2_set_params(pendulum2_solver* s, const double* p) {
     if (!all_finite(p, PENDULUM2_NP) || !params_in_range(p)) return PENDULUM2_ERROR_INPUT;
     memcpy(s->p, p, sizeof s->p);
+    memcpy(s->p_step, p, sizeof s->p_step);
     return 0;
 }
 
@@ -485,15 +596,15 @@ void pendulum2_get_params(const pendulum2_solver* s, double* p) { memcpy(p, s->p
 /* Bounds may be infinite but not NaN, and lower <= upper everywhere (a NULL side keeps the
  * handle's current one in that check); on PENDULUM2_ERROR_INPUT nothing changes. */
 int pendulum2_set_bounds(pendulum2_solver* s, const double* lbx, const double* ubx) {
-    if (!bounds_ordered(lbx ? lbx : s->lbx, ubx ? ubx : s->ubx, PENDULUM2_NX)) return PENDULUM2_ERROR_INPUT;
-    if (lbx) memcpy(s->lbx, lbx, PENDULUM2_NX * sizeof(double));
-    if (ubx) memcpy(s->ubx, ubx, PENDULUM2_NX * sizeof(double));
+    if (!bounds_ordered(lbx ? lbx : s->lbx, ubx ? ubx : s->ubx, s->nx)) return PENDULUM2_ERROR_INPUT;
+    if (lbx) memcpy(s->lbx, lbx, (size_t)s->nx * sizeof(double));
+    if (ubx) memcpy(s->ubx, ubx, (size_t)s->nx * sizeof(double));
     return 0;
 }
 
 void pendulum2_get_bounds(const pendulum2_solver* s, double* lbx, double* ubx) {
-    if (lbx) memcpy(lbx, s->lbx, PENDULUM2_NX * sizeof(double));
-    if (ubx) memcpy(ubx, s->ubx, PENDULUM2_NX * sizeof(double));
+    if (lbx) memcpy(lbx, s->lbx, (size_t)s->nx * sizeof(double));
+    if (ubx) memcpy(ubx, s->ubx, (size_t)s->nx * sizeof(double));
 }
 
 static option* new_option(pendulum2_solver* s, const char* key, enum option_type type) {
@@ -585,17 +696,17 @@ int pendulum2_initial_guess(const pendulum2_solver* s, double* x) {
     const double* q_init = s->p + PENDULUM2_P_Q_INIT_OFFSET;
     const double* q_final = s->p + PENDULUM2_P_Q_FINAL_OFFSET;
     double final[NJ], start[PENDULUM2_NQ], end[PENDULUM2_NQ];
-    double duration = s->p[PENDULUM2_P_H_OFFSET] * (PENDULUM2_N - 1);
+    double duration = s->p[PENDULUM2_P_H_OFFSET] * (s->nodes - 1) / MESH_STRIDE;
     int j, k;
     for (j = 0; j < NJ; ++j) final[j] = FINAL_Q_GIVEN[j] ? q_final[j] : q_init[j];
     if (map_q_of_joints(q_init, NULL, start, NULL) || map_q_of_joints(final, NULL, end, NULL)) return -1;
-    memset(x, 0, PENDULUM2_NX * sizeof(double));
-    for (k = 0; k < PENDULUM2_N; ++k) {
+    memset(x, 0, (size_t)s->nx * sizeof(double));
+    for (k = 0; k < s->nodes; ++k) {
         double* node = x + k * PENDULUM2_NZ;
         for (j = 0; j < PENDULUM2_NQ; ++j) {
             /* the last node exactly at the end, as numpy.linspace does */
-            node[PENDULUM2_Q_OFFSET + j] = k == PENDULUM2_N - 1 ? end[j]
-                : start[j] + (double)k * ((end[j] - start[j]) / (PENDULUM2_N - 1));
+            node[PENDULUM2_Q_OFFSET + j] = k == s->nodes - 1 ? end[j]
+                : start[j] + (double)k * ((end[j] - start[j]) / (s->nodes - 1));
             node[PENDULUM2_V_OFFSET + j] = (end[j] - start[j]) / duration;
         }
     }
@@ -603,8 +714,8 @@ int pendulum2_initial_guess(const pendulum2_solver* s, double* x) {
 }
 
 void pendulum2_get_constraint_bounds(const pendulum2_solver* s, double* lbg, double* ubg) {
-    if (lbg) memcpy(lbg, s->lbg, PENDULUM2_NG * sizeof(double));
-    if (ubg) memcpy(ubg, s->ubg, PENDULUM2_NG * sizeof(double));
+    if (lbg) memcpy(lbg, s->lbg, (size_t)s->ng * sizeof(double));
+    if (ubg) memcpy(ubg, s->ubg, (size_t)s->ng * sizeof(double));
 }
 
 /* ---------------------------------------------------------------- solve */
@@ -613,10 +724,10 @@ void pendulum2_get_constraint_bounds(const pendulum2_solver* s, double* lbg, dou
 static double bound_violation(const pendulum2_solver* s) {
     double v = 0.0;
     int i;
-    for (i = 0; i < PENDULUM2_NX; ++i) {
+    for (i = 0; i < s->nx; ++i) {
         v = fmax(v, fmax(s->lbx[i] - s->x[i], s->x[i] - s->ubx[i]));
     }
-    for (i = 0; i < PENDULUM2_NG; ++i) {
+    for (i = 0; i < s->ng; ++i) {
         v = fmax(v, fmax(s->lbg[i] - s->g[i], s->g[i] - s->ubg[i]));
     }
     return v;
@@ -624,33 +735,33 @@ static double bound_violation(const pendulum2_solver* s) {
 
 static void start_point(pendulum2_solver* s, const double* x0, const double* lam_g0, const double* lam_x0) {
     int i;
-    if (x0) memcpy(s->x, x0, PENDULUM2_NX * sizeof(double));
-    else memset(s->x, 0, PENDULUM2_NX * sizeof(double));
-    if (lam_g0) memcpy(s->lam_g, lam_g0, PENDULUM2_NG * sizeof(double));
-    else memset(s->lam_g, 0, PENDULUM2_NG * sizeof(double));
-    for (i = 0; i < PENDULUM2_NX; ++i) {
+    if (x0) memcpy(s->x, x0, (size_t)s->nx * sizeof(double));
+    else memset(s->x, 0, (size_t)s->nx * sizeof(double));
+    if (lam_g0) memcpy(s->lam_g, lam_g0, (size_t)s->ng * sizeof(double));
+    else memset(s->lam_g, 0, (size_t)s->ng * sizeof(double));
+    for (i = 0; i < s->nx; ++i) {
         s->z_l[i] = lam_x0 ? fmax(lam_x0[i], 0.0) : 0.0;
         s->z_u[i] = lam_x0 ? fmax(-lam_x0[i], 0.0) : 0.0;
     }
 }
 
 /* 1 if the starting point and multipliers given (NULL: zeros) are all finite. */
-static int start_is_finite(const double* x0, const double* lam_g0, const double* lam_x0) {
-    return (x0 == NULL || all_finite(x0, PENDULUM2_NX)) && (lam_g0 == NULL || all_finite(lam_g0, PENDULUM2_NG))
-           && (lam_x0 == NULL || all_finite(lam_x0, PENDULUM2_NX));
+static int start_is_finite(const pendulum2_solver* s, const double* x0, const double* lam_g0, const double* lam_x0) {
+    return (x0 == NULL || all_finite(x0, s->nx)) && (lam_g0 == NULL || all_finite(lam_g0, s->ng))
+           && (lam_x0 == NULL || all_finite(lam_x0, s->nx));
 }
 
 int pendulum2_solve(pendulum2_solver* s, const double* x0, const double* lam_g0, const double* lam_x0) {
     IpoptProblem problem;
     int status;
     memset(&s->stats, 0, sizeof s->stats);
-    if (!start_is_finite(x0, lam_g0, lam_x0)) {
+    if (!start_is_finite(s, x0, lam_g0, lam_x0)) {
         s->stats.status = PENDULUM2_ERROR_INPUT;
         return s->stats.status;
     }
     start_point(s, x0, lam_g0, lam_x0);
-    problem = CreateIpoptProblem(PENDULUM2_NX, s->lbx, s->ubx, PENDULUM2_NG, s->lbg, s->ubg,
-                                 PENDULUM2_NNZ_JAC, PENDULUM2_NNZ_HESS, 0,
+    problem = CreateIpoptProblem(s->nx, s->lbx, s->ubx, s->ng, s->lbg, s->ubg,
+                                 s->nnz_jac, s->nnz_hess, 0,
                                  eval_f, eval_g, eval_grad_f, eval_jac_g, eval_h);
     if (problem == NULL) {
         s->stats.status = PENDULUM2_ERROR_IPOPT;
@@ -672,11 +783,11 @@ int pendulum2_solve(pendulum2_solver* s, const double* x0, const double* lam_g0,
 
 void pendulum2_get_solution(const pendulum2_solver* s, double* x, double* g, double* lam_g, double* lam_x) {
     int i;
-    if (x) memcpy(x, s->x, PENDULUM2_NX * sizeof(double));
-    if (g) memcpy(g, s->g, PENDULUM2_NG * sizeof(double));
-    if (lam_g) memcpy(lam_g, s->lam_g, PENDULUM2_NG * sizeof(double));
+    if (x) memcpy(x, s->x, (size_t)s->nx * sizeof(double));
+    if (g) memcpy(g, s->g, (size_t)s->ng * sizeof(double));
+    if (lam_g) memcpy(lam_g, s->lam_g, (size_t)s->ng * sizeof(double));
     if (lam_x) {
-        for (i = 0; i < PENDULUM2_NX; ++i) lam_x[i] = s->z_l[i] - s->z_u[i];
+        for (i = 0; i < s->nx; ++i) lam_x[i] = s->z_l[i] - s->z_u[i];
     }
 }
 
@@ -716,30 +827,30 @@ const char* pendulum2_status_string(int status) {
 
 int pendulum2_eval(pendulum2_solver* s, const double* x, double* f, double* g) {
     double* xx = (double*)x;  /* the callbacks take Ipopt's non-const pointers but only read x */
-    if (f && !eval_f(PENDULUM2_NX, xx, true, f, s)) return -1;
-    if (g && !eval_g(PENDULUM2_NX, xx, true, PENDULUM2_NG, g, s)) return -1;
+    if (f && !eval_f(s->nx, xx, true, f, s)) return -1;
+    if (g && !eval_g(s->nx, xx, true, s->ng, g, s)) return -1;
     return 0;
 }
 
 void pendulum2_jacobian_structure(const pendulum2_solver* s, int* rows, int* cols) {
-    memcpy(rows, s->jac_row, PENDULUM2_NNZ_JAC * sizeof(int));
-    memcpy(cols, s->jac_col, PENDULUM2_NNZ_JAC * sizeof(int));
+    memcpy(rows, s->jac_row, (size_t)s->nnz_jac * sizeof(int));
+    memcpy(cols, s->jac_col, (size_t)s->nnz_jac * sizeof(int));
 }
 
 void pendulum2_hessian_structure(const pendulum2_solver* s, int* rows, int* cols) {
-    memcpy(rows, s->hess_row, PENDULUM2_NNZ_HESS * sizeof(int));
-    memcpy(cols, s->hess_col, PENDULUM2_NNZ_HESS * sizeof(int));
+    memcpy(rows, s->hess_row, (size_t)s->nnz_hess * sizeof(int));
+    memcpy(cols, s->hess_col, (size_t)s->nnz_hess * sizeof(int));
 }
 
 int pendulum2_eval_jacobian(pendulum2_solver* s, const double* x, double* values) {
     double* xx = (double*)x;
-    return eval_jac_g(PENDULUM2_NX, xx, true, PENDULUM2_NG, PENDULUM2_NNZ_JAC, NULL, NULL, values, s) ? 0 : -1;
+    return eval_jac_g(s->nx, xx, true, s->ng, s->nnz_jac, NULL, NULL, values, s) ? 0 : -1;
 }
 
 int pendulum2_eval_hessian(pendulum2_solver* s, const double* x, double sigma, const double* lam, double* values) {
     double* xx = (double*)x;
     double* ll = (double*)lam;
-    return eval_h(PENDULUM2_NX, xx, true, sigma, PENDULUM2_NG, ll, true, PENDULUM2_NNZ_HESS, NULL, NULL,
+    return eval_h(s->nx, xx, true, sigma, s->ng, ll, true, s->nnz_hess, NULL, NULL,
                   values, s) ? 0 : -1;
 }
 
