@@ -69,7 +69,7 @@ def check_fractions(fractions: Any, intervals: int) -> np.ndarray:
                          f"{f.shape}")
     for k, value in enumerate(f):
         if not math.isfinite(value) or value <= 0.0:
-            raise ValueError(f"fractions[{k}]: expected a finite number > 0, got {value!r}")
+            raise ValueError(f"fractions[{k}]: expected a finite number > 0, got {float(value)!r}")
     total = 0.0
     for value in f:
         total += float(value)
