@@ -138,6 +138,10 @@ def _folders(target: str, formulation: str | None, out_dir: str, nodes: int | No
                    "solution.")
 @click.option("--seeds", type=click.IntRange(min=1), help="Multi-start: solve from K seeded random "
               "guesses (seeds 0..K-1) and keep the best; the success rate is printed.")
+@click.option("--intervals", type=int, metavar="M",
+              help="Solve on M uniform intervals instead of the build's, without rebuilding, over "
+                   "the same horizon: h becomes h·m/M (m the build's intervals) unless --param h "
+                   "is given.")
 @click.option("--no-audit", "no_audit", is_flag=True, help="Skip the physics audit (a re-simulation of "
               "every interval with an accurate integrator; docs/architecture.md, The audit).")
 @click.option("--quiet", "-q", is_flag=True, help="No progress display (the result table stays).")
@@ -145,7 +149,7 @@ def _folders(target: str, formulation: str | None, out_dir: str, nodes: int | No
 def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None, scheme: str | None,
           name: str | None,
           params: Sequence[str], options: Sequence[str], save: str | None, guess_file: str | None,
-          seeds: int | None, no_audit: bool, quiet: bool, verbose: bool) -> None:
+          seeds: int | None, intervals: int | None, no_audit: bool, quiet: bool, verbose: bool) -> None:
     """Solve TARGET: a generated folder, or a model file (built first if needed).
 
     \b
@@ -158,6 +162,7 @@ def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None,
       absgen solve generated/pendulum4_absolute --param h=0.04 --option max_iter=500 --save swing.npz
       absgen solve generated/pendulum4_absolute --param q_final=3,0,0,0 --guess swing.npz
       absgen solve examples/pendulum2.yaml --scheme hermite_simpson
+      absgen solve generated/pendulum2 --intervals 100
 
     \b
     After each solve the physics audit prints two lines (PASS/FAIL, the worst position and
@@ -180,11 +185,15 @@ def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None,
     results = []
     for folder in _folders(target, formulation, out_dir, nodes, name, quiet, scheme):
         solver = load_solver_folder(folder)
+        if intervals is not None:
+            solver, run_params = at_intervals(solver, intervals, parsed_params)
+        else:
+            run_params = parsed_params
         if guess is not None:
             check_guess(guess, solver, guess_file or "")
         with solve_display(err, f"{folder.name} ({solver.formulation})", quiet or verbose) as show:
             try:
-                res = solve_one(solver, parsed_params, ipopt, seeds, guess, show)
+                res = solve_one(solver, run_params, ipopt, seeds, guess, show)
             except (KeyError, ValueError, TypeError) as exc:
                 raise UsageProblem(error_text(exc)) from None
         results.append((solver, res))
@@ -194,6 +203,23 @@ def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None,
     print_results(results)
     if not all(res.success for _, res in results):
         sys.exit(EXIT_NOT_CONVERGED)
+
+
+def at_intervals(solver: Any, intervals: int, params: dict[str, Any]) -> tuple[Any, dict[str, Any]]:
+    """The solver on ``intervals`` uniform intervals (``Solver.with_mesh``) and the parameters
+    to solve it with: the same horizon as the build's mesh (h·m/M) unless --param h is given."""
+    if not hasattr(solver, "with_mesh"):
+        raise UsageProblem(f"--intervals: {solver.name} was built before run-time meshes existed; "
+                           "rebuild it with `absgen build`")
+    built = solver.intervals
+    try:
+        meshed = solver.with_mesh(intervals=intervals)
+    except (ValueError, TypeError) as exc:
+        raise UsageProblem(f"--intervals: {error_text(exc)}") from None
+    if "h" in params:
+        return meshed, params
+    h = float(solver.default_params()["h"][0]) * built / intervals
+    return meshed, {**params, "h": [h]}
 
 
 def _report_one(solver: Any, res: Any, save: Path | None) -> None:

@@ -8,6 +8,7 @@ instance with each interval's step, and the C entry point called directly throug
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 from typing import Any
@@ -394,3 +395,21 @@ def test_contacts_and_time_scaling_at_a_non_uniform_mesh(tmp_path: Path) -> None
     problem = transcribe(load_model(EXAMPLES / "hop2d.yaml"), nodes=m + 1)
     interval = {"defect": lambda i: i, "effort": lambda n: max(n - 1, 0), "time": lambda i: i}
     check_against_hand_built(s, problem, fr, interval)
+
+
+def test_cli_solve_at_other_intervals(folders: dict[str, Path]) -> None:
+    """``absgen solve FOLDER --intervals 19`` solves the 20-node NLP over the file's horizon
+    (h = 0.04·49/19) without rebuilding; bad counts are a one-line user error, exit 1."""
+    from click.testing import CliRunner
+
+    from absgen.cli import main
+    nz = json.loads((folders["default"] / "layout.json").read_text())["nz"]
+    run = CliRunner().invoke(main, ["solve", str(folders["default"]), "--intervals", "19", "-q",
+                                    "--no-audit"], catch_exceptions=False)
+    assert run.exit_code == 0, run.output
+    assert f"{20 * nz} / " in run.output
+    for bad in ("0", "-2", "5000000"):
+        run = CliRunner().invoke(main, ["solve", str(folders["default"]), "--intervals", bad, "-q"],
+                                 catch_exceptions=False)
+        assert run.exit_code == 1 and "--intervals: intervals: expected an integer in [1, 1000000]" in run.output
+        assert "Traceback" not in run.output
