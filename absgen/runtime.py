@@ -594,6 +594,9 @@ class Solver:
         q = q + _apply_maps(self.joint_jacobian(self.joints_of_q(q)), noise)
         spacing = _point_spacing(lay)
         dt = h if spacing is None else h * spacing[:, None]
+        if lay.get("mesh") is not None:  # each point's own interval step
+            dt = np.repeat(_mesh.layout_steps(lay, h), _mesh.stride_of(lay))[:, None]
+            dt = dt if spacing is None else dt * spacing[:, None]
         v = np.vstack([nodes[:1, _slice(lay, "v")], np.diff(q, axis=0) / dt])
         a = np.vstack([np.zeros((1, q.shape[1])), np.diff(v, axis=0) / dt])
         nodes[:, _slice(lay, "q")], nodes[:, _slice(lay, "v")], nodes[:, _slice(lay, "a")] = q, v, a

@@ -260,6 +260,11 @@ def test_non_uniform_mesh_equals_a_hand_built_nlp_and_casadi_solves_it(solvers: 
     np.testing.assert_allclose(res.t, np.concatenate([[0.0], np.cumsum(h * m * fr)]), rtol=1e-14)
     assert res.t[-1] == pytest.approx(h * m, rel=1e-12)
     np.testing.assert_array_equal(res.mesh, fr)
+    np.testing.assert_allclose(res.audit().duration, h * m * fr, rtol=1e-13)
+    guess = s.random_guess(1).reshape(m + 1, -1)
+    blocks = {b["name"]: slice(b["offset"], b["offset"] + b["size"]) for b in s.layout["node"]}
+    q, v = guess[:, blocks["q"]], guess[:, blocks["v"]]
+    np.testing.assert_allclose(v[1:], np.diff(q, axis=0) / (h * m * fr)[:, None], rtol=1e-12)
 
     p = s.param_vector()
     x, f, g = stepped_nlp(problem, p, np.array([h * (m * v) for v in fr]), interval)
