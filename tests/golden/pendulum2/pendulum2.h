@@ -15,6 +15,14 @@
  *   pendulum2_get_solution(s, x, NULL, NULL, NULL);    any output pointer may be NULL
  *   pendulum2_free(s);
  *
+ * Mesh: pendulum2_create() uses the build's mesh (PENDULUM2_INTERVALS intervals, the sizes
+ * #defined below). pendulum2_create_mesh(m, fractions) takes m in 1 .. PENDULUM2_MAX_INTERVALS
+ * intervals and m duration fractions (finite, > 0, summing to 1 within 1e-9; NULL: uniform;
+ * interval k lasts h * (m * fractions[k])), or returns NULL. Such a handle's sizes are
+ * pendulum2_nx, _ng, _nodes, _intervals, _nnz_jac, _nnz_hess (N = m * stride + 1); every
+ * "NX", "NG", "N", "NNZ_*" below then means the handle's own, and G_B_OFFSET / G_B_COUNT are
+ * pendulum2_block_offset / _block_count(s, PENDULUM2_G_B_INDEX).
+ *
  * A handle holds all mutable state; distinct handles may be used from distinct threads.
  * status is Ipopt's ApplicationReturnStatus (0 solved, 1 solved to acceptable level, < 0 failed)
  * or one of the PENDULUM2_ERROR_* codes; pendulum2_status_string() names it.
