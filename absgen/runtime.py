@@ -1461,10 +1461,23 @@ def _check_layout_consistency(layout: Mapping[str, Any], where: str) -> None:
         ("defaults have their sizes", all(len(b["default"]) == b["size"] for b in layout["params"])),
         ("constraint bounds have their rows",
          all(len(c["lower"]) == len(c["upper"]) == c["rows"] for c in layout["constraints"])),
+        ("placement rules give first and count", _rules_hold(layout)),
     ]
     for text, ok in checks:
         if not ok:
             raise DamagedFolderError(f"{where}: inconsistent ({text} fails); rebuild the folder")
+
+
+def _rules_hold(layout: Mapping[str, Any]) -> bool:
+    """Every block's placement rule (layout ``rule``, absgen.mesh) gives its first and count at
+    the layout's own interval count; a block without a rule (an older layout) passes."""
+    m = (layout["N"] - 1) // _mesh.stride_of(layout)
+    for block in (*layout["constraints"], *layout["costs"]):
+        rule = block.get("rule")
+        if rule is not None and (rule["first"][0] + rule["first"][1] * m != block["first"]
+                                 or rule["count"][0] + rule["count"][1] * m != block["count"]):
+            return False
+    return True
 
 
 def _bounds_array(values: list[float | None], sign: float) -> np.ndarray:

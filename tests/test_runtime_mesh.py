@@ -418,3 +418,15 @@ def test_cli_solve_at_other_intervals(folders: dict[str, Path]) -> None:
                                  catch_exceptions=False)
         assert run.exit_code == 1 and "--intervals: intervals: expected an integer in [1, 1000000]" in run.output
         assert "Traceback" not in run.output
+
+
+def test_a_layout_whose_rules_disagree_with_its_counts_is_refused(solvers: dict[str, Any]) -> None:
+    """A layout.json edited so that a block's placement rule no longer gives its count would
+    place that block wrongly at every other mesh: the runtime refuses it on load."""
+    import copy
+
+    s = solvers["default"]
+    layout = copy.deepcopy(s._build_layout)
+    next(c for c in layout["constraints"] if c["name"] == "defect")["rule"]["count"] = [1, 1]
+    with pytest.raises(Exception, match="placement rules give first and count"):
+        type(s)(s._ffi, s._lib, layout, "pendulum2")
