@@ -368,13 +368,13 @@ def test_create_mesh_in_c_returns_null_on_bad_input(solvers: dict[str, Any]) -> 
     for bad in ([0.5, math.nan, 0.5], [0.5, -0.1, 0.6], [0.5, 0.0, 0.5], [0.5, math.inf, 0.5],
                 [0.3, 0.3, 0.3], [0.6, 0.6, -0.2], [-math.inf, 0.5, 0.5]):
         assert create(3, ffi.new("double[]", bad)) == ffi.NULL, bad
-    handle = create(3, ffi.new("double[]", [0.25, 0.5, 0.25]))
+    handle = create(3, ffi.new("double[]", [0.1, 0.7, 0.2]))  # sums to 1 - 1.1e-16
     assert handle != ffi.NULL
     try:
         assert lib.pendulum2_intervals(handle) == 3 and lib.pendulum2_nodes(handle) == 4
         out = ffi.new("double[]", 3)
         lib.pendulum2_get_mesh(handle, out)
-        assert list(out) == [0.25, 0.5, 0.25]
+        assert list(out) == [0.1, 0.7, 0.2]
         assert lib.pendulum2_block_offset(handle, lib.PENDULUM2_G_DEFECT_INDEX) == 4 + 4 + 2 * 4
         assert lib.pendulum2_block_count(handle, lib.PENDULUM2_G_DEFECT_INDEX) == 3
         assert lib.pendulum2_block_offset(handle, 99) == -1

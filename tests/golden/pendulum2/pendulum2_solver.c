@@ -142,7 +142,7 @@ struct pendulum2_solver {
     int first[N_BLOCKS];            /* placement of every block at this mesh */
     int count[N_BLOCKS];
     int offset[N_BLOCKS];
-    double* scale;                  /* m * f_k of every interval; NULL: the uniform mesh (h itself) */
+    double* fractions;              /* f_k of every interval; NULL: the uniform mesh (h itself) */
     double* lbx;
     double* ubx;
     double* lbg;
@@ -249,8 +249,8 @@ static int interval_of(const pendulum2_solver* s, int b, int i) {
 /* The parameters instance i of block b sees: p itself, or on a non-uniform mesh for a block that
  * reads h, p with h replaced by h * (m * f_k) of its interval. */
 static const double* params_of(pendulum2_solver* s, int b, int i) {
-    if (s->scale == NULL || !BLOCKS[b].reads_h) return s->p;
-    s->p_step[PENDULUM2_P_H_OFFSET] = s->p[PENDULUM2_P_H_OFFSET] * s->scale[interval_of(s, b, i)];
+    if (s->fractions == NULL || !BLOCKS[b].reads_h) return s->p;
+    s->p_step[PENDULUM2_P_H_OFFSET] = s->p[PENDULUM2_P_H_OFFSET] * ((double)s->intervals * s->fractions[interval_of(s, b, i)]);
     return s->p_step;
 }
 
@@ -508,7 +508,6 @@ pendulum2_solver* pendulum2_create(void) { return pendulum2_create_mesh(PENDULUM
 
 pendulum2_solver* pendulum2_create_mesh(int intervals, const double* fractions) {
     pendulum2_solver* s;
-    int k;
     if (intervals < 1 || intervals > PENDULUM2_MAX_INTERVALS || !fractions_valid(intervals, fractions)) return NULL;
     s = (pendulum2_solver*)calloc(1, sizeof(pendulum2_solver));
     if (s == NULL) return NULL;
@@ -527,14 +526,14 @@ pendulum2_solver* pendulum2_create_mesh(int intervals, const double* fractions) 
     s->hess_row = (int*)calloc((size_t)s->nnz_hess + 1, sizeof(int));
     s->hess_col = (int*)calloc((size_t)s->nnz_hess + 1, sizeof(int));
     s->scratch = (double*)calloc(2 * PENDULUM2_NZ, sizeof(double));
-    if (fractions) s->scale = (double*)calloc((size_t)intervals, sizeof(double));
+    if (fractions) s->fractions = (double*)calloc((size_t)intervals, sizeof(double));
     if (!s->lbx || !s->ubx || !s->x || !s->z_l || !s->z_u || !s->lbg || !s->ubg || !s->g || !s->lam_g
         || !s->jac_row || !s->jac_col || !s->hess_row || !s->hess_col || !s->scratch
-        || (fractions && !s->scale) || !allocate_work(s)) {
+        || (fractions && !s->fractions) || !allocate_work(s)) {
         pendulum2_free(s);
         return NULL;
     }
-    for (k = 0; fractions && k < intervals; ++k) s->scale[k] = (double)intervals * fractions[k];
+    if (fractions) memcpy(s->fractions, fractions, (size_t)intervals * sizeof(double));
     memcpy(s->p, PARAM_DEFAULT, sizeof PARAM_DEFAULT);
     memcpy(s->p_step, PARAM_DEFAULT, sizeof PARAM_DEFAULT);
     default_bounds(s);
@@ -559,7 +558,7 @@ int pendulum2_block_count(const pendulum2_solver* s, int block) {
 
 void pendulum2_get_mesh(const pendulum2_solver* s, double* fractions) {
     int k;
-    for (k = 0; k < s->intervals; ++k) fractions[k] = s->scale ? s->scale[k] / (double)s->intervals : 1.0 / s->intervals;
+    for (k = 0; k < s->intervals; ++k) fractions[k] = s->fractions ? s->fractions[k] : 1.0 / s->intervals;
 }
 
 void pendulum2_free(pendulum2_solver* s) {
@@ -568,7 +567,7 @@ void pendulum2_free(pendulum2_solver* s) {
     free(s->lbx); free(s->ubx); free(s->x); free(s->z_l); free(s->z_u);
     free(s->lbg); free(s->ubg); free(s->g); free(s->lam_g);
     free(s->jac_row); free(s->jac_col); free(s->hess_row); free(s->hess_col);
-    free((void*)s->arg); free(s->res); free(s->iw); free(s->w); free(s->scratch); free(s->scale);
+    free((void*)s->arg); free(s->res); free(s->iw); free(s->w); free(s->scratch); free(s->fractions);
     free(s);
 }
 
