@@ -430,3 +430,22 @@ def test_a_layout_whose_rules_disagree_with_its_counts_is_refused(solvers: dict[
     next(c for c in layout["constraints"] if c["name"] == "defect")["rule"]["count"] = [1, 1]
     with pytest.raises(Exception, match="placement rules give first and count"):
         type(s)(s._ffi, s._lib, layout, "pendulum2")
+
+
+def test_a_saved_result_keeps_its_mesh_and_warm_starts_its_own(solvers: dict[str, Any],
+                                                               tmp_path: Path) -> None:
+    """save / load keeps the mesh (t, fractions); the loaded result warm-starts a solver at the
+    same mesh (a few iterations) and is refused by one at the build's mesh."""
+    m = 10
+    fr = fractions_for(m, seed=21)
+    s = solvers["default"].with_mesh(intervals=m, fractions=fr)
+    res = s.solve(params={"h": 0.196})
+    assert res.success
+    res.save(tmp_path / "r.npz")
+    back = type(res).load(tmp_path / "r.npz")
+    np.testing.assert_array_equal(back.t, res.t)
+    np.testing.assert_array_equal(back.mesh, fr)
+    again = solvers["default"].with_mesh(intervals=m, fractions=list(fr)).solve(params={"h": 0.196}, guess=back)
+    assert again.success and again.iterations < res.iterations
+    with pytest.raises(ValueError, match="non-uniform mesh"):
+        solvers["default"].solve(guess=back)
