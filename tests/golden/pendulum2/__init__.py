@@ -7,7 +7,6 @@ Needs only numpy and cffi at run time:
     solver = pendulum2.solver()
     res = solver.solve()
     res["q"]        # (N x nq) positions, one row per node
-    fine = solver.with_mesh(intervals=100)   # another mesh, no rebuild (absgen.mesh)
 """
 
 from pathlib import Path
