@@ -625,7 +625,8 @@ class Solver:
         formulation's result carried over), a dict of per-node blocks (others from the straight
         line), or a full x vector (n_x). options: Ipopt options (name → str, int, float or bool;
         True/False mean "yes"/"no"), checked against the linked Ipopt's own option list,
-        over DEFAULT_OPTIONS (and SPATIAL_OPTIONS on a spatial model's cold start).
+        over the task's own (layout "ipopt": the model file's task.ipopt, and on a cold start of
+        a spatial model the adaptive barrier, SPATIAL_OPTIONS) over DEFAULT_OPTIONS.
         progress: called with an ``Iteration`` after every Ipopt iteration (iteration 0 too);
         returning False stops the solve (status User_Requested_Stop); an exception raised in it
         stops the solve and is re-raised here.
@@ -640,7 +641,7 @@ class Solver:
             raise TypeError(f"options: expected a mapping of Ipopt option name to value, e.g. "
                             f"{{'max_iter': 100}}, got {_describe(options)}")
         warm = WARM_START_OPTIONS if lam_g0 is not None else self._cold_options()
-        merged = self._checked_options({**DEFAULT_OPTIONS, **warm, **(options or {})})
+        merged = self._checked_options({**DEFAULT_OPTIONS, **warm, **self.task_options(), **(options or {})})
         self._set_options(merged)
         self._set_params(p)
         with _Progress(self, progress) as watch:
@@ -649,8 +650,17 @@ class Solver:
         return self._result(p, iterated=watch.reported > 0)
 
     def _cold_options(self) -> dict[str, Any]:
-        """Defaults of a start without multipliers: SPATIAL_OPTIONS for a spatial model."""
-        return dict(SPATIAL_OPTIONS) if self.layout.get("dimension") == 3 else {}
+        """Defaults of a start without multipliers: the layout's "ipopt" "cold_start" options
+        (SPATIAL_OPTIONS for a spatial model, unless its task sets them itself; a layout written
+        before that entry existed: SPATIAL_OPTIONS by dimension)."""
+        if "ipopt" not in self.layout:
+            return dict(SPATIAL_OPTIONS) if self.layout.get("dimension") == 3 else {}
+        return {o["name"]: o["value"] for o in self.layout["ipopt"]["cold_start"]}
+
+    def task_options(self) -> dict[str, Any]:
+        """The Ipopt options every solve starts from (the model file's task.ipopt; layout
+        "ipopt" "task"), under the ones a caller gives."""
+        return {o["name"]: o["value"] for o in self.layout.get("ipopt", {}).get("task", [])}
 
     def guess_from(self, result: Any) -> Start:
         """Carry a solution of another formulation of the same model and task over to this one.
@@ -900,7 +910,7 @@ class Solver:
         """(name, kind, value) with kind "str", "int" or "num", each checked against the linked
         Ipopt's option list (when it could be read) so that Ipopt itself never sees a bad one."""
         table = _ipopt_options(self)
-        return [_checked_option(key, value, table) for key, value in options.items()]
+        return [checked_option(key, value, table) for key, value in options.items()]
 
     def _set_options(self, options: list[tuple[str, str, Any]]) -> None:
         self._fn["clear_options"](self._handle)
@@ -1232,7 +1242,14 @@ def _read_option_table(solver: Solver) -> dict[str, dict[str, Any]] | None:
             text = Path(path).read_text(errors="replace")
         except OSError:
             return None
-    table = _parse_option_documentation(text)
+    return option_table(text)
+
+
+def option_table(documentation: str) -> dict[str, dict[str, Any]] | None:
+    """The option table (as _ipopt_options) of an Ipopt's doxygen-formatted option
+    documentation, with the options it leaves undocumented; None if it lists too few options
+    to be a real documentation (a failed or truncated read)."""
+    table = _parse_option_documentation(documentation)
     return {**_UNDOCUMENTED_OPTIONS, **table} if len(table) > 50 else None
 
 
@@ -1286,7 +1303,7 @@ def _number(text: str | None) -> float | None:
         return None
 
 
-def _checked_option(key: Any, value: Any, table: Mapping[str, Mapping[str, Any]] | None) -> tuple[str, str, Any]:
+def checked_option(key: Any, value: Any, table: Mapping[str, Mapping[str, Any]] | None) -> tuple[str, str, Any]:
     """(key, "str" | "int" | "num", value) for one option, or a TypeError / ValueError saying why not."""
     if not isinstance(key, str):
         raise TypeError(f"options: keys must be Ipopt option names (str), got {_describe(key)}")

@@ -15,8 +15,9 @@
 # drifts metres sideways, turns many radians in yaw, rolls through the ZXY singularity
 # (roll = +-pi/2) or ends lying on the ground (docs/benchmarks.md, "The sprint").
 #
-# Solve it with Ipopt's monotone barrier update, e.g.
-#   absgen solve examples/monoped3d_sprint.yaml --formulation both --option mu_strategy=monotone
+# It is solved with Ipopt's monotone barrier update (task.ipopt below, which every solve of the
+# generated solver, Python or C, starts from), e.g.
+#   absgen solve examples/monoped3d_sprint.yaml --formulation both
 # (absolute 879 iterations, relative 1091): the spatial default, the adaptive update, converges
 # only in the relative formulation (1422 iterations) and not in the absolute one in 3000.
 #
@@ -89,6 +90,8 @@ contacts:
 # Joint-space coordinates, in order: base.x, base.y, base.z, base.yaw, base.roll, base.pitch,
 # hip.roll, hip.pitch, knee.
 task:
+  ipopt:
+    mu_strategy: monotone    # see the top of this file: adaptive fails the absolute sprint
   nodes: 50
   time_step: 0.04            # nominal duration (50 - 1) * 0.04 = 1.96 s ...
   time_scaling: [0.8, 1.2]   # ... which each step may stretch: 1.568 s to 2.352 s in total

@@ -901,3 +901,17 @@ def test_bad_task_ipopt_options_name_line_and_field(block: str, expected: str) -
     hits = [p for p in problems if expected in str(p)]
     assert hits, [str(p) for p in problems]
     assert all(p.line is not None and p.line >= 14 for p in hits), [str(p) for p in hits]
+
+
+def test_task_ipopt_options_are_checked_against_ipopt_with_their_line() -> None:
+    """The casadi wheel's Ipopt judges names and values (a misspelt name gets a suggestion), and a
+    value leaves with its option's type: an integer for a real option becomes a float."""
+    problems = _problems(_with_ipopt("    mu_stratgy: monotone\n    max_iter: 2.5\n    mu_strategy: sideways\n"))
+    text = [str(p) for p in problems]
+    assert any("test.yaml:16: task.ipopt.mu_stratgy: not an option of the linked Ipopt; did you mean mu_strategy" in t
+               for t in text), text
+    assert any(t.startswith("test.yaml:17: task.ipopt.max_iter: expected an integer") for t in text), text
+    assert any(t.startswith("test.yaml:18: task.ipopt.mu_strategy: expected one of monotone, adaptive") for t in text), text
+    task = parse_model(_with_ipopt("    tol: 1\n    max_iter: 100\n")).task
+    assert task.ipopt_options == (("tol", 1.0), ("max_iter", 100))
+    assert isinstance(task.ipopt_options[0][1], float)

@@ -222,14 +222,14 @@ def test_bool_values_mean_yes_and_no(pendulum):
 
 def test_options_without_a_table_are_still_checked():
     """If the linked Ipopt's option list cannot be read, types follow the Python value."""
-    from absgen.runtime import _checked_option
+    from absgen.runtime import checked_option
 
-    assert _checked_option("sb", True, None) == ("sb", "str", "yes")
-    assert _checked_option("max_iter", 3, None) == ("max_iter", "int", 3)
-    assert _checked_option("tol", 1e-8, None) == ("tol", "num", 1e-8)
+    assert checked_option("sb", True, None) == ("sb", "str", "yes")
+    assert checked_option("max_iter", 3, None) == ("max_iter", "int", 3)
+    assert checked_option("tol", 1e-8, None) == ("tol", "num", 1e-8)
     for value, error in ((float("nan"), ValueError), ("a\0b", ValueError), (None, TypeError)):
         with pytest.raises(error):
-            _checked_option("tol", value, None)
+            checked_option("tol", value, None)
 
 
 def test_option_table_is_read_from_the_linked_ipopt(pendulum):

@@ -23,6 +23,7 @@ they given file lines (by walking the ruamel tree along the path) and raised tog
 from __future__ import annotations
 
 import copy
+import dataclasses
 import functools
 import json
 import math
@@ -37,6 +38,7 @@ from ruamel.yaml.comments import CommentedMap, CommentedSeq
 from .assemble import build_model
 from .checks import _count, _is_number, _show, semantic_issues
 from .errors import FieldPath, Issue, ModelError, ModelProblem
+from .ipopt_options import checked_task_options
 from .limits import size_issues
 from .reading import plain, read_model_file, read_yaml
 from .spatial_checks import geometry_issues
@@ -78,7 +80,10 @@ def parse_model(text: str, source: str = "<string>") -> Model:
     too_large = list(size_issues(model))
     if too_large:
         raise ModelError(_locate(too_large, tree, source))
-    return model
+    options, refused = checked_task_options(model.task.ipopt_options)
+    if refused:
+        raise ModelError(_locate(refused, tree, source))
+    return dataclasses.replace(model, task=dataclasses.replace(model.task, ipopt_options=options))
 
 
 # --------------------------------------------------------------------------------------------

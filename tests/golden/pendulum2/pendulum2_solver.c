@@ -658,17 +658,25 @@ void pendulum2_clear_options(pendulum2_solver* s) {
     s->n_options = 0;
 }
 
-/* Options in the order they were set, so a later setting of the same key wins. */
-static int apply_options(const pendulum2_solver* s, IpoptProblem problem) {
+/* Adds one option (Ipopt copies key and value); a number is tried as the other numeric type too
+ * ("tol": 1 means 1.0). */
+static bool add_option(IpoptProblem problem, char* key, enum option_type type, char* str, double num,
+                       int integer) {
+    if (type == OPTION_STR) return AddIpoptStrOption(problem, key, str);
+    if (type == OPTION_NUM) return AddIpoptNumOption(problem, key, num)
+                                   || (num == floor(num) && AddIpoptIntOption(problem, key, (int)num));
+    return AddIpoptIntOption(problem, key, integer) || AddIpoptNumOption(problem, key, (double)integer);
+}
+
+/* Options in the order they were set, so a later setting of the same key wins; cold (no
+ * multipliers given) selects no defaults in this model. */
+static int apply_options(const pendulum2_solver* s, IpoptProblem problem, int cold) {
     int i;
     bool ok = true;
+    (void)cold;
     for (i = 0; i < s->n_options && ok; ++i) {
         const option* o = &s->options[i];
-        if (o->type == OPTION_STR) ok = AddIpoptStrOption(problem, o->key, o->str);
-        else if (o->type == OPTION_NUM) ok = AddIpoptNumOption(problem, o->key, o->num)
-                  || (o->num == floor(o->num) && AddIpoptIntOption(problem, o->key, (int)o->num));
-        else ok = AddIpoptIntOption(problem, o->key, o->integer)
-                  || AddIpoptNumOption(problem, o->key, (double)o->integer);  /* "tol": 1 means 1.0 */
+        ok = add_option(problem, o->key, o->type, o->str, o->num, o->integer);
     }
     return ok ? 0 : PENDULUM2_ERROR_OPTION;
 }
@@ -766,7 +774,7 @@ int pendulum2_solve(pendulum2_solver* s, const double* x0, const double* lam_g0,
         s->stats.status = PENDULUM2_ERROR_IPOPT;
         return s->stats.status;
     }
-    status = apply_options(s, problem);
+    status = apply_options(s, problem, lam_g0 == NULL);
     if (status == 0) {
         SetIntermediateCallback(problem, intermediate);
         s->solve_start = now_seconds();

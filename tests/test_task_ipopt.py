@@ -1,0 +1,104 @@
+"""A task's default Ipopt options (task.ipopt) and the spatial cold-start default reach Ipopt from
+the generated C driver itself, not only from the Python module.
+
+The oracle is Ipopt: its iteration count under ``max_iter``, and its own list of the options a
+solve was given (``print_user_options``, written to a file), read back after solves made directly
+through the C functions with no option set from Python.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from absgen import codegen, load
+from absgen.build import build
+from absgen.model import parse_model
+from absgen.problem import transcribe
+
+ROOT = Path(__file__).resolve().parents[1]
+PENDULUM2 = (ROOT / "examples" / "pendulum2.yaml").read_text(encoding="utf-8")
+
+LEG3D = """\
+name: leg3d
+dimension: 3
+formulation: relative
+bodies:
+  trunk: {mass: 5.0, tip: [0.4, 0, 0], radius: 0.05}
+  thigh: {mass: 0.6, length: 0.25, radius: 0.01}
+joints:
+  base: {type: floating, parent: world, child: trunk}
+  hip: {type: hooke, parent: trunk, child: thigh, parent_point: [0.2, 0, 0], torque_limit: 10}
+contacts:
+  foot: {body: thigh}
+task:
+  nodes: 4
+  time_step: 0.05
+  initial: {q: [0, 0, 1, 0, 0, 0, 0, 0]}
+  final: {q: free, v: free}
+"""
+
+
+def _with_task_options(text: str, block: str) -> str:
+    """``text`` with ``task: ipopt:`` set to the YAML lines of ``block``."""
+    return text.replace("\ntask:\n", "\ntask:\n  ipopt:\n" + block, 1)
+
+
+def _raw_solve(solver, options: dict[str, int | str] | None = None, warm: bool = False) -> tuple[int, int]:
+    """(status, iterations) of a solve through the C functions on a fresh handle: no option but
+    ``options`` is set on it, so every other option Ipopt sees comes from the driver itself."""
+    fn, ffi = solver._fn, solver._ffi
+    handle = ffi.gc(fn["create"](), fn["free"])
+    for key, value in (options or {}).items():
+        setter = fn["set_option_str"] if isinstance(value, str) else fn["set_option_int"]
+        assert setter(handle, key.encode(), value.encode() if isinstance(value, str) else value) == 0
+    lay = solver.layout
+    x0 = ffi.new("double[]", list(solver.initial_guess()))
+    lam_g0 = ffi.new("double[]", lay["n_g"]) if warm else ffi.NULL
+    status = fn["solve"](handle, x0, lam_g0, ffi.NULL)
+    stats = ffi.new(solver._stats_type)
+    fn["get_stats"](handle, stats)
+    return status, stats.iterations
+
+
+@pytest.mark.compile
+@pytest.mark.solve
+def test_the_task_options_are_applied_by_the_c_driver_under_the_callers(tmp_path: Path) -> None:
+    model = parse_model(_with_task_options(PENDULUM2, "    max_iter: 3\n"))
+    folder = build(model, out=tmp_path).path
+    layout = json.loads((folder / "layout.json").read_text())
+    assert layout["ipopt"] == {"cold_start": [], "task": [{"name": "max_iter", "type": "int", "value": 3}]}
+    solver = load(folder)
+    assert _raw_solve(solver, {"print_level": 0}) == (-1, 3)  # Maximum_Iterations_Exceeded after 3
+    assert _raw_solve(solver, {"print_level": 0, "max_iter": 5}) == (-1, 5)  # the handle's own wins
+    assert solver.solve().iterations == 3
+    assert solver.solve(options={"max_iter": 4}).iterations == 4
+    assert "ipopt" not in json.loads(
+        (build(parse_model(PENDULUM2), out=tmp_path / "plain").path / "layout.json").read_text())
+
+
+def _user_options(solver, tmp_path: Path, warm: bool) -> str:
+    """The "List of user-set options" Ipopt writes for one raw solve (at most 1 iteration)."""
+    out = tmp_path / ("warm.txt" if warm else "cold.txt")
+    _raw_solve(solver, {"print_level": 0, "print_user_options": "yes", "file_print_level": 5,
+                        "output_file": str(out), "max_iter": 1}, warm=warm)
+    text = out.read_text()
+    return text[text.index("List of user-set options"):text.index("List of user-set options") + 2000]
+
+
+@pytest.mark.compile
+@pytest.mark.solve
+def test_a_spatial_cold_start_gets_the_adaptive_barrier_in_c_unless_its_task_says_otherwise(tmp_path: Path) -> None:
+    adaptive = load(build(parse_model(LEG3D), out=tmp_path / "a").path)
+    cold, warm = _user_options(adaptive, tmp_path, False), _user_options(adaptive, tmp_path, True)
+    assert "mu_strategy = adaptive" in " ".join(cold.split())
+    assert "mu_strategy" not in warm
+    # the task's own choice replaces the cold-start default (and the driver lists it first)
+    files = codegen.generated_files(transcribe(parse_model(_with_task_options(LEG3D, "    mu_strategy: monotone\n"))))
+    assert json.loads(files["layout.json"])["ipopt"] == {
+        "cold_start": [], "task": [{"name": "mu_strategy", "type": "str", "value": "monotone"}]}
+    driver = files["leg3d_solver.c"].decode()
+    assert 'TASK_OPTIONS[1] = {\n    {"mu_strategy", OPTION_STR, "monotone", 0.0, 0}\n};' in driver
+    assert "COLD_START_OPTIONS" not in driver
