@@ -29,6 +29,7 @@ from absgen.cli_common import (
     write_atomically,
 )
 from absgen.cli_progress import solve_display
+from absgen.cli_refine import check_refine_tol, refine_and_report
 
 
 def parse_assignments(items: Iterable[str], what: str) -> dict[str, str]:
@@ -140,12 +141,21 @@ def _folders(target: str, formulation: str | None, out_dir: str, nodes: int | No
               "guesses (seeds 0..K-1) and keep the best; the success rate is printed.")
 @click.option("--no-audit", "no_audit", is_flag=True, help="Skip the physics audit (a re-simulation of "
               "every interval with an accurate integrator; docs/architecture.md, The audit).")
+@click.option("--refine", "refine_tol", type=float, metavar="TOL", help="Mesh refinement: audit, split "
+              "the failing intervals, solve again from the interpolated result, until every interval's "
+              "position error is <= TOL (m or rad) and its energy error <= 1 %; prints a round table "
+              "(docs/refinement.md).")
+@click.option("--refine-rounds", type=click.IntRange(min=1), default=6, show_default=True,
+              help="With --refine: the most re-solves.")
+@click.option("--refine-uniform", is_flag=True, help="With --refine: split every interval, not only "
+              "the failing ones.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress display (the result table stays).")
 @click.option("--verbose", "-v", is_flag=True, help="Show Ipopt's iteration log.")
 def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None, scheme: str | None,
           name: str | None,
           params: Sequence[str], options: Sequence[str], save: str | None, guess_file: str | None,
-          seeds: int | None, no_audit: bool, quiet: bool, verbose: bool) -> None:
+          seeds: int | None, no_audit: bool, refine_tol: float | None, refine_rounds: int,
+          refine_uniform: bool, quiet: bool, verbose: bool) -> None:
     """Solve TARGET: a generated folder, or a model file (built first if needed).
 
     \b
@@ -158,10 +168,14 @@ def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None,
       absgen solve generated/pendulum4_absolute --param h=0.04 --option max_iter=500 --save swing.npz
       absgen solve generated/pendulum4_absolute --param q_final=3,0,0,0 --guess swing.npz
       absgen solve examples/pendulum2.yaml --scheme hermite_simpson
+      absgen solve examples/pendulum2.yaml --refine 1e-3
 
     \b
     After each solve the physics audit prints two lines (PASS/FAIL, the worst position and
-    energy errors and their intervals); it does not change the exit status.
+    energy errors and their intervals); it does not change the exit status. With --refine TOL
+    the mesh is refined until that audit passes or --refine-rounds is reached, the rounds are
+    printed as a table, and the last round's result is the one reported and saved; not
+    reaching TOL does not change the exit status either (the table says so).
 
     \b
     Exit status: 0 solved, 1 user error (bad folder, file, --param, --option, --guess or
@@ -170,6 +184,7 @@ def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None,
     """
     if guess_file and seeds:
         raise UsageProblem("--guess and --seeds both choose the starting point; give one of them")
+    check_refine_tol(refine_tol)
     parsed_params = parse_params(params)
     ipopt = {k: parse_option(v) for k, v in parse_assignments(options, "--option").items()}
     if verbose:
@@ -187,8 +202,10 @@ def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None,
                 res = solve_one(solver, parsed_params, ipopt, seeds, guess, show)
             except (KeyError, ValueError, TypeError) as exc:
                 raise UsageProblem(error_text(exc)) from None
+        if refine_tol is not None:
+            solver, res = refine_and_report(solver, res, refine_tol, refine_rounds, refine_uniform, ipopt, quiet)
         results.append((solver, res))
-        if not no_audit:
+        if not no_audit and refine_tol is None:
             print_audit(solver, res)
         _report_one(solver, res, saves.get(solver.formulation, saves.get("*")))
     print_results(results)

@@ -874,6 +874,19 @@ class Solver:
     def _out(self, array: np.ndarray) -> Any:
         return self._ffi.from_buffer("double[]", array, require_writable=True)
 
+    def refine(self, result: Any = None, tol: float = 1e-3, **kwargs: Any) -> Any:
+        """Mesh refinement of ``result`` (None: solve first): audit, split the failing intervals,
+        solve again from the interpolated result, until the audit passes at position tolerance
+        ``tol`` or a limit is hit; a ``RefineReport`` (``absgen.refine.refine``, whose keywords
+        ``energy_tolerance``, ``rounds``, ``max_intervals``, ``pieces``, ``uniform``, ``params``,
+        ``options``, ``progress``, ``on_round`` pass through). Needs absgen itself installed."""
+        try:
+            from absgen.refine import refine
+        except ImportError as exc:
+            raise ImportError("Solver.refine needs the absgen package (pip install absgen); a "
+                              "generated folder alone cannot refine") from exc
+        return refine(self, result, tol, **kwargs)
+
 
 class _TermsBuffers:
     """Input and output arrays of one handle's ``<name>_dynamics_terms``, with their C pointers."""
