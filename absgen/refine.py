@@ -8,8 +8,9 @@
    the audit's default, 1 %, unless given);
 2. stop if it passes, if ``rounds`` re-solves have been made, or if nothing can be split within
    ``max_intervals``;
-3. split every failing mesh interval into ``pieces`` equal parts (worst first while the total
-   stays within ``max_intervals``; ``uniform=True`` splits every interval instead), keeping the
+3. split every failing mesh interval and its ``neighbours`` on either side into ``pieces``
+   equal parts (worst first while the total stays within ``max_intervals``; ``uniform=True``
+   splits every interval instead), keeping the
    total duration: the NLP's step parameter becomes h · m_old / m_new, since interval k lasts
    h · m · f_k (docs/refinement.md);
 4. carry the result onto the new mesh by the scheme's own interpolation (absgen.refine_mesh)
@@ -39,9 +40,15 @@ POSITION_TOLERANCE = 1e-3
 DEFAULT_ROUNDS = 6
 """Re-solves allowed by default."""
 
+DEFAULT_NEIGHBOURS = 2
+"""Intervals on either side of a failing one that are split with it (``refine_mesh.split_pieces``):
+on pendulum2 at N = 40 two reached the tolerance in the fewest rounds (docs/refinement.md)."""
+
+MAX_NEIGHBOURS = 100
+
 DEFAULT_MAX_INTERVALS = 2000
-"""Most mesh intervals refinement makes by default (a solver's own ``max_intervals``, when it
-documents a smaller one, wins)."""
+"""Most mesh intervals refinement makes by default (a solver's own limit, layout.json
+``max_intervals``, when smaller, wins; a larger ``max_intervals`` than that limit is refused)."""
 
 
 # ---------------------------------------------------------------------- argument checks
@@ -80,15 +87,15 @@ class Settings:
     max_intervals: int
     pieces: int
     uniform: bool
+    neighbours: int = 0
 
 
 def check_settings(tol: Any, energy_tolerance: Any, rounds: Any, max_intervals: Any, pieces: Any,
-                   uniform: Any, ceiling: int | None = None) -> Settings:
+                   uniform: Any, ceiling: int | None = None, neighbours: Any = 0) -> Settings:
     """Every argument of ``refine`` checked before anything is solved; ``ceiling`` is the
     largest mesh the solver can make (its documented maximum), if it has one."""
-    highest = DEFAULT_MAX_INTERVALS if ceiling is None else int(ceiling)
     if max_intervals is None:
-        max_intervals = highest
+        max_intervals = DEFAULT_MAX_INTERVALS if ceiling is None else min(DEFAULT_MAX_INTERVALS, int(ceiling))
     if not isinstance(uniform, bool):
         raise TypeError(f"uniform: expected True or False, got {_describe(uniform)}")
     return Settings(
@@ -98,6 +105,7 @@ def check_settings(tol: Any, energy_tolerance: Any, rounds: Any, max_intervals: 
         max_intervals=_count("max_intervals", max_intervals, 1, None if ceiling is None else int(ceiling)),
         pieces=_count("pieces", pieces, 2, rm.MAX_PIECES),
         uniform=uniform,
+        neighbours=_count("neighbours", neighbours, 0, MAX_NEIGHBOURS),
     )
 
 
@@ -245,7 +253,8 @@ def next_mesh(audit: Any, layout: Mapping[str, Any], s: Settings) -> np.ndarray 
     """The fractions of the next round's mesh, or None when nothing can be split (every
     interval passes, or the next split would exceed ``max_intervals``)."""
     scores = rm.interval_scores(audit.score(), rm.stride_of(layout))
-    pieces = rm.split_pieces(scores, uniform=s.uniform, pieces=s.pieces, budget=s.max_intervals)
+    pieces = rm.split_pieces(scores, uniform=s.uniform, pieces=s.pieces, neighbours=s.neighbours,
+                             budget=s.max_intervals)
     if np.all(pieces == 1):
         return None
     return rm.split_fractions(rm.fractions_of(layout), pieces)
@@ -268,7 +277,8 @@ def solve_on_mesh(solver: Any, result: Any, fractions: np.ndarray,
 
 def refine(solver: Any, result: Any = None, tol: float = POSITION_TOLERANCE, *,
            energy_tolerance: float | None = None, rounds: int = DEFAULT_ROUNDS,
-           max_intervals: int | None = None, pieces: int = 2, uniform: bool = False,
+           max_intervals: int | None = None, pieces: int = 2, neighbours: int = DEFAULT_NEIGHBOURS,
+           uniform: bool = False,
            params: Mapping[str, Any] | None = None, options: Mapping[str, Any] | None = None,
            progress: Callable[..., object] | None = None,
            on_round: Callable[[RefineRound], object] | None = None) -> RefineReport:
@@ -276,13 +286,14 @@ def refine(solver: Any, result: Any = None, tol: float = POSITION_TOLERANCE, *,
     ``params``) until its audit passes at position tolerance ``tol`` and ``energy_tolerance``
     (see the module docstring), at most ``rounds`` re-solves and ``max_intervals`` intervals.
 
-    pieces: parts each failing interval is cut into (2 … 16); uniform: cut every interval.
+    pieces: parts each failing interval is cut into (2 … 16), with ``neighbours`` intervals on
+    either side of it (0 … 100); uniform: cut every interval instead.
     options, progress: for every solve (``Solver.solve``). on_round: called with each
     ``RefineRound`` as soon as it is known (round 0 first). Raises TypeError / ValueError for
     bad arguments before any solve.
     """
-    s = check_settings(tol, energy_tolerance, rounds, max_intervals, pieces, uniform,
-                       getattr(solver, "max_intervals", None))
+    s = check_settings(tol, energy_tolerance, rounds, max_intervals, pieces, uniform, _ceiling(solver),
+                       neighbours)
     if not hasattr(solver, "with_mesh"):
         raise TypeError("refine: this solver cannot change its mesh at run time (no with_mesh); "
                         "rebuild its folder with this version of absgen")
@@ -317,6 +328,13 @@ def refine(solver: Any, result: Any = None, tol: float = POSITION_TOLERANCE, *,
             break
         report.reason = "passed" if audit.passed else "rounds"
     return report
+
+
+def _ceiling(solver: Any) -> int | None:
+    """The largest mesh the solver's compiled sizes allow (layout.json ``max_intervals``), if known."""
+    layout = getattr(solver, "layout", None)
+    value = layout.get("max_intervals") if isinstance(layout, Mapping) else None
+    return int(value) if value is not None else None
 
 
 def _notify(on_round: Callable[[RefineRound], object] | None, r: RefineRound) -> None:

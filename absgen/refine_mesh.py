@@ -129,14 +129,19 @@ def interval_scores(score: np.ndarray, stride: int) -> np.ndarray:
     return np.nan_to_num(s, nan=math.inf).reshape(-1, stride).max(axis=1)
 
 
-def split_pieces(scores: np.ndarray, *, uniform: bool = False, pieces: int = 2,
+def split_pieces(scores: np.ndarray, *, uniform: bool = False, pieces: int = 2, neighbours: int = 0,
                  budget: int | None = None) -> np.ndarray:
     """How many pieces each mesh interval becomes (≥ 1 each): ``pieces`` for every interval whose
-    score fails (> 1), or for every interval when ``uniform``; 1 otherwise.
+    score fails (> 1) and for the ``neighbours`` intervals on either side of it, or for every
+    interval when ``uniform``; 1 otherwise.
 
-    ``budget`` caps the total number of intervals: the failing intervals are then split worst
-    first until the next one would exceed it (uniform refinement is all or nothing). The result
-    equals ones (nothing to split) when nothing fails or nothing fits the budget.
+    Neighbours matter because an optimiser spends the discretisation error where the mesh is
+    coarse: on pendulum2 (Hermite–Simpson, 39 intervals) splitting only the failing interval moved
+    the failure to the next interval, round after round (docs/refinement.md).
+
+    ``budget`` caps the total number of intervals: the failing intervals (with their neighbours)
+    are then split worst first until the next one would exceed it (uniform refinement is all or
+    nothing). The result is all ones (nothing to split) when nothing fails or nothing fits.
     """
     scores = np.asarray(scores, dtype=float)
     m = scores.size
@@ -149,10 +154,12 @@ def split_pieces(scores: np.ndarray, *, uniform: bool = False, pieces: int = 2,
     for k in np.argsort(-scores, kind="stable"):
         if not scores[k] > 1.0:
             break
-        if budget is not None and total + pieces - 1 > budget:
+        window = np.arange(max(k - neighbours, 0), min(k + neighbours + 1, m))
+        fresh = window[out[window] == 1]
+        if budget is not None and total + fresh.size * (pieces - 1) > budget:
             break
-        out[k] = pieces
-        total += pieces - 1
+        out[fresh] = pieces
+        total += fresh.size * (pieces - 1)
     return out
 
 

@@ -949,7 +949,7 @@ class Solver:
         """Mesh refinement of ``result`` (None: solve first): audit, split the failing intervals,
         solve again from the interpolated result, until the audit passes at position tolerance
         ``tol`` or a limit is hit; a ``RefineReport`` (``absgen.refine.refine``, whose keywords
-        ``energy_tolerance``, ``rounds``, ``max_intervals``, ``pieces``, ``uniform``, ``params``,
+        ``energy_tolerance``, ``rounds``, ``max_intervals``, ``pieces``, ``neighbours``, ``uniform``, ``params``,
         ``options``, ``progress``, ``on_round`` pass through). Needs absgen itself installed."""
         try:
             from absgen.refine import refine

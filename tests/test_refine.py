@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from types import SimpleNamespace
-from typing import Any
+from typing import Any, ClassVar
 
 import casadi as ca
 import numpy as np
@@ -28,7 +28,6 @@ from absgen.model import load_model
 from absgen.refine import RefineReport, check_settings, refine
 from absgen.runtime import load
 from absgen.schemes import SCHEMES
-
 
 # ------------------------------------------------------------------------- the split rule
 
@@ -49,6 +48,12 @@ def test_split_rule_on_a_hand_made_audit() -> None:
     assert rm.split_pieces(scores, uniform=True).tolist() == [2] * 5
     assert rm.split_pieces(scores, uniform=True, budget=9).tolist() == [1] * 5
     assert rm.split_pieces(np.array([0.2, 1.0])).tolist() == [1, 1]
+    # neighbours: one on either side of each failing interval, clipped at the ends, never twice
+    assert rm.split_pieces(scores, neighbours=1).tolist() == [2, 2, 2, 2, 2]
+    assert rm.split_pieces(np.array([0.1, 0.1, 5.0, 0.1, 0.1, 0.1]), neighbours=1).tolist() == [1, 2, 2, 2, 1, 1]
+    assert rm.split_pieces(np.array([5.0, 0.1, 0.1, 0.1, 0.1, 3.0]), neighbours=2).tolist() == [2, 2, 2, 2, 2, 2]
+    # the budget counts the neighbours: the worst (5.0) with its two fits 9, the next would not
+    assert rm.split_pieces(np.array([0.1, 0.1, 5.0, 0.1, 3.0, 0.1]), neighbours=1, budget=9).tolist() == [1, 2, 2, 2, 1, 1]
 
 
 def test_interval_scores_take_the_worst_sub_interval_of_each_mesh_interval() -> None:
@@ -163,10 +168,11 @@ def test_interpolation_refuses_a_wrong_number_of_rows() -> None:
     ({"pieces": 1}, ValueError, "pieces: expected an integer in 2 … 16, got 1"),
     ({"pieces": 17}, ValueError, "pieces: expected an integer in 2 … 16"),
     ({"uniform": "yes"}, TypeError, "uniform: expected True or False"),
+    ({"neighbours": -1}, ValueError, "neighbours: expected an integer in 0 … 100, got -1"),
 ])
 def test_hostile_arguments_are_refused_before_any_solve(kwargs: dict[str, Any], error: type, match: str) -> None:
     class NeverSolves:
-        layout: dict[str, Any] = {}
+        layout: ClassVar[dict[str, Any]] = {}
 
         def with_mesh(self, *args: Any) -> None:
             raise AssertionError("with_mesh called")
@@ -175,7 +181,7 @@ def test_hostile_arguments_are_refused_before_any_solve(kwargs: dict[str, Any], 
             raise AssertionError("solve called")
 
     args = {"tol": 1e-3, "energy_tolerance": None, "rounds": 3, "max_intervals": None, "pieces": 2,
-            "uniform": False, **kwargs}
+            "uniform": False, "neighbours": 0, **kwargs}
     with pytest.raises(error, match=match):
         check_settings(**args)
     tol = args.pop("tol")
@@ -228,3 +234,206 @@ def test_a_result_carried_onto_its_own_mesh_or_a_split_keeps_every_node(pendulum
     for k in range(m + 1):
         assert np.array_equal(x[starts[k]], old_nodes[k * stride])
     assert x.shape[0] == int(pieces.sum()) * stride + 1
+
+
+def cvodes_stepper(dyn: Any, layout: dict[str, Any]) -> Any:
+    """CVODES (tolerance 1e-12) over one mesh interval of the true dynamics M q̈ + h = B u from
+    CasADi's own Dynamics (not the compiled terms the audit uses), with u interpolated over the
+    interval as the layout's scheme says: implicit Euler the END point's u, constant; a table's
+    "lagrange" the textbook Lagrange polynomial through its control points. A function
+    (q0, v0, U (points × nu), duration, j) → (q, v) from the interval's point j to point j + 1."""
+    entry = layout.get("collocation") or {"tau": [0.0, 1.0], "stride": 1,
+                                          "control_interpolation": "zero_order_hold_end", "control_points": [1]}
+    tau, stride, points = entry["tau"], entry["stride"], entry["control_points"]
+    nq, nu = dyn.nq, dyn.nu
+    x, U, duration = ca.SX.sym("x", 2 * nq + 1), ca.SX.sym("U", nu, stride + 1), ca.SX.sym("T")
+    s = x[-1]                                            # fraction of the interval
+    span = ca.SX.sym("span")                             # the fractions integrated over: tau_{j+1} − tau_j
+    if entry["control_interpolation"] == "zero_order_hold_end":
+        u = U[:, stride]
+    else:
+        assert entry["control_interpolation"] == "lagrange"
+        u = 0
+        for j in points:
+            w = 1
+            for i in points:
+                if i != j:
+                    w = w * (s - tau[i]) / (tau[j] - tau[i])
+            u = u + w * U[:, j]
+    a = dyn.functions()["forward"](x[:nq], x[nq:2 * nq], u)
+    F = ca.integrator("F", "cvodes", {"x": x, "p": ca.vertcat(ca.vec(U), duration, span),
+                                      "ode": ca.vertcat(span * duration * x[nq:2 * nq], span * duration * a, span)},
+                      0.0, 1.0, {"abstol": 1e-12, "reltol": 1e-12})
+
+    def step(q0: np.ndarray, v0: np.ndarray, Uk: np.ndarray, T: float, j: int) -> tuple[np.ndarray, np.ndarray]:
+        p = np.concatenate([Uk.ravel(), [T, tau[j + 1] - tau[j]]])  # Uk (points × nu) row-major = vec(nu × points)
+        xf = np.array(F(x0=np.concatenate([q0, v0, [tau[j]]]), p=p)["xf"]).ravel()
+        return xf[:nq], xf[nq:2 * nq]
+    return step
+
+
+def resimulate(result: Any, dyn: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Per point-to-point interval i (the audit's), CVODES's end position (a) restarted from the
+    optimised state at point i and (b) chained from the initial state through the whole motion,
+    both minus the optimised position at point i + 1: ((N − 1) × nq each)."""
+    lay = result.layout
+    stride, step = rm.stride_of(lay), cvodes_stepper(dyn, lay)
+    q, v, u, t = result["q"], result["v"], result["u"], result.t
+    restart, chained = [], []
+    qc, vc = q[0], v[0]
+    for i in range(lay["N"] - 1):
+        k, j = divmod(i, stride)
+        a, b = k * stride, (k + 1) * stride
+        Uk, T = u[a:b + 1], t[b] - t[a]
+        qr, _ = step(q[i], v[i], Uk, T, j)
+        qc, vc = step(qc, vc, Uk, T, j)
+        restart.append(qr - q[i + 1])
+        chained.append(qc - q[i + 1])
+    return np.array(restart), np.array(chained)
+
+
+@pytest.fixture(scope="module")
+def refined(pendulum2: dict[str, Any]) -> dict[str, Any]:
+    """Refinement of both N = 40 solves: implicit Euler to 1e-2 (a first-order scheme needs
+    hundreds of intervals for the audit's 1e-3), Hermite–Simpson to the audit's own 1e-3."""
+    tolerances = {"implicit_euler": 1e-2, "hermite_simpson": 1e-3}
+    rounds: dict[str, list[Any]] = {k: [] for k in tolerances}
+    return {k: pendulum2[k].solver.refine(pendulum2[k].result, tol, rounds=6, on_round=rounds[k].append)
+            for k, tol in tolerances.items()} | {"seen": rounds}
+
+
+@pytest.mark.compile
+@pytest.mark.solve
+@pytest.mark.parametrize("scheme, tol", [("implicit_euler", 1e-2), ("hermite_simpson", 1e-3)])
+def test_refinement_of_pendulum2_reaches_the_tolerance_in_a_few_rounds(
+        pendulum2: dict[str, Any], refined: dict[str, Any], scheme: str, tol: float) -> None:
+    start = pendulum2[scheme].result
+    report: RefineReport = refined[scheme]
+    assert not start.audit(position_tolerance=tol).passed          # the issue's finding at N = 40
+    assert report.passed and report.reason == "passed" and report.tol == tol
+    assert 2 <= len(report.rounds) <= 7
+    assert refined["seen"][scheme] == report.rounds               # on_round saw every round, in order
+    assert [r.round for r in report.rounds] == list(range(len(report.rounds)))
+    assert report.rounds[0].intervals == 39 and not report.rounds[0].passed
+    assert all(b.intervals > a.intervals for a, b in zip(report.rounds, report.rounds[1:]))
+    final = report.result
+    assert final.success and final.layout["N"] == report.rounds[-1].nodes
+    assert report.solver.intervals == report.rounds[-1].intervals
+    # same problem: the duration and the boundary states of the N = 40 solve
+    assert final.t[-1] == pytest.approx(start.t[-1], rel=1e-12)
+    assert np.allclose(final["q"][[0, -1]], start["q"][[0, -1]], atol=1e-8)
+    # the final audit, recomputed, passes at the tolerance; the report's numbers are its numbers
+    again = final.audit(position_tolerance=tol)
+    assert again.passed
+    assert report.rounds[-1].position_error == pytest.approx(float(np.max(again.position_error)))
+    assert report.rounds[-1].failing == 0 and report.rounds[-1].passed
+    text = report.text()
+    assert len(text.splitlines()) == len(report.rounds) + 1 and "worst pos" in text
+    assert "refinement reached" in report.summary() and f"{report.rounds[-1].intervals} intervals" in report.summary()
+    assert len(report.table()) == len(report.rounds)
+
+
+@pytest.mark.compile
+@pytest.mark.solve
+@pytest.mark.parametrize("scheme, tol", [("implicit_euler", 1e-2), ("hermite_simpson", 1e-3)])
+def test_an_independent_resimulation_confirms_the_refined_motion(
+        pendulum2: dict[str, Any], refined: dict[str, Any], scheme: str, tol: float) -> None:
+    """CVODES on CasADi's forward dynamics, restarted at every mesh node: every interval of the
+    refined motion, the last one (the final state) included, ends within the tolerance of the
+    optimised state; at N = 40 it does not. Chained through the whole motion from the initial
+    state, the final state's error shrinks by refinement (at least five-fold), but it is NOT
+    within the per-interval tolerance: the local errors add up over the intervals and the swing
+    ends at the unstable upright, which amplifies them (docs/refinement.md has the numbers)."""
+    dyn = derive(pendulum2[scheme].model, "relative")
+    start, final = pendulum2[scheme].result, refined[scheme].result
+    restart0, chained0 = resimulate(start, dyn)
+    restart, chained = resimulate(final, dyn)
+    assert np.max(np.abs(restart0)) > 3 * tol
+    assert np.max(np.abs(restart)) <= tol
+    assert np.max(np.abs(restart[-1])) <= tol                     # the final state, from its interval's start
+    # the two re-simulations (audit: Dormand–Prince on the compiled terms) agree interval by interval
+    assert np.allclose(restart, final.audit(position_tolerance=tol).joint_position_error, rtol=0, atol=1e-7)
+    # measured: implicit Euler 26.4 → 3.46 rad, Hermite–Simpson 1.93 → 0.028 rad
+    assert np.max(np.abs(chained[-1])) < 0.2 * np.max(np.abs(chained0[-1]))
+
+
+@pytest.mark.compile
+@pytest.mark.solve
+def test_uniform_refinement_doubles_every_interval(pendulum2: dict[str, Any]) -> None:
+    """uniform=True: 39 → 78 intervals, a uniform mesh (no "mesh" fractions: the runtime's h bit
+    for bit), h halved so the horizon keeps its 1.56 s; one round at most here."""
+    p2 = pendulum2["hermite_simpson"]
+    report = p2.solver.refine(p2.result, 1e-3, uniform=True, rounds=1)
+    assert [r.intervals for r in report.rounds] == [39, 78]
+    final = report.result
+    assert final.layout.get("mesh") is None and final.param("h")[0] == p2.result.param("h")[0] / 2
+    assert final.t[-1] == pytest.approx(p2.result.t[-1], rel=1e-12)
+    assert report.reason in ("passed", "rounds")
+
+
+@pytest.mark.compile
+@pytest.mark.solve
+def test_the_interval_limit_stops_refinement(pendulum2: dict[str, Any]) -> None:
+    p2 = pendulum2["implicit_euler"]
+    report = p2.solver.refine(p2.result, 1e-3, max_intervals=40, neighbours=0)
+    # 39 intervals, the worst one split: 40; then nothing fits
+    assert [r.intervals for r in report.rounds] == [39, 40]
+    assert report.reason == "max_intervals" and not report.passed
+    assert "not reached: interval limit" in report.summary()
+
+
+@pytest.mark.compile
+@pytest.mark.solve
+def test_refine_refuses_another_problems_result_and_bad_arguments(pendulum2: dict[str, Any]) -> None:
+    ie, hs = pendulum2["implicit_euler"], pendulum2["hermite_simpson"]
+    with pytest.raises(ValueError, match="not to this solver's problem"):
+        ie.solver.refine(hs.result, 1e-3)
+    with pytest.raises(TypeError, match="result: expected a Result"):
+        ie.solver.refine("result.npz", 1e-3)
+    with pytest.raises(ValueError, match="tol: expected a finite number > 0, got nan"):
+        ie.solver.refine(ie.result, math.nan)
+    with pytest.raises(ValueError, match="rounds: expected an integer >= 1, got 0"):
+        ie.solver.refine(ie.result, 1e-3, rounds=0)
+    limit = ie.solver.layout["max_intervals"]
+    with pytest.raises(ValueError, match=f"max_intervals: expected an integer in 1 … {limit}"):
+        ie.solver.refine(ie.result, 1e-3, max_intervals=limit + 1)
+    with pytest.raises(ValueError, match="params apply only when refine solves first"):
+        ie.solver.refine(ie.result, 1e-3, params={"h": 0.04})
+
+
+# ---------------------------------------------------------------------------------- CLI
+
+
+@pytest.mark.compile
+@pytest.mark.solve
+def test_cli_refine_prints_a_round_table(pendulum2: dict[str, Any], tmp_path: Any) -> None:
+    folder = pendulum2["implicit_euler"].path
+    save = tmp_path / "refined.npz"
+    res = CliRunner().invoke(main, ["solve", str(folder), "--refine", "1e-2", "--save", str(save), "--quiet"])
+    assert res.exit_code == 0, res.output
+    out = res.stdout
+    assert "mesh refinement of" in out and "worst pos" in out and "intervals" in out
+    rows = [line for line in out.splitlines() if line.strip().startswith("│ ") and ("PASS" in line or "FAIL" in line)]
+    assert len(rows) >= 2 and "FAIL" in rows[0] and "PASS" in rows[-1]
+    assert "refinement reached (position <= 0.01" in out
+    assert "audit of" in res.stderr and "PASS" in res.stderr
+    # the saved result is the last round's, at its own mesh
+    from absgen.runtime import Result
+
+    saved = Result.load(save)
+    assert saved.layout["N"] > 40 and saved.layout.get("mesh") is not None
+
+
+@pytest.mark.parametrize("value", ["0", "-1e-3", "nan", "inf"])
+def test_cli_refine_refuses_a_bad_tolerance_before_building(value: str, tmp_path: Any) -> None:
+    res = CliRunner().invoke(main, ["solve", str(EXAMPLES / "pendulum2.yaml"), "--out", str(tmp_path),
+                                    "--refine", value])
+    assert res.exit_code == 1
+    assert "--refine: expected a finite tolerance > 0" in res.output
+    assert not any(tmp_path.iterdir())
+
+
+def test_cli_refine_rounds_must_be_positive(tmp_path: Any) -> None:
+    res = CliRunner().invoke(main, ["solve", str(EXAMPLES / "pendulum2.yaml"), "--out", str(tmp_path),
+                                    "--refine", "1e-3", "--refine-rounds", "0"])
+    assert res.exit_code == 1 and "--refine-rounds" in res.output
