@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from rich import box
 from rich.table import Table
 
 from absgen.cli_common import UsageProblem, err, error_text, out
@@ -39,11 +40,13 @@ def refine_and_report(solver: Any, res: Any, tol: float, rounds: int, uniform: b
         report = refine(solver, res, tol, rounds=rounds, uniform=uniform, options=options, on_round=line)
     except (KeyError, ValueError, TypeError) as exc:
         raise UsageProblem(f"--refine: {error_text(exc)}") from None
-    table = Table(title=f"mesh refinement of {solver.name} ({solver.formulation})")
-    for key, heading, _ in COLUMNS:
-        table.add_column(heading, justify="left" if key == "passed" else "right")
+    columns = [c for c in COLUMNS if c[0] != "round_time"]        # fits 80 columns; the summary has the total
+    table = Table(title=f"mesh refinement of {solver.name} ({solver.formulation})", box=box.SIMPLE_HEAD,
+                  show_edge=False, padding=0)
+    for key, heading, _ in columns:
+        table.add_column(heading, justify="left" if key == "passed" else "right", no_wrap=True)
     for r in report.rounds:
-        table.add_row(*[cell(r, key, fmt) for key, _, fmt in COLUMNS])
+        table.add_row(*[cell(r, key, fmt) for key, _, fmt in columns])
     out.print(table)
     out.print(report.summary(), markup=False)
     lines = report.audit.short()

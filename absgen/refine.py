@@ -144,9 +144,9 @@ class RefineRound:
 
 COLUMNS = (("round", "round", "{}"), ("intervals", "intervals", "{}"), ("nodes", "nodes", "{}"),
            ("objective", "objective", "{:.6g}"), ("iterations", "iter", "{}"),
-           ("position_error", "worst pos", "{:.3g}"), ("energy_error", "worst |dE| J", "{:.3g}"),
-           ("failing", "failing", "{}"), ("solve_time", "solve s", "{:.3f}"),
-           ("round_time", "round s", "{:.3f}"), ("passed", "audit", "{}"))
+           ("position_error", "pos err", "{:.3g}"), ("energy_error", "|dE| J", "{:.3g}"),
+           ("failing", "fail", "{}"), ("solve_time", "solve s", "{:.3f}"),
+           ("round_time", "round s", "{:.2f}"), ("passed", "audit", "{}"))
 """(field, heading, format) of every column of the round table (text and the CLI's rich table)."""
 
 

@@ -328,7 +328,7 @@ def test_refinement_of_pendulum2_reaches_the_tolerance_in_a_few_rounds(
     assert report.rounds[-1].position_error == pytest.approx(float(np.max(again.position_error)))
     assert report.rounds[-1].failing == 0 and report.rounds[-1].passed
     text = report.text()
-    assert len(text.splitlines()) == len(report.rounds) + 1 and "worst pos" in text
+    assert len(text.splitlines()) == len(report.rounds) + 1 and "pos err" in text
     assert "refinement reached" in report.summary() and f"{report.rounds[-1].intervals} intervals" in report.summary()
     assert len(report.table()) == len(report.rounds)
 
@@ -412,8 +412,8 @@ def test_cli_refine_prints_a_round_table(pendulum2: dict[str, Any], tmp_path: An
     res = CliRunner().invoke(main, ["solve", str(folder), "--refine", "1e-2", "--save", str(save), "--quiet"])
     assert res.exit_code == 0, res.output
     out = res.stdout
-    assert "mesh refinement of" in out and "worst pos" in out and "intervals" in out
-    rows = [line for line in out.splitlines() if line.strip().startswith("│ ") and ("PASS" in line or "FAIL" in line)]
+    assert "mesh refinement of" in out and "pos err" in out and "intervals" in out
+    rows = [line for line in out.splitlines() if ("PASS" in line or "FAIL" in line)]
     assert len(rows) >= 2 and "FAIL" in rows[0] and "PASS" in rows[-1]
     assert "refinement reached (position <= 0.01" in out
     assert "audit of" in res.stderr and "PASS" in res.stderr
