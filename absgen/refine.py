@@ -197,8 +197,8 @@ class RefineReport:
                "not converged": "not reached: a solve did not converge"}[self.reason]
         return (f"refinement {why} (position <= {self.tol:g}, energy <= {100 * self.energy_tolerance:g} %) "
                 f"after {len(self.rounds) - 1} round(s): {last.intervals} intervals, {last.nodes} nodes, "
-                f"objective {last.objective:.6g}, worst position error {last.position_error:.3g}, "
-                f"{last.failing} failing intervals, {total:.2f} s")
+                f"objective {last.objective:.6g}, worst position error {last.position_error:.3g}, worst "
+                f"energy error {last.energy_error:.3g} J, {last.failing} failing intervals, {total:.2f} s")
 
     def __str__(self) -> str:
         return f"{self.text()}\n{self.summary()}"
@@ -306,10 +306,10 @@ def refine(solver: Any, result: Any = None, tol: float = POSITION_TOLERANCE, *,
                          "result keeps its own parameters")
     _same_problem(solver, result)
     audit = _audit(result, s)
-    report = RefineReport([_record(0, result, audit, time.perf_counter() - start)], result, solver,
+    current = getattr(result, "solver", None) or solver          # the result's own mesh
+    report = RefineReport([_record(0, result, audit, time.perf_counter() - start)], result, current,
                           s.tol, audit.energy_tolerance, "passed" if audit.passed else "rounds", audit)
     _notify(on_round, report.rounds[-1])
-    current = solver
     for index in range(1, s.rounds + 1):
         if audit.passed:
             break

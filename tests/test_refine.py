@@ -437,3 +437,13 @@ def test_cli_refine_rounds_must_be_positive(tmp_path: Any) -> None:
     res = CliRunner().invoke(main, ["solve", str(EXAMPLES / "pendulum2.yaml"), "--out", str(tmp_path),
                                     "--refine", "1e-3", "--refine-rounds", "0"])
     assert res.exit_code == 1 and "--refine-rounds" in res.output
+
+
+@pytest.mark.compile
+@pytest.mark.solve
+def test_a_result_that_already_passes_is_returned_as_it_is(pendulum2: dict[str, Any]) -> None:
+    """Hermite–Simpson at 39 intervals passes 1e-2 (worst 6.1e-3): no round is solved."""
+    p2 = pendulum2["hermite_simpson"]
+    report = p2.solver.refine(p2.result, 1e-2)
+    assert report.passed and len(report.rounds) == 1 and report.result is p2.result
+    assert report.solver is p2.solver and "after 0 round(s)" in report.summary()
