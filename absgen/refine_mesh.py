@@ -20,7 +20,7 @@ Hermite–Simpson and Radau: the Lagrange polynomial through the control points)
 coincides with an old one (within ``COINCIDENT`` of the horizon) takes the old values exactly,
 so a result carried onto its own mesh, or onto a split of it, keeps every one of its nodes.
 
-This module needs only numpy (like absgen.audit), so it could run inside a generated folder.
+This module needs only numpy and absgen.mesh (the run-time mesh rules), like absgen.audit.
 """
 
 from __future__ import annotations
@@ -31,15 +31,14 @@ from typing import Any
 
 import numpy as np
 
+from absgen import mesh as _mesh
+
 STATE_BLOCKS = ("q", "v")
 """Node blocks interpolated as states (the collocation polynomial); every other block is
 interpolated as the scheme interpolates its controls."""
 
 COINCIDENT = 1e-12
 """Two points closer than this (as a fraction of the horizon) are the same point."""
-
-FRACTION_SUM_TOLERANCE = 1e-9
-"""The mesh contract's tolerance on Σ f = 1."""
 
 MAX_PIECES = 16
 """Most pieces one interval is split into in one round."""
@@ -49,9 +48,9 @@ MAX_PIECES = 16
 
 
 def stride_of(layout: Mapping[str, Any]) -> int:
-    """Points per mesh interval after its start: layout ``collocation.stride``, 1 without one."""
-    entry = layout.get("collocation")
-    return int(entry["stride"]) if isinstance(entry, Mapping) and "stride" in entry else 1
+    """Points per mesh interval after its start: layout ``collocation.stride``, 1 without one
+    (``absgen.mesh.stride_of``)."""
+    return _mesh.stride_of(layout)
 
 
 def tau_of(layout: Mapping[str, Any]) -> list[float]:
@@ -68,12 +67,10 @@ def intervals_of(layout: Mapping[str, Any]) -> int:
 
 
 def fractions_of(layout: Mapping[str, Any]) -> np.ndarray:
-    """The mesh fractions of a layout (``layout["mesh"]``, uniform 1/m when absent or null)."""
+    """The mesh fractions of a layout (``layout["mesh"]``, uniform 1/m when absent or null),
+    checked to be one per interval."""
+    fractions = _mesh.fractions_of(layout)
     m = intervals_of(layout)
-    mesh = layout.get("mesh")
-    if mesh is None:
-        return np.full(m, 1.0 / m)
-    fractions = np.asarray(mesh, dtype=float)
     if fractions.shape != (m,):
         raise ValueError(f"layout mesh: expected {m} fractions (one per interval), got {fractions.shape}")
     return fractions
@@ -87,17 +84,12 @@ def is_uniform(fractions: np.ndarray) -> bool:
 
 
 def checked_fractions(fractions: Sequence[float] | np.ndarray) -> np.ndarray:
-    """``fractions`` as a float array, refused unless each is finite and > 0 and they sum to 1."""
+    """``fractions`` as a float array, refused unless there is at least one, each is finite and
+    > 0 and they sum to 1 (``absgen.mesh.check_fractions``, the runtime's and the C driver's rule)."""
     f = np.asarray(fractions, dtype=float)
     if f.ndim != 1 or f.size < 1:
         raise ValueError(f"mesh fractions: expected a non-empty list of numbers, got shape {f.shape}")
-    if not np.all(np.isfinite(f)) or np.any(f <= 0):
-        bad = int(np.flatnonzero(~(np.isfinite(f) & (f > 0)))[0])
-        raise ValueError(f"mesh fractions: expected finite numbers > 0, got {f[bad]!r} at interval {bad}")
-    if abs(float(np.sum(f)) - 1.0) > FRACTION_SUM_TOLERANCE:
-        raise ValueError(f"mesh fractions: expected a sum of 1 (within {FRACTION_SUM_TOLERANCE:g}), "
-                         f"got {float(np.sum(f))!r}")
-    return f
+    return _mesh.check_fractions(f, f.size)
 
 
 def interval_starts(fractions: np.ndarray) -> np.ndarray:
