@@ -435,7 +435,7 @@ class Solver:
         self._prefix = prefix
         self._fn = {name: getattr(lib, f"{prefix}_{name}") for name in _C_FUNCTIONS}
         if intervals is None and fractions is None:
-            self.layout = layout
+            self.layout = {**layout, "intervals": _mesh.build_intervals(layout)}
             handle = self._fn["create"]()
         else:
             self.layout = _mesh.layout_at_mesh(layout, intervals, fractions)

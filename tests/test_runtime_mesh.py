@@ -180,6 +180,8 @@ def test_the_build_mesh_through_with_mesh_is_the_original(solvers: dict[str, Any
     other = s.with_mesh(intervals=5)
     assert other.layout["N"] == 6 and s.layout == before and s.intervals == 49
     assert s.with_mesh(intervals=49).layout == s.layout
+    assert s.layout["intervals"] == 49 and "mesh" not in s.layout
+    assert {k: v for k, v in s.layout.items() if k != "intervals"} == s._build_layout
     assert other.with_mesh().intervals == 5
     np.testing.assert_allclose(other.mesh, np.full(5, 0.2))
 
