@@ -259,21 +259,16 @@ def _numbers_masked(text: bytes) -> str:
 
 
 def test_generated_c_does_not_grow_with_the_number_of_nodes() -> None:
-    """nodes = 20 vs 200, same name: the CasADi kernels (.c, .h) are byte-identical; the driver
-    and the header differ only in integer literals (the header's #defines and the count / first
-    / offset fields of the solver's BLOCKS table), so with every integer literal masked they are
-    identical too, and their byte sizes differ only by the digits of those literals."""
+    """nodes = 20 vs 200, same name: the CasADi kernels (.c, .h) and the driver are byte-identical
+    (the driver places its blocks at run time, from the mesh a handle is created with); the
+    header differs only in the #defines of the build's default mesh (N, NX, NG, offsets)."""
     small = codegen.generated_files(transcribe(chain_model(2), "absolute", nodes=20, name="p"))
     large = codegen.generated_files(transcribe(chain_model(2), "absolute", nodes=200, name="p"))
     assert small["p_kernels.c"] == large["p_kernels.c"]
     assert small["p_kernels.h"] == large["p_kernels.h"]
     assert [n for n in small if "kernels" in n] == [n for n in large if "kernels" in n]
-    for name in ("p_solver.c", "p.h"):
-        assert _numbers_masked(small[name]) == _numbers_masked(large[name]), name
-    # the only lines that differ are #defines and rows of the BLOCKS table
-    changed = [b for a, b in zip(small["p_solver.c"].decode().splitlines(),
-                                 large["p_solver.c"].decode().splitlines()) if a != b]
-    assert changed and all(re.match(r'\s+\{"\w+", BLOCK_(CONSTRAINT|COST),', line) for line in changed)
+    assert small["p_solver.c"] == large["p_solver.c"]
+    assert _numbers_masked(small["p.h"]) == _numbers_masked(large["p.h"])
     changed = [b for a, b in zip(small["p.h"].decode().splitlines(),
                                  large["p.h"].decode().splitlines()) if a != b]
     assert changed and all(line.startswith("#define P_") for line in changed)
