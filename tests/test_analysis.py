@@ -279,10 +279,13 @@ def test_compare_writes_report_for_two_link_chain(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     data = json.loads((out / "summary.json").read_text())
     assert len(data["timing"]["records"]) == 4
+    assert {r["audit"]["verdict"] for r in data["timing"]["records"]} <= {"PASS", "FAIL"}
+    assert {m["audit"]["verdict"] for m in data["motion"].values()} <= {"PASS", "FAIL"}
     assert data["answer"]["verdict"] != "not measured"
     assert data["versions"]["ipopt"] != "unknown"
     text = (out / "report.md").read_text()
     assert "## 8. Answer" in text and data["answer"]["verdict"] in text
+    assert "### The physics audit of every solve" in text and "audit of the converged solves" in result.output
     for key, rel in data["figures"].items():
         assert rel in text, key
         if rel.endswith(".png"):

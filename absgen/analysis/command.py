@@ -49,8 +49,11 @@ from absgen.schemes import SCHEMES
                    "task.collocation); the --sweep chains keep implicit Euler.")
 @click.option("--skip-solve", is_flag=True,
               help="Only the symbolic measurements: no compiler, no Ipopt, no timing or motion.")
+@click.option("--no-audit", is_flag=True,
+              help="Do not audit the solves (the audit re-simulates every interval of every "
+                   "returned motion: Result.audit()).")
 def compare(model: str, out_dir: str, seeds: int, jobs: int, sweep: str | None, sweep_max: int,
-            nodes: int | None, scheme: str | None, skip_solve: bool) -> None:
+            nodes: int | None, scheme: str | None, skip_solve: bool, no_audit: bool) -> None:
     """Compare absolute and relative coordinates for MODEL; write a report into --out.
 
     \b
@@ -65,7 +68,10 @@ def compare(model: str, out_dir: str, seeds: int, jobs: int, sweep: str | None, 
                                                                       figures/filmstrip.png
       7. (models with contacts) J_L and contact-height Hessians       figures/contact_spy.png
     and writes report.md (figures, tables, machine, versions and, last, the answer with the
-    rule behind its verdict) and summary.json (every number). Solvers are built into
+    rule behind its verdict) and summary.json (every number). Every solve (each seed, both
+    formulations, the motion, the sweep) is audited unless --no-audit (Result.audit(): each
+    interval re-simulated): its worst position, velocity and energy errors and PASS/FAIL go
+    into report.md (sections 4 and 6) and summary.json. Solvers are built into
     --out/build/. --out must be new, empty, or an earlier report: it is replaced as a whole,
     and only once everything is written.
 
@@ -105,6 +111,7 @@ def compare(model: str, out_dir: str, seeds: int, jobs: int, sweep: str | None, 
     options = _run_options(seeds, jobs, nodes if nodes is not None else loaded.task.nodes,
                            sweep, sweep_max, nodes, skip_solve, loaded.dimension)
     options["collocation"] = loaded.task.collocation
+    options["audit"] = not no_audit
     with build_errors(model), staging(out) as stage:
         comparison = run_comparison(loaded, stage, options)
     err.print(f"[green]wrote[/] {escape(str(out / 'report.md'))} and {escape(str(out / 'summary.json'))}")
@@ -113,11 +120,14 @@ def compare(model: str, out_dir: str, seeds: int, jobs: int, sweep: str | None, 
 
 def print_answer(comparison: Any) -> None:
     """The report's answer (section 8) on the terminal: headline numbers and the verdict."""
-    from absgen.analysis import report
+    from absgen.analysis import audit_report, report
     from absgen.cli_common import out
 
     sentence = report.answer_sentence(comparison).replace("**", "")
     out.print(f"{comparison.model.name}: {sentence}", markup=False)
+    line = audit_report.terminal_line(comparison)
+    if line:
+        out.print(line, markup=False)
 
 
 def _run_options(seeds: int, jobs: int, nodes: int, sweep: str | None, sweep_max: int,
@@ -236,11 +246,12 @@ def measure_solves(c: Any, build_dir: Path, options: dict[str, Any], bar: Any) -
     folders = timing.build_pair(c.model, build_dir, options["nodes"], c.model.name,
                                 progress=lambda text: bar.update(build_task, description=text))
     bar.update(build_task, description="built both solvers", total=1, completed=1)
-    tasks = timing.solve_tasks(folders, options["seeds"], options["ipopt"])
+    audit = options.get("audit", True)
+    tasks = timing.solve_tasks(folders, options["seeds"], options["ipopt"], audit)
     solve_task = bar.add_task(f"solving {options['seeds_count']} random starts × 2", total=len(tasks))
     c.records = timing.run_solves(tasks, options["jobs"], lambda _: bar.advance(solve_task))
     c.timing = {f: timing.summarise(c.records, f) for f in FORMULATIONS}
-    c.motions = {f: motion.solve_motion(folders[f], options["ipopt"], c.model) for f in FORMULATIONS}
+    c.motions = {f: motion.solve_motion(folders[f], options["ipopt"], c.model, audit) for f in FORMULATIONS}
     return folders["absolute"]
 
 
@@ -255,7 +266,8 @@ def measure_sweep(build_dir: Path, options: dict[str, Any], bar: Any) -> list[An
     bar.update(build_task, description="sweep: built", total=1, completed=1)
     solve_task = bar.add_task("sweep: solving", total=len(models) * 2 * options["seeds_count"])
     points, _ = timing.run_sweep(models, folders, options["seeds"], options["jobs"],
-                                 options["ipopt"], lambda _: bar.advance(solve_task))
+                                 options["ipopt"], lambda _: bar.advance(solve_task),
+                                 options.get("audit", True))
     return [sweep_row(p, options["sweep_nodes"]) for p in points]
 
 

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from absgen.analysis.audits import AuditSummary
 from absgen.plot import joint_space_names, stick_motion
 from absgen.runtime import load
 
@@ -51,6 +52,8 @@ class Motion:
     contacts: np.ndarray | None = None
     forces: np.ndarray | None = None
     weight: float | None = None
+    audit: AuditSummary | None = None
+    """The physics audit of this solve (None when not audited)."""
 
     @property
     def dimension(self) -> int:
@@ -70,13 +73,14 @@ class Motion:
             "solve_time": self.solve_time, "t": self.t.tolist(),
             "joint_angles": self.joint_angles.tolist(), "torques": self.torques.tolist(),
             "joint_names": list(self.joint_names), "actuator_names": list(self.actuator_names),
+            "audit": None if self.audit is None else self.audit.as_dict(),
         }
 
 
-def solve_motion(folder: Path, options: Mapping[str, Any], model: Any = None) -> Motion:
-    """Solve the compiled problem in ``folder`` once from the straight-line guess; body points
-    from ``model`` when given, else the solver's; points, trunk and ground as ``absgen plot``
-    animates them (``absgen.plot.stick_motion``)."""
+def solve_motion(folder: Path, options: Mapping[str, Any], model: Any = None, audit: bool = True) -> Motion:
+    """Solve the compiled problem in ``folder`` once from the straight-line guess (and audit it
+    unless ``audit`` is False); body points from ``model`` when given, else the solver's; points,
+    trunk and ground as ``absgen plot`` animates them (``absgen.plot.stick_motion``)."""
     solver = load(folder)
     res = solver.solve(options=dict(options))
     lay = solver.layout
@@ -91,6 +95,7 @@ def solve_motion(folder: Path, options: Mapping[str, Any], model: Any = None) ->
         joint_names=joint_space_names(lay), actuator_names=actuator_names(u_block),
         trunk=stick.trunk, ground=stick.ground, name=solver.name, contacts=stick.contacts,
         forces=stick.forces, weight=stick.weight,
+        audit=AuditSummary.of(res.audit()) if audit else None,
     )
 
 

@@ -239,12 +239,19 @@ def summary(c: Comparison) -> dict[str, Any]:
         "sizes": {**{f: _size_dict(c.sizes[f]) for f in ORDER},
                   "ratio_absolute_over_relative": ratios(c.sizes["absolute"], c.sizes["relative"])},
         "timing": None if c.timing is None else {
-            **{f: c.timing[f].as_dict() for f in ORDER}, "records": [asdict(r) for r in c.records]},
+            **{f: c.timing[f].as_dict() for f in ORDER}, "records": _records(c)},
         "sweep": None if c.sweep is None else [_sweep_dict(row) for row in c.sweep],
         "motion": None if c.motions is None else {f: m.as_dict() for f, m in c.motions.items()},
         "figures": c.figures,
         "answer": answer(c),
     }
+
+
+def _records(c: Comparison) -> list[dict[str, Any]]:
+    """Every solve record, its audit with verdict (``audit_report.record_dict``)."""
+    from absgen.analysis.audit_report import record_dict
+
+    return [record_dict(r) for r in c.records]
 
 
 def _model_info(model: Model) -> dict[str, Any]:
@@ -494,6 +501,8 @@ STATS_HEADERS = ["formulation", "converged", "solve time ms, median [IQR]", "ite
 
 def section_timing(c: Comparison) -> str:
     """Solve-time statistics of the random starts, or why there are none."""
+    from absgen.analysis.audit_report import section_audit
+
     head = "## 4. Solve time from random starts (seed fig. 3.5)\n"
     if c.timing is None:
         return head + "\nNot measured: the run used `--skip-solve`.\n"
@@ -510,6 +519,7 @@ def section_timing(c: Comparison) -> str:
         md_table(STATS_HEADERS, _stats_rows(c.timing)), "",
         _figure(c, "solve_times", "Solve time and iterations from random starts: circle = "
                 "median, bar = interquartile range, dots = single converged solves."),
+        section_audit(c),
     ])
 
 
@@ -543,14 +553,18 @@ def section_sweep(c: Comparison) -> str:
 
 def section_motion(c: Comparison) -> str:
     """The straight-line-guess solve of each formulation: table, trajectories and animation."""
+    from absgen.analysis.audit_report import AUDIT_HEADERS, audit_cells
+
     if not c.motions:
         return ""
-    rows = [[f, m.status_name, m.iterations, sig(m.objective, 4), sig(1e3 * m.solve_time)]
-            for f, m in c.motions.items()]
+    rows = [[f, m.status_name, m.iterations, sig(m.objective, 4), sig(1e3 * m.solve_time),
+             *audit_cells(m.audit)] for f, m in c.motions.items()]
     return "\n".join([
         "## 6. The motion", "",
-        "One solve per formulation from the deterministic straight-line guess.", "",
-        md_table(["formulation", "status", "iterations", "objective", "solve time ms"], rows), "",
+        "One solve per formulation from the deterministic straight-line guess, with its physics "
+        "audit (as in section 4).", "",
+        md_table(["formulation", "status", "iterations", "objective", "solve time ms", *AUDIT_HEADERS],
+                 rows), "",
         _figure(c, "trajectories", "Joint angles and torques against time; solid absolute, "
                 "dashed relative (joint angles in joint space for both)."),
         _figure(c, "animation", "Stick figure of both solutions, one frame per node."),
@@ -595,8 +609,11 @@ def answer_sentence(c: Comparison) -> str:
 
 def caveats(c: Comparison) -> list[str]:
     """What this measurement can and cannot show, derived from its own numbers."""
+    from absgen.analysis.audit_report import audit_caveat
+
     a = answer(c)
     notes = []
+    audit_note = audit_caveat(c)
     if c.timing:
         share = {f: c.timing[f].eval_fraction.median for f in ORDER}
         notes.append("Function evaluations take a median "
@@ -636,6 +653,8 @@ def caveats(c: Comparison) -> list[str]:
                      "angles, rates, accelerations and constraint torques per rotary joint, seed "
                      "§3.2.2): a planar win is necessary, not sufficient, for 3D; compare a spatial "
                      "model (examples/monoped3d.yaml) for the full trade.")
+    if audit_note:
+        notes.append(audit_note)
     return notes
 
 

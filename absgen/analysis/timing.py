@@ -11,10 +11,15 @@ per folder on first use. Tasks are interleaved (absolute seed 0, relative seed 0
 Times are Ipopt's own wall-clock solve time as the generated C reports it (``Result.solve_time``),
 not including process start-up or loading. Statistics (median, quartiles) are over the
 successful solves only; the success rate says how many that is.
+
+Every solve is also audited (``Result.audit()``: re-simulation of every interval, numpy, in the
+worker after the solve, outside the timed solve) unless the task says not to; its worst
+figures and verdict ride on the record (``absgen.analysis.audits.AuditSummary``).
 """
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import asdict, dataclass
@@ -23,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from absgen.analysis.audits import AuditSummary
 from absgen.model.types import FORMULATIONS, Model
 from absgen.runtime import DEFAULT_OPTIONS, SPATIAL_OPTIONS, Solver, load
 
@@ -35,7 +41,8 @@ SWEEP_SIZES = tuple(range(2, 9))
 
 @dataclass(frozen=True)
 class SolveRecord:
-    """One solve of one formulation from one seeded random start; ``folder`` is the build's name."""
+    """One solve of one formulation from one seeded random start; ``folder`` is the build's name;
+    ``audit``: the physics audit of the returned motion (None when not audited)."""
 
     folder: str
     formulation: str
@@ -46,6 +53,7 @@ class SolveRecord:
     objective: float
     solve_time: float
     eval_time: float
+    audit: AuditSummary | None = None
 
 
 @dataclass(frozen=True)
@@ -82,6 +90,13 @@ class TimingStats:
     eval_fraction: Quartiles
     objective: Quartiles
     best_objective: float
+    audited: int = 0
+    """Converged solves that were audited; the audit figures below are over them."""
+    audit_passed: int = 0
+    audit_position_error: Quartiles = Quartiles(math.nan, math.nan, math.nan)
+    """Worst position error of each audited solve (rad or m)."""
+    audit_energy_percent: Quartiles = Quartiles(math.nan, math.nan, math.nan)
+    """|Worst energy error| of each audited solve, % of its energy scale."""
 
     @property
     def success_rate(self) -> float:
@@ -110,25 +125,31 @@ _WORKER_SOLVERS: dict[str, Solver] = {}
 """Per-process cache: folder → solver handle, so each worker loads each folder once."""
 
 
-def solve_one(task: tuple[str, str, int, dict[str, Any]]) -> SolveRecord:
-    """Solve (formulation, folder, seed, options) from its seeded random guess. Runs in a worker."""
-    formulation, folder, seed, options = task
+Task = tuple[str, str, int, dict[str, Any], bool]
+"""(formulation, folder, seed, Ipopt options, audit?): one solve of ``solve_one``."""
+
+
+def solve_one(task: Task) -> SolveRecord:
+    """Solve (formulation, folder, seed, options, audit) from its seeded random guess, then audit
+    it if asked. Runs in a worker."""
+    formulation, folder, seed, options, audit = task
     solver = _WORKER_SOLVERS.get(folder)
     if solver is None:
         solver = _WORKER_SOLVERS[folder] = load(folder)
     res = solver.solve(guess=solver.random_guess(seed), options=options)
     return SolveRecord(Path(folder).name, formulation, seed, res.status_name, bool(res.success), int(res.iterations),
-                       float(res.objective), float(res.solve_time), float(res.eval_time))
+                       float(res.objective), float(res.solve_time), float(res.eval_time),
+                       AuditSummary.of(res.audit()) if audit else None)
 
 
-def solve_tasks(folders: Mapping[str, Path], seeds: Iterable[int],
-                options: Mapping[str, Any]) -> list[tuple[str, str, int, dict[str, Any]]]:
-    """Interleaved (formulation, folder, seed, options) tasks: every seed in every formulation."""
-    return [(form, str(folder), seed, dict(options)) for seed in seeds
+def solve_tasks(folders: Mapping[str, Path], seeds: Iterable[int], options: Mapping[str, Any],
+                audit: bool = True) -> list[Task]:
+    """Interleaved (formulation, folder, seed, options, audit) tasks: every seed in every formulation."""
+    return [(form, str(folder), seed, dict(options), audit) for seed in seeds
             for form, folder in folders.items()]
 
 
-def run_solves(tasks: list[tuple[str, str, int, dict[str, Any]]], jobs: int,
+def run_solves(tasks: list[Task], jobs: int,
                on_done: Callable[[SolveRecord], None] = lambda _: None) -> list[SolveRecord]:
     """Run ``tasks`` in this process (jobs = 1) or a pool of ``jobs`` processes; keep task order."""
     if jobs <= 1:
@@ -145,7 +166,7 @@ def run_solves(tasks: list[tuple[str, str, int, dict[str, Any]]], jobs: int,
     return [done[i] for i in range(len(tasks))]
 
 
-def _indexed_solve(item: tuple[int, tuple[str, str, int, dict[str, Any]]]) -> tuple[int, SolveRecord]:
+def _indexed_solve(item: tuple[int, Task]) -> tuple[int, SolveRecord]:
     """``solve_one`` that returns its task's index, for unordered pool results."""
     index, task = item
     return index, solve_one(task)
@@ -154,9 +175,10 @@ def _indexed_solve(item: tuple[int, tuple[str, str, int, dict[str, Any]]]) -> tu
 def summarise(records: Iterable[SolveRecord], formulation: str, folder: str | None = None
               ) -> TimingStats:
     """Statistics of ``formulation``'s records (of build ``folder`` if given); quartiles over
-    the successful solves."""
+    the successful solves (the audit's: over the successful audited ones)."""
     mine = [r for r in records if r.formulation == formulation and folder in (None, r.folder)]
     ok = [r for r in mine if r.success]
+    audits = [r.audit for r in ok if r.audit is not None]
     return TimingStats(
         formulation=formulation, solves=len(mine), successes=len(ok),
         solve_time=Quartiles.of(r.solve_time for r in ok),
@@ -165,6 +187,9 @@ def summarise(records: Iterable[SolveRecord], formulation: str, folder: str | No
         eval_fraction=Quartiles.of(r.eval_time / r.solve_time for r in ok if r.solve_time > 0),
         objective=Quartiles.of(r.objective for r in ok),
         best_objective=min((r.objective for r in ok), default=float("nan")),
+        audited=len(audits), audit_passed=sum(a.passed for a in audits),
+        audit_position_error=Quartiles.of(a.position_error for a in audits if math.isfinite(a.position_error)),
+        audit_energy_percent=Quartiles.of(a.energy_percent for a in audits if math.isfinite(a.energy_percent)),
     )
 
 
@@ -207,13 +232,14 @@ def build_sweep(models: list[tuple[int, Model]], out: Path, nodes: int | None,
 
 def run_sweep(models: list[tuple[int, Model]], folders: dict[int, dict[str, Path]],
               seeds: list[int], jobs: int, options: Mapping[str, Any],
-              on_done: Callable[[SolveRecord], None]) -> tuple[list[SweepPoint], list[SolveRecord]]:
+              on_done: Callable[[SolveRecord], None], audit: bool = True
+              ) -> tuple[list[SweepPoint], list[SolveRecord]]:
     """Solve every built sweep member from ``seeds`` in one pool; statistics per n.
 
     Tasks run seed by seed across all n (seed 0 of every n and formulation, then seed 1, …), so
     a burst of other load on the machine spreads over all n instead of distorting a few.
     """
-    tasks = [t for seed in seeds for n, _ in models for t in solve_tasks(folders[n], [seed], options)]
+    tasks = [t for seed in seeds for n, _ in models for t in solve_tasks(folders[n], [seed], options, audit)]
     records = run_solves(tasks, jobs, on_done)
     points = [
         SweepPoint(n, model, folders[n],
