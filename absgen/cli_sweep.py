@@ -125,10 +125,13 @@ def _grid(axes: Sequence[str]) -> dict[str, Any]:
               "neighbour one grid step back (same seed), and report the iterations.")
 @click.option("--plot", "plot_file", is_flag=False, flag_value="", default=None, metavar="[FILE.png]",
               help="Draw objective, time and success over the grid (default OUT/sweep.png).")
+@click.option("--no-audit", is_flag=True, help="Do not audit the solves (by default every solve's motion "
+              "is re-simulated, Result.audit(), and the table gets its verdict and worst errors).")
 @click.option("--quiet", "-q", is_flag=True, help="No progress display.")
 def sweep_command(folder: str, axes: Sequence[str], fixed: Sequence[str], seeds: int | None,
                   options: Sequence[str], out_dir: str | None, jobs: int, backend: str | None,
-                  scheduler: str | None, continuation: bool, plot_file: str | None, quiet: bool) -> None:
+                  scheduler: str | None, continuation: bool, plot_file: str | None, no_audit: bool,
+                  quiet: bool) -> None:
     """Solve the generated FOLDER at every point of a parameter grid, from every seed.
 
     \b
@@ -139,7 +142,8 @@ def sweep_command(folder: str, axes: Sequence[str], fixed: Sequence[str], seeds:
 
     \b
     Writes OUT/results.parquet (OUT/results.csv without pyarrow): one row per solve with the
-    parameters, seed, start, status, objective, iterations, times and violations; each
+    parameters, seed, start, status, objective, iterations, times, violations and the physics
+    audit (PASS/FAIL, worst position, velocity and energy errors); each
     solution as OUT/solutions/tNNNNNN.npz (absgen plot reads it). A killed sweep resumes
     when the same command runs again; a different sweep in the same OUT is refused.
 
@@ -163,7 +167,7 @@ def sweep_command(folder: str, axes: Sequence[str], fixed: Sequence[str], seeds:
         with display if not quiet else _Null():
             table = sweep(folder, grid, seeds, params=params, options=ipopt, out=target, jobs=jobs,
                           backend=backend, scheduler=scheduler, continuation=continuation,
-                          progress=None if quiet else display)
+                          progress=None if quiet else display, audit=not no_audit)
     except (GridError, SweepStoreError) as exc:
         raise UsageProblem(str(exc)) from None
     except KeyboardInterrupt:

@@ -44,11 +44,14 @@ def _solver(folder: str) -> Any:
 
 
 def solve_task(folder: str, params: Mapping[str, Sequence[float]], seed: int | None,
-               options: Mapping[str, Any], warm: Sequence[np.ndarray] | None = None) -> dict[str, Any]:
+               options: Mapping[str, Any], warm: Sequence[np.ndarray] | None = None,
+               audit: bool = True) -> dict[str, Any]:
     """Solve one point of a sweep and return its result as plain data.
 
     Start: ``warm`` = (x, lam_g, lam_x) of a neighbour's solution (a warm start, primal and
-    dual), else ``random_guess(seed)``, else (seed None) the straight-line guess.
+    dual), else ``random_guess(seed)``, else (seed None) the straight-line guess. ``audit``:
+    also audit the returned motion (``Result.audit()``, after the timed solve) into the
+    ``absgen.analysis.audits.SWEEP_COLUMNS`` values (None when off).
     """
     solver = _solver(folder)
     if warm is not None:
@@ -64,6 +67,7 @@ def solve_task(folder: str, params: Mapping[str, Sequence[float]], seed: int | N
     res = solver.solve(params=params, guess=guess, options=options)
     wall = time.perf_counter() - began
     return {
+        **audit_columns(res, audit),
         "status": int(res.status), "status_name": res.status_name, "iterations": int(res.iterations),
         "objective": float(res.objective), "constr_viol": float(res.constr_viol),
         "dual_inf": float(res.dual_inf), "solve_time": float(res.solve_time),
@@ -71,6 +75,19 @@ def solve_task(folder: str, params: Mapping[str, Sequence[float]], seed: int | N
         "x": res.x, "g": res.g, "lam_g": res.lam_g, "lam_x": res.lam_x, "params": res.params,
         "worker": f"{socket.gethostname()}:{os.getpid()}:{threading.current_thread().name}",
     }
+
+
+def audit_columns(res: Any, audit: bool) -> dict[str, Any]:
+    """The audit's sweep columns of a result: its verdict and worst errors, or every column
+    None when ``audit`` is off or the folder cannot audit (built before the audit existed)."""
+    from absgen.analysis.audits import SWEEP_COLUMNS, AuditSummary
+
+    if audit:
+        try:
+            return AuditSummary.of(res.audit()).sweep_columns()
+        except ValueError:  # no compiled dynamics terms in an old folder: not audited
+            pass
+    return dict.fromkeys(SWEEP_COLUMNS)
 
 
 class Backend:

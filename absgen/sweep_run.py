@@ -27,6 +27,7 @@ from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any
 
+from absgen.analysis.audits import SWEEP_COLUMNS
 from absgen.sweep_exec import Backend, make_backend, solve_task
 from absgen.sweep_grid import Grid, GridError, check_grid, seeds_list
 from absgen.sweep_store import SweepStore, SweepStoreError
@@ -49,7 +50,7 @@ def sweep(folder: str | Path, grid: Mapping[str, Any], seeds: int | Sequence[int
           out: str | Path | None = None, jobs: int = 1, backend: str | None = None,
           client: Any = None, scheduler: str | None = None, continuation: bool = False,
           progress: Callable[[int, int, Mapping[str, Any] | None], object] | None = None,
-          task_function: Callable[..., dict[str, Any]] = solve_task) -> SweepTable:
+          audit: bool = True, task_function: Callable[..., dict[str, Any]] = solve_task) -> SweepTable:
     """Solve the generated solver in ``folder`` at every point of ``grid`` from every seed.
 
     grid: parameter → values (see ``absgen.sweep_grid``); seeds: None (one straight-line start),
@@ -58,7 +59,9 @@ def sweep(folder: str | Path, grid: Mapping[str, Any], seeds: int | Sequence[int
     jobs, backend ("serial", "threads", "processes", "dask"), client / scheduler: where the
     solves run (default: serial for jobs = 1, processes otherwise, Dask given a client or an
     address); progress(done, total, row): called once at the start (row None) and after every
-    task. Returns the table of every task. task_function: what a worker runs (tests replace it).
+    task; audit: audit every solve (``Result.audit()``, in the worker after the solve) into the
+    row's audit columns (``absgen.analysis.audits.SWEEP_COLUMNS``; None when off). Returns the
+    table of every task. task_function: what a worker runs (tests replace it).
     """
     from absgen.runtime import load, load_layout
 
@@ -68,7 +71,7 @@ def sweep(folder: str | Path, grid: Mapping[str, Any], seeds: int | Sequence[int
     checked = check_grid(grid, layout, params)
     starts = seeds_list(seeds)
     merged_options = _check_points(solver, checked, options)
-    spec = _spec(folder, checked, starts, merged_options, continuation)
+    spec = _spec(folder, checked, starts, merged_options, continuation, audit)
     plan = _Plan(checked, starts, continuation)
     runner = make_backend(backend, jobs, client, scheduler)  # before anything is written: it may fail
     try:
@@ -78,7 +81,7 @@ def sweep(folder: str | Path, grid: Mapping[str, Any], seeds: int | Sequence[int
         runner.close(cancel=True)
         raise
     try:
-        _run(plan, store, runner, str(folder), merged_options, layout, progress, task_function)
+        _run(plan, store, runner, str(folder), merged_options, layout, progress, task_function, audit)
     finally:
         store.write_table()
     return SweepTable(store.out, [store.rows[k] for k in sorted(store.rows)], checked.columns)
@@ -105,10 +108,11 @@ def _check_points(solver: Any, grid: Grid, options: Mapping[str, Any] | None) ->
 
 
 def _spec(folder: Path, grid: Grid, seeds: list[int | None], options: Mapping[str, Any],
-          continuation: bool) -> dict[str, Any]:
-    """What identifies a sweep on disk: resuming requires the same spec."""
+          continuation: bool, audit: bool = True) -> dict[str, Any]:
+    """What identifies a sweep on disk: resuming requires the same spec. ``audit`` is recorded
+    only when off, so a folder written before the audit existed still resumes."""
     build = json.loads((folder / "build.json").read_text())
-    return {"version": 1, "solver": build.get("hash") or hashlib.sha256((folder / "layout.json").read_bytes()).hexdigest(),
+    return {**({} if audit else {"audit": False}), "version": 1, "solver": build.get("hash") or hashlib.sha256((folder / "layout.json").read_bytes()).hexdigest(),
             "folder": str(folder), "grid": grid.to_json(), "seeds": seeds,
             "options": json.loads(json.dumps(options, sort_keys=True, default=str)),
             "continuation": bool(continuation)}
@@ -141,7 +145,7 @@ class _Plan:
 
 def _run(plan: _Plan, store: SweepStore, runner: Backend, folder: str, options: Mapping[str, Any],
          layout: Mapping[str, Any], progress: Callable[..., object] | None,
-         task_function: Callable[..., dict[str, Any]]) -> None:
+         task_function: Callable[..., dict[str, Any]], audit: bool = True) -> None:
     """Submit ready tasks (at most two per worker slot in flight), commit each as it finishes.
     A process pool that lost a worker (killed, out of memory) is replaced and its tasks queued
     again; a Dask scheduler does that by itself."""
@@ -159,7 +163,10 @@ def _run(plan: _Plan, store: SweepStore, runner: Backend, folder: str, options: 
                 warm_from = _warm_source(plan, store, task)
                 point, seed = plan.point_seed(task)
                 warm = store.solution(warm_from) if warm_from is not None else None
-                future = runner.submit(task_function, folder, plan.grid.params(point), seed, dict(options), warm)
+                # audit=False is passed only when off: a task function need not know the argument
+                extra = () if audit else (False,)
+                future = runner.submit(task_function, folder, plan.grid.params(point), seed, dict(options), warm,
+                                       *extra)
                 running[future] = (task, warm_from)
                 queued.add(task)
             if not running:
@@ -205,6 +212,7 @@ def _row(plan: _Plan, task: int, warm_from: int | None, result: Mapping[str, Any
     row.update(plan.grid.coordinates(point))
     row.update({k: result[k] for k in ("status", "status_name", "objective", "iterations", "solve_time",
                                         "wall_time", "constr_viol", "dual_inf", "worker")})
+    row.update({k: result.get(k) for k in SWEEP_COLUMNS})
     row["success"] = int(result["status"]) in (0, 1)
     row["warm_from"] = warm_from
     return row

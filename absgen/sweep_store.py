@@ -31,6 +31,8 @@ from typing import Any
 
 import numpy as np
 
+from absgen.analysis.audits import SWEEP_COLUMNS
+
 SPEC = "sweep.json"
 ROWS = "rows"
 SOLUTIONS = "solutions"
@@ -39,11 +41,14 @@ CSV = "results.csv"
 
 BASE_COLUMNS = ("task", "point", "seed", "start")
 RESULT_COLUMNS = ("status", "status_name", "success", "objective", "iterations", "solve_time",
-                  "wall_time", "constr_viol", "dual_inf", "warm_from", "worker", "solution")
+                  "wall_time", "constr_viol", "dual_inf", *SWEEP_COLUMNS, "warm_from", "worker",
+                  "solution")
 """Columns after the grid's: Ipopt's status, the objective, iterations, the C solve time and the
 wall time of the whole task on its worker (s), the largest bound violation and dual
-infeasibility at the returned point (the audit numbers a Result carries), the task a warm start
-came from, where it ran, and the .npz of its solution relative to OUT."""
+infeasibility at the returned point, the physics audit of the returned motion (``audit``: PASS
+or FAIL; the worst position error, rad or m; velocity error, rad/s or m/s; energy error, J, and
+in % of the energy scale; failing intervals: ``absgen.analysis.audits``; None when not audited),
+the task a warm start came from, where it ran, and the .npz of its solution relative to OUT."""
 
 _RESULT_SCALARS = ("status", "status_name", "iterations", "objective", "constr_viol", "dual_inf",
                    "solve_time", "eval_time")
@@ -215,7 +220,7 @@ def _schema(columns: Iterable[str]) -> Any:
     kinds = {"task": pa.int64(), "point": pa.int64(), "seed": pa.int64(), "start": pa.string(),
              "status": pa.int64(), "status_name": pa.string(), "success": pa.bool_(),
              "iterations": pa.int64(), "warm_from": pa.int64(), "worker": pa.string(),
-             "solution": pa.string()}
+             "solution": pa.string(), "audit": pa.string(), "audit_failing": pa.int64()}
     return pa.schema([(c, kinds.get(c, pa.float64())) for c in columns])
 
 

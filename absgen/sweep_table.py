@@ -1,8 +1,8 @@
 """The table a sweep returns: one row per task, the best solve per point, and a picture of it.
 
 Rows are plain dicts with the columns of ``absgen.sweep_store`` (task, point, seed, start, the
-grid's parameter columns, status, objective, iterations, times, violations, warm_from, worker,
-solution). ``best()`` picks, for every grid point, the successful solve of lowest objective
+grid's parameter columns, status, objective, iterations, times, violations, the audit's verdict
+and worst errors, warm_from, worker, solution). ``best()`` picks, for every grid point, the successful solve of lowest objective
 across seeds: a gait library when the grid is a target speed or distance.
 """
 
@@ -76,6 +76,14 @@ class SweepTable:
             if cold:
                 text += f" (cold starts in this sweep: {np.mean([r['iterations'] for r in cold]):.1f})"
             lines.append(text)
+        audited = [r for r in self.rows if r.get("audit") is not None and r["success"]]
+        if audited:
+            passed = sum(r["audit"] == "PASS" for r in audited)
+            worst = [r["audit_position_error"] for r in audited if r.get("audit_position_error") is not None]
+            energy = [r["audit_energy_percent"] for r in audited if r.get("audit_energy_percent") is not None]
+            lines.append(f"audit of the converged solves: {passed}/{len(audited)} PASS; worst position error "
+                         f"median {np.median(worst) if worst else math.nan:.3g}, worst energy error median "
+                         f"{np.median(energy) if energy else math.nan:.3g} % of the energy scale")
         return "\n".join(lines)
 
     def plot(self, path: str | Path | None = None) -> Any:

@@ -280,3 +280,39 @@ def test_sweep_has_help_and_refuses_a_dask_backend_without_a_cluster(folder: Pat
     with pytest.raises(ValueError, match="needs a client"):
         absgen.sweep(folder, GRID, out=tmp_path / "d", backend="dask", task_function=refusing_task)
     assert not (tmp_path / "d").exists()
+
+
+# --------------------------------------------------------------------------- the audit columns
+
+
+def test_every_row_carries_the_audit_of_its_saved_solution(folder: Path, tmp_path: Path) -> None:
+    """The oracle: Result.audit() of each saved solution, run here on the loaded .npz (not in the
+    worker), its worst figures read off the per-interval arrays."""
+    import pyarrow.parquet as pq
+
+    from absgen.analysis.audits import SWEEP_COLUMNS
+
+    table = absgen.sweep(folder, GRID, [0], out=tmp_path / "a")
+    solver = load(folder)
+    for row in table.rows:
+        audit = Result.load(tmp_path / "a" / row["solution"], solver=solver).audit()
+        k = int(np.argmax(np.abs(audit.energy_error)))
+        assert row["audit"] == ("PASS" if audit.passed else "FAIL")
+        assert row["audit_failing"] == audit.failing.size
+        assert row["audit_position_error"] == pytest.approx(np.max(audit.position_error), rel=1e-12)
+        assert row["audit_velocity_error"] == pytest.approx(np.max(audit.velocity_error), rel=1e-12)
+        assert row["audit_energy_error"] == pytest.approx(audit.energy_error[k], rel=1e-12)
+        assert row["audit_energy_percent"] == pytest.approx(100 * abs(audit.energy_error[k]) / audit.energy_scale)
+    assert {r["audit"] for r in table.rows} == {"FAIL"}  # 40 nodes of implicit Euler: not physical
+    disk = pq.read_table(tmp_path / "a" / "results.parquet").to_pylist()
+    assert [[r[c] for c in SWEEP_COLUMNS] for r in disk] == [[r[c] for c in SWEEP_COLUMNS] for r in table.rows]
+    assert "audit of the converged solves: 0/3 PASS" in table.summary()
+
+
+def test_no_audit_leaves_the_columns_empty_and_is_another_sweep(folder: Path, tmp_path: Path) -> None:
+    from absgen.analysis.audits import SWEEP_COLUMNS
+
+    table = absgen.sweep(folder, {"q_final[0]": [3.1]}, out=tmp_path / "n", audit=False)
+    assert all(table.rows[0][c] is None for c in SWEEP_COLUMNS)
+    with pytest.raises(SweepStoreError, match="differs in: audit"):
+        absgen.sweep(folder, {"q_final[0]": [3.1]}, out=tmp_path / "n", task_function=refusing_task)
