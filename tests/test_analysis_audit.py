@@ -131,3 +131,44 @@ def test_no_audit_records_none_and_writes_no_audit_section(folders) -> None:
     c = comparison(records)
     assert "physics audit of every solve" not in report.markdown(c)
     assert audit_report.terminal_line(c) is None
+
+
+# ----------------------------------------------------------- compare --scheme (issue 10, item 5)
+
+
+def test_compare_with_a_scheme_measures_and_audits_that_scheme(tmp_path: Path) -> None:
+    """``--scheme hermite_simpson``: the sizes are those of the Hermite–Simpson transcription
+    (2 points per interval), every solve is audited as Hermite–Simpson, and the report says so."""
+    import dataclasses
+
+    from click.testing import CliRunner
+
+    from absgen.cli import main
+    from absgen.model import chain_yaml, load_model
+    from absgen.problem import transcribe
+
+    model = tmp_path / "pendulum2.yaml"
+    model.write_text(chain_yaml(2, torque_limit=25.0, nodes=12))
+    out = tmp_path / "r"
+    result = CliRunner().invoke(main, ["compare", str(model), "--out", str(out), "--seeds", "1",
+                                       "--scheme", "hermite_simpson"])
+    assert result.exit_code == 0, result.output
+    data = json.loads((out / "summary.json").read_text())
+    loaded = load_model(model)
+    hs = dataclasses.replace(loaded, task=dataclasses.replace(loaded.task, collocation="hermite_simpson"))
+    for form in FORMS:
+        problem = transcribe(hs, form)
+        assert problem.N == 23 and data["sizes"][form]["variables"] == problem.n_x
+        assert data["sizes"][form]["constraints"] == problem.n_g
+    assert data["options"]["collocation"] == "hermite_simpson"
+    audits = [r["audit"] for r in data["timing"]["records"]] + [m["audit"] for m in data["motion"].values()]
+    assert len(audits) == 4 and {a["scheme"] for a in audits} == {"hermite_simpson"}
+    assert {a["intervals"] for a in audits} == {22}  # point to point: 11 mesh intervals × 2
+    text = (out / "report.md").read_text()
+    assert "collocation `hermite_simpson` (23 points)" in text and "collocation `hermite_simpson`)" in text
+
+
+def test_the_sweep_chains_take_the_scheme_of_the_run() -> None:
+    [(n, model)] = timing.sweep_models("chain", [3], "radau3")
+    assert n == 3 and model.task.collocation == "radau3"
+    assert timing.sweep_models("chain", [3])[0][1].task.collocation == "implicit_euler"

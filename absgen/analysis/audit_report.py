@@ -65,7 +65,7 @@ def section_audit(c: Comparison) -> str:
         "### The physics audit of every solve", "",
         "Each returned motion re-simulated interval by interval with an accurate integrator of the "
         "true dynamics under the scheme's own control interpolation (`Result.audit()`, "
-        f"`absgen.audit`; collocation `{first_scheme(c)}`). Errors are the worst over the "
+        f"`absgen.audit`; collocation `{first.scheme}`). Errors are the worst over the "
         "intervals, in joint space (rad, or m for a translation; rad/s, m/s); the energy error is "
         "the energy from nowhere of the worst interval (change of mechanical energy minus the work "
         "of actuators and contacts), with its share of the motion's energy scale. PASS: every "
@@ -79,11 +79,6 @@ def section_audit(c: Comparison) -> str:
                  [_stats_row(f, c.timing[f]) for f in ORDER]), "",
         md_table(["seed", "formulation", "status", "iterations", *AUDIT_HEADERS], rows), "",
     ])
-
-
-def first_scheme(c: Comparison) -> str:
-    """The collocation scheme of the run (its options), implicit Euler when not recorded."""
-    return str(c.run.get("options", {}).get("collocation") or "implicit_euler")
 
 
 def audit_caveat(c: Comparison) -> str | None:

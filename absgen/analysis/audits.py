@@ -31,6 +31,7 @@ energy scale), and how many intervals fail."""
 class AuditSummary:
     """Worst figures and verdict of one audit (see the module docstring for the units)."""
 
+    scheme: str
     passed: bool
     intervals: int
     failing: int
@@ -54,7 +55,7 @@ class AuditSummary:
         energy = np.asarray(audit.energy_error, dtype=float)
         _, ie = _worst(np.abs(energy))
         return cls(
-            passed=bool(audit.passed), intervals=int(np.size(audit.position_error)),
+            scheme=str(audit.scheme), passed=bool(audit.passed), intervals=int(np.size(audit.position_error)),
             failing=int(np.size(audit.failing)), unresolved=int(np.sum(~np.asarray(audit.resolved))),
             position_error=position, position_interval=ip, velocity_error=velocity,
             energy_error=math.nan if ie is None else float(energy[ie]), energy_interval=ie,

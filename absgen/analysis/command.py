@@ -45,8 +45,8 @@ from absgen.schemes import SCHEMES
 @click.option("--nodes", "-n", type=click.IntRange(min=2),
               help="Collocation nodes (default: the model file's; the sweep uses it too).")
 @click.option("--scheme", type=click.Choice(tuple(SCHEMES)),
-              help="Collocation scheme of both formulations (default: the model file's "
-                   "task.collocation); the --sweep chains keep implicit Euler.")
+              help="Collocation scheme of both formulations and of the --sweep chains (default: "
+                   "the model file's task.collocation; the chains' own is implicit Euler).")
 @click.option("--skip-solve", is_flag=True,
               help="Only the symbolic measurements: no compiler, no Ipopt, no timing or motion.")
 @click.option("--no-audit", is_flag=True,
@@ -259,7 +259,7 @@ def measure_sweep(build_dir: Path, options: dict[str, Any], bar: Any) -> list[An
     """Build, time and measure every member of the sweep family."""
     from absgen.analysis import timing
 
-    models = timing.sweep_models(options["sweep"], options["sweep_sizes"])
+    models = timing.sweep_models(options["sweep"], options["sweep_sizes"], options.get("collocation"))
     build_task = bar.add_task("sweep: building", total=None)
     folders = timing.build_sweep(models, build_dir, options["sweep_nodes"],
                                  lambda text: bar.update(build_task, description=f"sweep: {text}"))

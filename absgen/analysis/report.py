@@ -691,11 +691,16 @@ def markdown(c: Comparison) -> str:
     """The whole report.md."""
     title = (f"# absgen compare: {c.model.name}\n\nAbsolute vs relative orientation coordinates "
              f"for `{c.model.source or c.model.name}` ({len(c.model.bodies)} bodies, "
-             f"{c.model.n_joints} joints). Every number is also in `summary.json`; the answer is "
-             "in section 8.\n")
+             f"{c.model.n_joints} joints), collocation `{_scheme(c)}` ({c.sizes['absolute'].N} "
+             "points). Every number is also in `summary.json`; the answer is in section 8.\n")
     sections = [title, section_counts(c), section_sparsity(c), section_sizes(c), section_timing(c),
                 section_sweep(c), section_motion(c), section_run(c), section_answer(c)]
     return "\n".join(s for s in sections if s)
+
+
+def _scheme(c: Comparison) -> str:
+    """The run's collocation scheme (its options), else the model's."""
+    return str(c.run.get("options", {}).get("collocation") or c.model.task.collocation)
 
 
 def write_report(c: Comparison, folder: Path) -> list[Path]:

@@ -215,13 +215,21 @@ class SweepPoint:
     stats: dict[str, TimingStats]
 
 
-def sweep_models(family: str, sizes: Iterable[int] = SWEEP_SIZES) -> list[tuple[int, Model]]:
-    """(n, model) of every member of ``family``: the n-link chain swing-up for ``chain``."""
+def sweep_models(family: str, sizes: Iterable[int] = SWEEP_SIZES,
+                 collocation: str | None = None) -> list[tuple[int, Model]]:
+    """(n, model) of every member of ``family``: the n-link chain swing-up for ``chain``, with
+    the collocation scheme ``collocation`` (None: the chain's own, implicit Euler)."""
     if family not in SWEEP_FAMILIES:
         raise ValueError(f"unknown sweep family {family!r} (allowed: {', '.join(SWEEP_FAMILIES)})")
+    import dataclasses
+
     from absgen.model.chain import chain_model
 
-    return [(n, chain_model(n, torque_limit=SWEEP_TORQUE_LIMIT)) for n in sizes]
+    models = [(n, chain_model(n, torque_limit=SWEEP_TORQUE_LIMIT)) for n in sizes]
+    if collocation is None:
+        return models
+    return [(n, dataclasses.replace(m, task=dataclasses.replace(m.task, collocation=collocation)))
+            for n, m in models]
 
 
 def build_sweep(models: list[tuple[int, Model]], out: Path, nodes: int | None,
