@@ -50,9 +50,9 @@ from typing import Any
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as bench_chain.py: less noise on 2 cores
 
-from absgen.analysis.audits import AuditSummary  # noqa: E402
-from absgen.build import build  # noqa: E402
-from absgen.runtime import Result, Solver, load  # noqa: E402
+from absgen.analysis.audits import AuditSummary
+from absgen.build import build
+from absgen.runtime import Result, Solver, load
 
 ROOT = Path(__file__).resolve().parent.parent
 SCHEMES = ("implicit_euler", "trapezoidal", "hermite_simpson", "radau3")
@@ -79,6 +79,7 @@ class Solve:
     n_g: int
     nnz_jac: int
     status: str
+    success: bool
     iterations: int
     objective: float
     solve_time: float
@@ -95,7 +96,8 @@ class Uniform:
 
     @property
     def passing(self) -> Solve | None:
-        return next((s for s in self.tried if s.audit is not None and s.audit.passed), None)
+        """The first mesh whose solve converged and passed the audit."""
+        return next((s for s in self.tried if passes(s)), None)
 
     @property
     def cost(self) -> float:
@@ -145,6 +147,11 @@ class Case:
         return median([s.solve_time for s in self.base])
 
 
+def passes(s: Solve) -> bool:
+    """Converged, and the motion passes the audit."""
+    return s.success and s.audit is not None and s.audit.passed
+
+
 def median(values: Sequence[float]) -> float:
     return float(statistics.median(values)) if values else math.nan
 
@@ -156,13 +163,16 @@ def log(message: str) -> None:
 # ----------------------------------------------------------------------------- measuring
 
 
-def solve_once(solver: Solver, audit: bool = True, params: dict[str, Any] | None = None) -> tuple[Solve, Result]:
-    """A cold solve from the straight-line guess (the runtime's default options), audited."""
-    res = solver.solve(params=params)
+def solve_once(solver: Solver, audit: bool = True, params: dict[str, Any] | None = None,
+               options: dict[str, Any] | None = None) -> tuple[Solve, Result]:
+    """A cold solve from the straight-line guess (the runtime's default options, plus
+    ``options``), audited."""
+    res = solver.solve(params=params, options=options)
     lay = solver.layout
     summary = AuditSummary.of(res.audit()) if audit else None
     return Solve(intervals=solver.intervals, points=int(lay["N"]), n_x=int(lay["n_x"]), n_g=int(lay["n_g"]),
-                 nnz_jac=int(lay["nnz_jac"]), status=res.status_name, iterations=int(res.iterations),
+                 nnz_jac=int(lay["nnz_jac"]), status=res.status_name, success=bool(res.success),
+                 iterations=int(res.iterations),
                  objective=float(res.objective), solve_time=float(res.solve_time), audit=summary), res
 
 
@@ -190,12 +200,13 @@ def uniform_search(case: Case, solver: Solver, args: argparse.Namespace) -> None
             u.stop = f"next mesh ({m} intervals, {mesh.layout['N']} points) above --max-points"
             return
         params = {"h": [h0 * m0 / m]}  # interval k lasts h·m·f_k: keep the motion's duration
-        s, _ = solve_once(mesh, params=params)
+        # Ipopt stops a solve at what is left of the budget (Maximum_WallTime_Exceeded: not passed)
+        s, _ = solve_once(mesh, params=params, options={"max_wall_time": max(args.budget - spent, 5.0)})
         u.tried.append(s)
         spent += s.solve_time
-        log(f"  uniform {case.model} {case.scheme}: m = {m}, {s.iterations} iterations, "
+        log(f"  uniform {case.model} {case.scheme}: m = {m}, {s.status}, {s.iterations} iterations, "
             f"{s.solve_time:.2f} s, worst position error {s.audit.position_error:.3g}, {s.audit.verdict}")
-        if s.audit.passed:
+        if passes(s):
             u.times = [s.solve_time] + [solve_once(mesh, audit=False, params=params)[0].solve_time
                                         for _ in range(args.repeats - 1)]
             u.stop = "passed"
@@ -215,7 +226,8 @@ def refine_case(case: Case, solver: Solver, result: Result, args: argparse.Names
         r.totals.append(sum(x.solve_time for x in report.rounds))
         if k == 0:
             r.rounds = [x.row() for x in report.rounds]
-            r.reached, r.summary = bool(report.passed), report.summary()
+            last_ok = report.rounds[-1].status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+            r.reached, r.summary = bool(report.passed) and last_ok, report.summary()
             log(f"  refine {case.model} {case.scheme}: {r.summary}")
             if not r.reached:
                 return  # a refinement that does not reach the tolerance has no cost to repeat
@@ -254,7 +266,7 @@ def run(args: argparse.Namespace, out: Path) -> list[Case]:
 
 def table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(header)]
-    line = lambda cells: "| " + " | ".join(c.rjust(w) for c, w in zip(cells, widths)) + " |"  # noqa: E731
+    line = lambda cells: "| " + " | ".join(c.rjust(w) for c, w in zip(cells, widths)) + " |"
     rule = "|" + "|".join("-" * (w + 1) + ":" for w in widths) + "|"
     return "\n".join([line(header), rule, *(line(r) for r in rows), ""])
 
@@ -291,14 +303,13 @@ def _ratio(value: float, best: float) -> str:
 
 
 def cost_table(cases: Sequence[Case]) -> str:
-    """Per case: the uniform mesh that passes and refinement, each with its ratio to the model's
-    cheapest scheme by that route."""
-    best_u: dict[str, float] = {}
-    best_r: dict[str, float] = {}
+    """Per case: the uniform mesh that passes and refinement, each cost also as a ratio to the
+    model's cheapest way (any scheme, either route) of reaching the tolerance."""
+    best: dict[str, float] = {}
     for c in cases:
-        for store, value in ((best_u, c.uniform.cost), (best_r, c.refined.cost)):
+        for value in (c.uniform.cost, c.refined.cost):
             if math.isfinite(value):
-                store[c.model] = min(store.get(c.model, math.inf), value)
+                best[c.model] = min(best.get(c.model, math.inf), value)
     rows = []
     for c in cases:
         u, r = c.uniform, c.refined
@@ -307,12 +318,12 @@ def cost_table(cases: Sequence[Case]) -> str:
         p = u.passing
         last = r.rounds[-1] if r.rounds else {}
         uniform_cells = ([f"{p.intervals} ({p.points})", str(p.iterations), secs(u.cost),
-                          _ratio(u.cost, best_u.get(c.model, math.nan)), secs(u.search_time)] if p else
+                          _ratio(u.cost, best.get(c.model, math.nan)), secs(u.search_time)] if p else
                          [f"not by {u.tried[-1].intervals}" if u.tried else "-", "-", "-", "-",
                           secs(u.search_time) if u.tried else "-"])
         refine_cells = ([f"{last.get('intervals')} ({last.get('nodes')})", str(len(r.rounds) - 1),
                          str(sum(int(x["iterations"]) for x in r.rounds)), secs(r.cost),
-                         _ratio(r.cost, best_r.get(c.model, math.nan))] if r.reached else
+                         _ratio(r.cost, best.get(c.model, math.nan))] if r.reached else
                         [f"not reached ({last.get('intervals', '-')})" if r.rounds else "-", str(max(len(r.rounds) - 1, 0)),
                          str(sum(int(x["iterations"]) for x in r.rounds)) if r.rounds else "-", "-", "-"])
         rows.append([c.model, c.scheme, *uniform_cells, *refine_cells])

@@ -15,12 +15,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import chain
 from rich.progress import Progress
 
 from absgen.analysis import audit_report, command, report, timing
 from absgen.analysis.audits import SWEEP_COLUMNS, AuditSummary
 from absgen.runtime import load
-from conftest import chain
 
 pytestmark = [pytest.mark.compile, pytest.mark.solve]
 

@@ -63,7 +63,7 @@ def section_audit(c: Comparison) -> str:
             for r in sorted(c.records, key=lambda r: (r.seed, ORDER.index(r.formulation)))]
     return "\n".join([
         "### The physics audit of every solve", "",
-        "Each returned motion re-simulated interval by interval with an accurate integrator of the "
+        ("Each returned motion re-simulated interval by interval with an accurate integrator of the "
         "true dynamics under the scheme's own control interpolation (`Result.audit()`, "
         f"`absgen.audit`; collocation `{first.scheme}`). Errors are the worst over the "
         "intervals, in joint space (rad, or m for a translation; rad/s, m/s); the energy error is "
@@ -72,9 +72,9 @@ def section_audit(c: Comparison) -> str:
         f"interval within {first.position_tolerance:g} (1 mm / 1 mrad) and "
         f"{100 * first.energy_tolerance:g} % of the energy scale. The audit says whether a "
         "motion is physical at this mesh, not which formulation is faster: both formulations are "
-        "discretised alike, so their audits differ only through the optima they reach.", "",
-        "Converged solves that pass, and the median [IQR] over the converged solves of the worst "
-        "position error and of the worst energy error (% of the energy scale):", "",
+        "discretised alike, so their audits differ only through the optima they reach."), "",
+        ("Converged solves that pass, and the median [IQR] over the converged solves of the worst "
+         "position error and of the worst energy error (% of the energy scale):"), "",
         md_table(["formulation", "pass", "worst position error", "worst energy error %"],
                  [_stats_row(f, c.timing[f]) for f in ORDER]), "",
         md_table(["seed", "formulation", "status", "iterations", *AUDIT_HEADERS], rows), "",
