@@ -21,7 +21,8 @@ hermite_simpson, radau3), the script
      spent; the passing mesh is solved ``--repeats`` times in all for a median;
    * **refinement**: ``Solver.refine(result, tol)`` from the step-1 result (audit, split the
      failing intervals, warm start from the interpolated result, repeat; at most ``--rounds``
-     re-solves), ``--repeats`` times for a median of its total solve time.
+     re-solves), ``--repeats`` times for a median of its total solve time (and of the wall
+     time of the whole ``refine()`` call, which adds the audits and the interpolation).
 
 Costs are Ipopt's own solve times (``Result.solve_time``, C around ``IpoptSolve``) summed over
 what a user must solve, and each scheme's cost is also given as a ratio to the cheapest scheme
@@ -290,11 +291,11 @@ def base_table(cases: Sequence[Case]) -> str:
     for c in cases:
         s, a = c.first, c.first.audit
         rows.append([c.model, c.formulation[:3], c.scheme, str(s.intervals), str(s.points), str(s.n_x), str(s.n_g),
-                     str(s.nnz_jac), str(s.iterations), secs(c.base_time),
+                     str(s.nnz_jac), "yes" if s.success else s.status, str(s.iterations), secs(c.base_time),
                      _ratio(c.base_time, euler.get(c.model, math.nan)), g3(a.position_error), energy(a),
                      a.verdict])
     return table(["model", "form.", "scheme", "intervals", "points", "variables", "constraints", "Jacobian nnz",
-                  "iterations", "solve (median)", "x implicit Euler", "worst position error", "worst energy error",
+                  "converged", "iterations", "solve (median)", "x implicit Euler", "worst position error", "worst energy error",
                   "audit"], rows)
 
 
@@ -323,13 +324,14 @@ def cost_table(cases: Sequence[Case]) -> str:
                           secs(u.search_time) if u.tried else "-"])
         refine_cells = ([f"{last.get('intervals')} ({last.get('nodes')})", str(len(r.rounds) - 1),
                          str(sum(int(x["iterations"]) for x in r.rounds)), secs(r.cost),
-                         _ratio(r.cost, best.get(c.model, math.nan))] if r.reached else
+                         _ratio(r.cost, best.get(c.model, math.nan)), secs(median(r.walls))] if r.reached else
                         [f"not reached ({last.get('intervals', '-')})" if r.rounds else "-", str(max(len(r.rounds) - 1, 0)),
-                         str(sum(int(x["iterations"]) for x in r.rounds)) if r.rounds else "-", "-", "-"])
+                         str(sum(int(x["iterations"]) for x in r.rounds)) if r.rounds else "-", "-", "-",
+                         secs(median(r.walls))])
         rows.append([c.model, c.scheme, *uniform_cells, *refine_cells])
     return table(["model", "scheme", "uniform: intervals (points)", "iterations", "solve (median)", "x cheapest",
                   "search (all meshes)", "refined: intervals (points)", "rounds", "iterations (all rounds)",
-                  "solve, all rounds (median)", "x cheapest"], rows)
+                  "solve, all rounds (median)", "x cheapest", "refine() wall (median)"], rows)
 
 
 def load_text() -> str:
@@ -384,7 +386,7 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"{load_before} before, {load_text()} after; {elapsed:.0f} s in all; builds in {out}\n")
     print("## The model's own mesh, straight-line start\n")
     print(base_table(cases))
-    if not (args.skip_uniform and args.skip_refine):
+    if any(c.uniform.tried or c.refined.rounds for c in cases):
         print("## Cost of reaching the audit tolerance\n")
         print(cost_table(cases))
     if args.json:
