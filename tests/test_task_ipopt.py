@@ -102,3 +102,14 @@ def test_a_spatial_cold_start_gets_the_adaptive_barrier_in_c_unless_its_task_say
     driver = files["leg3d_solver.c"].decode()
     assert 'TASK_OPTIONS[1] = {\n    {"mu_strategy", OPTION_STR, "monotone", 0.0, 0}\n};' in driver
     assert "COLD_START_OPTIONS" not in driver
+
+
+def test_compare_times_solves_with_the_tasks_options_over_the_spatial_default() -> None:
+    """absgen compare hands every timing solve its options explicitly; the task's own must be
+    among them (a sprint's monotone barrier over the spatial adaptive default), under --option."""
+    from absgen.analysis import command, timing
+
+    options = command._run_options(2, 1, 4, None, 8, None, True, 3, {"mu_strategy": "monotone", "max_iter": 50})
+    assert options["ipopt"]["mu_strategy"] == "monotone" and options["ipopt"]["max_iter"] == 50
+    assert command._run_options(2, 1, 4, None, 8, None, True, 3)["ipopt"]["mu_strategy"] == "adaptive"
+    assert timing.ipopt_options({"max_iter": 7}, 3, {"max_iter": 50})["max_iter"] == 7

@@ -109,7 +109,8 @@ def compare(model: str, out_dir: str, seeds: int, jobs: int, sweep: str | None, 
         raise UsageProblem(f"--out {out}: exists and is not an absgen compare report (no "
                            "summary.json); it would be replaced as a whole, so choose a new folder")
     options = _run_options(seeds, jobs, nodes if nodes is not None else loaded.task.nodes,
-                           sweep, sweep_max, nodes, skip_solve, loaded.dimension)
+                           sweep, sweep_max, nodes, skip_solve, loaded.dimension,
+                           dict(loaded.task.ipopt_options))
     options["collocation"] = loaded.task.collocation
     options["audit"] = not no_audit
     with build_errors(model), staging(out) as stage:
@@ -131,16 +132,18 @@ def print_answer(comparison: Any) -> None:
 
 
 def _run_options(seeds: int, jobs: int, nodes: int, sweep: str | None, sweep_max: int,
-                 sweep_nodes: int | None, skip_solve: bool, dimension: int = 2) -> dict[str, Any]:
+                 sweep_nodes: int | None, skip_solve: bool, dimension: int = 2,
+                 task_ipopt: dict[str, Any] | None = None) -> dict[str, Any]:
     """Every option of this run, as recorded in the report. nodes: the model's (effective);
-    sweep_nodes: ``--nodes`` as given (None: the chain's own default)."""
+    sweep_nodes: ``--nodes`` as given (None: the chain's own default); task_ipopt: the model
+    file's task.ipopt, which every solve starts from."""
     from absgen.analysis.timing import ipopt_options
     from absgen.runtime import Solver
 
     spread = inspect.signature(Solver.random_guess).parameters["spread"].default
     return {
         "seeds_count": seeds, "seeds": list(range(seeds)), "jobs": jobs, "nodes": nodes,
-        "random_guess_spread_rad": spread, "ipopt": ipopt_options(dimension=dimension),
+        "random_guess_spread_rad": spread, "ipopt": ipopt_options(dimension=dimension, task=task_ipopt),
         "motion_guess": "straight line (Solver.initial_guess)", "sweep": sweep,
         "sweep_sizes": list(range(2, sweep_max + 1)) if sweep else [],
         "sweep_nodes": sweep_nodes, "skip_solve": skip_solve,

@@ -193,12 +193,14 @@ def summarise(records: Iterable[SolveRecord], formulation: str, folder: str | No
     )
 
 
-def ipopt_options(extra: Mapping[str, Any] | None = None, dimension: int = 2) -> dict[str, Any]:
-    """The Ipopt options every timing solve uses: the runtime's defaults, for a spatial model
-    with the runtime's cold-start SPATIAL_OPTIONS (every timing solve is a cold start from a
-    seeded guess), plus ``extra``."""
+def ipopt_options(extra: Mapping[str, Any] | None = None, dimension: int = 2,
+                  task: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The Ipopt options every timing solve uses, as a solve of the generated solver would
+    start from them: the runtime's defaults, for a spatial model the runtime's cold-start
+    SPATIAL_OPTIONS (every timing solve is a cold start from a seeded guess), then the task's
+    own (the model file's task.ipopt, e.g. a sprint's monotone barrier), plus ``extra``."""
     spatial = SPATIAL_OPTIONS if dimension == 3 else {}
-    return {**DEFAULT_OPTIONS, **spatial, **(extra or {})}
+    return {**DEFAULT_OPTIONS, **spatial, **(task or {}), **(extra or {})}
 
 
 SWEEP_TORQUE_LIMIT = 25.0
