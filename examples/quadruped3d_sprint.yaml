@@ -6,8 +6,24 @@
 # The task is the 2D chapter task's (examples/monoped2d_chapter.yaml): 50 nodes of 0.04 s, steps
 # free within 0.8-1.2 h, effort weight 1, penalty 1000; the final state fixes only the body
 # level (roll = pitch = 0). Reference: docs/model-format.md.
-# Status: builds in both formulations; no solve has finished yet (stopped after ~10 min on a
-# loaded machine, both still descending; docs/benchmarks.md, "Spatial quadruped").
+#
+# The one change from the chapter's task, as in examples/monoped3d_sprint.yaml: the floating
+# base's range bounds the front segment at every node (see joints.base below): the spine at
+# least 0.35 m up, roll and pitch within a lean (0.5 and 0.7 rad), heading within 0.5 rad of +x,
+# the spine within 0.5 m of the start line (y). The monoped's sprint without them converged to
+# motions that are not runs (metres of sideways drift, turns of many radians in yaw, rolls
+# through the ZXY singularity, the trunk on the ground: docs/benchmarks.md, "The sprint"); the
+# quadruped's unconstrained sprint did not finish in 10 minutes, so its optimum is not known.
+# With the range, the last iterates of both capped solves below sit on these bounds: the
+# relative one reaches every one of them (y -0.5, z 0.35, yaw -0.5 and +0.5, roll -0.5, pitch
+# -0.7), the absolute one all but pitch (y -0.5 and +0.5, z 0.35, yaw -0.5, roll +0.5) — the
+# optimiser pushes against each (docs/benchmarks.md, "Spatial quadruped", "Sprint").
+#
+# Status: NOT solved yet. Capped at 10 minutes each with Ipopt's monotone barrier,
+#   absgen solve examples/quadruped3d_sprint.yaml --formulation both \
+#     --option mu_strategy=monotone --option max_wall_time=600
+# stops with Maximum_WallTime_Exceeded in both formulations, still descending (absolute 1225
+# iterations, objective 57.1, violation 8e-2; relative 991, 177.7, 2e-3; load 4-8 on 2 cores).
 #
 # Conventions: z up, gravity along -z, +x forward, +y to the left. A body's orientation is the
 # ZXY Euler sequence R = Rz(yaw) Rx(roll) Ry(pitch) (singular only at roll = +-pi/2). A positive
@@ -39,8 +55,18 @@ bodies:
 # 1 m = 545.79 N m on every actuated coordinate (task.torque_limit); no-load speed 20 rad/s (the
 # monoped's). Every joint but the base is actuated.
 joints:
-  # 6 coordinates base.x, base.y, base.z (m), base.yaw, base.roll, base.pitch (rad).
-  base: {type: floating, parent: world, child: front}
+  # 6 coordinates base.x, base.y, base.z (m), base.yaw, base.roll, base.pitch (rad). Its range
+  # (not in the chapter's task, see the top) holds at every node:
+  #   z in [0.35, inf): the spine at least 0.35 m (70 % of the 0.501 m front leg) above the
+  #     ground, so the trunk (radius 0.08 m) never lies on it; the start, 0.4615 m, is inside;
+  #   roll in [-0.5, 0.5], pitch in [-0.7, 0.7]: the front segment leans at most 29 and 40
+  #     degrees, far from the ZXY singularity at roll = +-pi/2, so no tumbling or rolling over;
+  #   yaw in [-0.5, 0.5]: it heads within 29 degrees of +x (turning round is no run forward);
+  #   y in [-0.5, 0.5]: the spine stays within 0.5 m of the line y = 0 (a 1 m wide lane), so
+  #     the 5 m are covered along +x, not by a sideways drift.
+  base: {type: floating, parent: world, child: front,
+         range: {y: [-0.5, 0.5], z: [0.35, .inf], yaw: [-0.5, 0.5], roll: [-0.5, 0.5],
+                 pitch: [-0.7, 0.7]}}
   # Spine at the front segment's origin: spine.pitch (about y), then spine.yaw (about the turned
   # z); each within +-pi/3.
   spine: {type: hooke, parent: front, child: hind, parent_point: [0, 0, 0],

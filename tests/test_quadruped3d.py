@@ -227,6 +227,39 @@ def test_the_sprint_starts_standing_on_four_feet() -> None:
     assert model.task.distance == 5.0 and model.task.nodes == 50
 
 
+SPRINT_BASE_RANGE = {"base.x": (-INF, INF), "base.y": (-0.5, 0.5), "base.z": (0.35, INF),
+                     "base.yaw": (-0.5, 0.5), "base.roll": (-0.5, 0.5), "base.pitch": (-0.7, 0.7)}
+"""The sprint file's floating-base range as its comment states it (m and rad): a 1 m lane, the
+spine at least 0.35 m up, a heading within 0.5 rad of +x, the front segment's roll and pitch
+within a lean."""
+
+
+@pytest.mark.parametrize("formulation", ["absolute", "relative"])
+def test_the_sprint_base_range_bounds_every_node(formulation: str) -> None:
+    """examples/quadruped3d_sprint.yaml's base range is a plain variable bound on the first six
+    coordinates at all 50 nodes in both formulations (in absolute coordinates the last three are
+    the front segment's world angles, which the floating base's angles are), the standing start
+    lies inside it, and the drop test (examples/quadruped3d.yaml) has no such range."""
+    problem = transcribe(load_model(EXAMPLES / "quadruped3d_sprint.yaml"), formulation)
+    q = problem.node_block("q")
+    first_six = ("base.x", "base.y", "base.z") + (
+        ("front.yaw", "front.roll", "front.pitch") if formulation == "absolute" else
+        ("base.yaw", "base.roll", "base.pitch"))
+    assert q.names[:6] == first_six
+    lbx, ubx, _, _ = problem.bounds()
+    at = (np.arange(problem.N)[:, None] * problem.nz + q.offset + np.arange(6)).ravel()
+    expected = np.array(list(SPRINT_BASE_RANGE.values()))
+    assert problem.N == 50
+    np.testing.assert_array_equal(lbx[at].reshape(problem.N, 6), np.tile(expected[:, 0], (problem.N, 1)))
+    np.testing.assert_array_equal(ubx[at].reshape(problem.N, 6), np.tile(expected[:, 1], (problem.N, 1)))
+    start = np.array(load_model(EXAMPLES / "quadruped3d_sprint.yaml").task.initial.q[:6], float)
+    assert np.all(expected[:, 0] < start) and np.all(start < expected[:, 1])
+    drop = transcribe(load_model(EXAMPLES / "quadruped3d.yaml"), formulation)
+    lbx_drop, ubx_drop, _, _ = drop.bounds()
+    base = drop.node_block("q").offset + np.arange(6)   # node 0: the final node has the drop's z >= 0.2
+    assert np.all(lbx_drop[base] == -INF) and np.all(ubx_drop[base] == INF)
+
+
 # ------------------------------------------------------------------------------ dynamics
 
 def test_relative_dynamics_equal_pinocchio_at_random_states() -> None:
