@@ -8,10 +8,14 @@
 # (Hooke's joints tail-body and tail-tail), four two-link legs with Hooke's hips (abduction, then
 # pitch) and rotary knees. mu = 1.3.
 # examples/quadruped3d_sprint.yaml is the same robot on the chapter's 5 m sprint.
-# Both formulations solve it from the straight-line guess with the default options (absolute
-# 360 iterations, relative 1103; docs/results.md section 9). The task does not forbid landing on
-# the side: from some random starts the optimum lies on its side with base.roll at -pi/2 (the
-# Euler singularity; the solve prints a singularity warning).
+# Both formulations solve it from the straight-line guess with the spatial default options
+# (adaptive barrier: absolute 246 iterations, relative 265; with Ipopt's monotone barrier 360
+# and 1103; docs/results.md section 9). From ten seeded random starts each (300 s cap per solve)
+# relative converges from 10 and absolute from none:
+#   python benchmarks/bench_quadruped.py solve FOLDER --seeds 0-9 --max-wall-time 300
+# (docs/benchmarks.md, "Spatial quadruped", "Ten seeded starts, capped"). The task does not
+# forbid landing on the side: from some random starts the optimum lies on its side with
+# base.roll at +-pi/2 (the Euler singularity; the solve prints a singularity warning).
 # Reference: docs/model-format.md ("3D models").
 #
 # Conventions: z up, gravity along -z, +x forward, +y to the left. A body's orientation is the
