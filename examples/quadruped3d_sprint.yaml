@@ -25,7 +25,8 @@
 # stops with Maximum_WallTime_Exceeded in both formulations, still descending (absolute 1225
 # iterations, objective 57.1, violation 8e-2; relative 991, 177.7, 2e-3; load 4-8 on 2 cores);
 # 7 more minutes of absolute, warm-started from its last iterate (--guess), reached 1598
-# iterations and objective 41.0, still unconverged. The adaptive barrier was not tried.
+# iterations and objective 41.0, still unconverged. The spatial default (adaptive barrier)
+# is slower here: absolute, 955 iterations in 7 minutes, objective 334.8 (monotone: 91 by then).
 #
 # Conventions: z up, gravity along -z, +x forward, +y to the left. A body's orientation is the
 # ZXY Euler sequence R = Rz(yaw) Rx(roll) Ry(pitch) (singular only at roll = +-pi/2). A positive
