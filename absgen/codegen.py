@@ -327,11 +327,13 @@ def expected_compile_cost(size: int) -> float:
     return size * COMPILE_COST_PER_BYTE[optimisation_flags(size)[0]]
 
 
-O2_MAX_BYTES = 192_000
-"""Kernels files up to this size compile at -O2: every 2D example's (64–184 KB; flags as before).
-Above it -O1: on the spatial monoped's 187–438 KB files -O2 cost 1.5–1.9x the gcc time of -O1
-(7.4 against 4.3 CPU s in all) for no faster kernels, and its first build + solve went from
-7.0 s to 6.4 s on an idle machine (medians of 3; the solve itself unchanged, 1.19 s)."""
+O2_MAX_BYTES = 64_000
+"""Kernels files up to this size compile at -O2 (where it costs well under half a second); above
+it -O1. On an idle machine -O1 kernels evaluate as fast as -O2 ones: the time per evaluation of
+hop2d, monoped2d and pendulum4 (both formulations, 169-184 KB files) and the spatial monoped was
+0.90-1.07x -O2's, same iterations and optimum (docs/benchmarks.md, "Compile time as models grow"),
+while gcc takes 1.3-1.9x longer at -O2 (the spatial monoped's 187 KB Jacobian: 2.07 against
+1.11 s). The 2D examples' files (64-184 KB) compiled at -O2 before 2026-12-15."""
 O1_MAX_BYTES = 4_000_000
 """Larger ones, up to this size, at -O1; beyond it at -O0."""
 

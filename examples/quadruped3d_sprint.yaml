@@ -19,9 +19,9 @@
 # -0.7), the absolute one all but pitch (y -0.5 and +0.5, z 0.35, yaw -0.5, roll +0.5) — the
 # optimiser pushes against each (docs/benchmarks.md, "Spatial quadruped", "Sprint").
 #
-# Status: NOT solved yet. Capped at 10 minutes each with Ipopt's monotone barrier,
-#   absgen solve examples/quadruped3d_sprint.yaml --formulation both \
-#     --option mu_strategy=monotone --option max_wall_time=600
+# Status: NOT solved yet. Capped at 10 minutes each with Ipopt's monotone barrier (task.ipopt
+# below, which every solve of the generated solver starts from),
+#   absgen solve examples/quadruped3d_sprint.yaml --formulation both --option max_wall_time=600
 # stops with Maximum_WallTime_Exceeded in both formulations, still descending (absolute 1225
 # iterations, objective 57.1, violation 8e-2; relative 991, 177.7, 2e-3; load 4-8 on 2 cores);
 # 7 more minutes of absolute, warm-started from its last iterate (--guess), reached 1598
@@ -110,6 +110,8 @@ contacts:   # a foot at each calf's tip, mu = 1.3
 # tail_mid.yaw, hip_fl.roll, hip_fl.pitch, knee_fl, hip_fr.roll, hip_fr.pitch, knee_fr,
 # hip_hl.roll, hip_hl.pitch, knee_hl, hip_hr.roll, hip_hr.pitch, knee_hr.
 task:
+  ipopt:
+    mu_strategy: monotone    # descends faster than the spatial default here (see the top of this file)
   nodes: 50
   time_step: 0.04            # nominal duration (50 - 1) * 0.04 = 1.96 s ...
   time_scaling: [0.8, 1.2]   # ... which each step may stretch: 1.568 s to 2.352 s in total

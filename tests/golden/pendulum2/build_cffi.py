@@ -36,7 +36,7 @@ BUNDLED_LIBRARY = HERE / "lib" / "libipopt.so.3"
 BUNDLED_INCLUDE = HERE / "include" / "coin-or"
 BUNDLED = "bundled"
 UNITS = [
-    ("pendulum2_kernels.c", ["-O2"]),  # 74040 bytes
+    ("pendulum2_kernels.c", ["-O1"]),  # 74040 bytes
     ("pendulum2_solver.c", ["-O2"]),
 ]
 """Every C file of the module with its optimisation flags, in the order they start compiling: the
