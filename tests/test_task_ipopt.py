@@ -113,3 +113,23 @@ def test_compare_times_solves_with_the_tasks_options_over_the_spatial_default() 
     assert options["ipopt"]["mu_strategy"] == "monotone" and options["ipopt"]["max_iter"] == 50
     assert command._run_options(2, 1, 4, None, 8, None, True, 3)["ipopt"]["mu_strategy"] == "adaptive"
     assert timing.ipopt_options({"max_iter": 7}, 3, {"max_iter": 50})["max_iter"] == 7
+
+
+def test_compare_option_is_checked_before_anything_and_reaches_every_solve(tmp_path: Path) -> None:
+    """absgen compare --option: a misspelt name or a bad value is exit 1 with nothing written;
+    a good one is in the run's recorded options, over the model's own."""
+    from click.testing import CliRunner
+
+    from absgen.analysis import command
+    from absgen.cli import main
+
+    for bad, expected in (("max_wall_tme=300", "did you mean max_wall_time"), ("max_iter=-3", "max_iter"),
+                          ("max_iter", "expected NAME=VALUE")):
+        result = CliRunner().invoke(main, ["compare", str(ROOT / "examples" / "pendulum2.yaml"),
+                                           "--out", str(tmp_path / "r"), "--option", bad])
+        assert result.exit_code == 1 and expected in result.output, (bad, result.output)
+        assert "Traceback" not in result.output and not (tmp_path / "r").exists()
+    extra = command.checked_ipopt_options(("max_wall_time=300", "tol=1"))
+    assert extra == {"max_wall_time": 300.0, "tol": 1.0}
+    options = command._run_options(2, 1, 4, None, 8, None, True, 3, {"max_iter": 50}, {"max_iter": 7})
+    assert options["ipopt"]["max_iter"] == 7 and options["ipopt"]["mu_strategy"] == "adaptive"

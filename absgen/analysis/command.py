@@ -52,8 +52,12 @@ from absgen.schemes import SCHEMES
 @click.option("--no-audit", is_flag=True,
               help="Do not audit the solves (the audit re-simulates every interval of every "
                    "returned motion: Result.audit()).")
+@click.option("--option", "ipopt", multiple=True, metavar="KEY=VALUE",
+              help="An Ipopt option for every solve, over the model's own (e.g. --option "
+                   "max_wall_time=300 caps each solve); checked before anything is built.")
 def compare(model: str, out_dir: str, seeds: int, jobs: int, sweep: str | None, sweep_max: int,
-            nodes: int | None, scheme: str | None, skip_solve: bool, no_audit: bool) -> None:
+            nodes: int | None, scheme: str | None, skip_solve: bool, no_audit: bool,
+            ipopt: tuple[str, ...] = ()) -> None:
     """Compare absolute and relative coordinates for MODEL; write a report into --out.
 
     \b
@@ -81,6 +85,7 @@ def compare(model: str, out_dir: str, seeds: int, jobs: int, sweep: str | None, 
       absgen compare examples/pendulum4.yaml --out reports/p4 --seeds 20 --jobs 2
       absgen compare examples/pendulum4.yaml --out reports/sweep --sweep chain --jobs 2
       absgen compare examples/pendulum2.yaml --out reports/p2 --skip-solve
+      absgen compare examples/quadruped3d.yaml --out reports/q --option max_wall_time=300
 
     Timings are wall-clock: use --jobs up to the number of idle CPUs (more, or other load on
     the machine, makes them noisier). Iteration counts and all symbolic numbers are exact.
@@ -100,6 +105,7 @@ def compare(model: str, out_dir: str, seeds: int, jobs: int, sweep: str | None, 
 
     if sweep and skip_solve:
         raise UsageProblem("--sweep times solves, so it cannot be combined with --skip-solve")
+    extra = checked_ipopt_options(ipopt)
     require_matplotlib("absgen compare draws its figures")
     loaded = load_model_file(model)
     if scheme is not None:
@@ -110,7 +116,7 @@ def compare(model: str, out_dir: str, seeds: int, jobs: int, sweep: str | None, 
                            "summary.json); it would be replaced as a whole, so choose a new folder")
     options = _run_options(seeds, jobs, nodes if nodes is not None else loaded.task.nodes,
                            sweep, sweep_max, nodes, skip_solve, loaded.dimension,
-                           dict(loaded.task.ipopt_options))
+                           dict(loaded.task.ipopt_options), extra)
     options["collocation"] = loaded.task.collocation
     options["audit"] = not no_audit
     with build_errors(model), staging(out) as stage:
@@ -133,21 +139,42 @@ def print_answer(comparison: Any) -> None:
 
 def _run_options(seeds: int, jobs: int, nodes: int, sweep: str | None, sweep_max: int,
                  sweep_nodes: int | None, skip_solve: bool, dimension: int = 2,
-                 task_ipopt: dict[str, Any] | None = None) -> dict[str, Any]:
+                 task_ipopt: dict[str, Any] | None = None,
+                 extra_ipopt: dict[str, Any] | None = None) -> dict[str, Any]:
     """Every option of this run, as recorded in the report. nodes: the model's (effective);
     sweep_nodes: ``--nodes`` as given (None: the chain's own default); task_ipopt: the model
-    file's task.ipopt, which every solve starts from."""
+    file's task.ipopt, which every solve starts from; extra_ipopt: --option, over it."""
     from absgen.analysis.timing import ipopt_options
     from absgen.runtime import Solver
 
     spread = inspect.signature(Solver.random_guess).parameters["spread"].default
     return {
         "seeds_count": seeds, "seeds": list(range(seeds)), "jobs": jobs, "nodes": nodes,
-        "random_guess_spread_rad": spread, "ipopt": ipopt_options(dimension=dimension, task=task_ipopt),
+        "random_guess_spread_rad": spread, "ipopt": ipopt_options(extra_ipopt, dimension=dimension, task=task_ipopt),
         "motion_guess": "straight line (Solver.initial_guess)", "sweep": sweep,
         "sweep_sizes": list(range(2, sweep_max + 1)) if sweep else [],
         "sweep_nodes": sweep_nodes, "skip_solve": skip_solve,
     }
+
+
+def checked_ipopt_options(items: tuple[str, ...]) -> dict[str, Any]:
+    """--option KEY=VALUE items as Ipopt options, each checked against the casadi wheel's Ipopt
+    (the rule every solve's options meet, absgen.runtime.checked_option) so that a misspelt name
+    stops the run before any build, not in the first of many solves."""
+    from absgen.cli_common import UsageProblem
+    from absgen.cli_solve import parse_assignments, parse_option
+    from absgen.model.ipopt_options import casadi_ipopt_options
+    from absgen.runtime import checked_option
+
+    options = {k: parse_option(v) for k, v in parse_assignments(items, "--option").items()}
+    table = casadi_ipopt_options() if options else None
+    checked = {}
+    for key, value in options.items():
+        try:
+            _, _, checked[key] = checked_option(key, value, table)
+        except (TypeError, ValueError) as exc:
+            raise UsageProblem(f"--option {key}: {exc}") from None
+    return checked
 
 
 def is_replaceable(out: Path) -> bool:
