@@ -327,8 +327,11 @@ def _mutations(path: Path) -> Iterator[tuple[str, Callable[[], str], str]]:
                 yield (f"{stem}:{_dotted(where + (key,))}:drop", lambda w=where + (key,): _dump(_set(data, w, _DROP)),
                        f"missing required field '{key}'")
         if where not in {(s,) for s in ENTRY_SECTIONS}:
+            # task.ipopt's keys are Ipopt's option names, which only Ipopt can refuse
+            unknown = ("task.ipopt.colour: not an option of the linked Ipopt" if where == ("task", "ipopt")
+                       else "unknown field 'colour'")
             yield (f"{stem}:{_dotted(where)}:unknown_field", lambda w=where + ("colour",): _dump(_set(data, w, 1)),
-                   "unknown field 'colour'")
+                   unknown)
     for section in ENTRY_SECTIONS:
         for i, entry in enumerate(data.get(section, {})):
             for j, bad in enumerate(BAD_KEYS):
