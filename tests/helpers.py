@@ -52,3 +52,24 @@ def dense(rows: np.ndarray, cols: np.ndarray, values: np.ndarray, shape: tuple[i
     out = np.zeros(shape)
     np.add.at(out, (rows, cols), values)
     return out
+
+
+# A small spatial model: a floating trunk with one Hooke's-jointed leg and a foot contact.
+LEG3D = """\
+name: leg3d
+dimension: 3
+formulation: relative
+bodies:
+  trunk: {mass: 5.0, tip: [0.4, 0, 0], radius: 0.05}
+  thigh: {mass: 0.6, length: 0.25, radius: 0.01}
+joints:
+  base: {type: floating, parent: world, child: trunk}
+  hip: {type: hooke, parent: trunk, child: thigh, parent_point: [0.2, 0, 0], torque_limit: 10}
+contacts:
+  foot: {body: thigh}
+task:
+  nodes: 10
+  time_step: 0.05
+  initial: {q: [0, 0, 1, 0, 0, 0, 0, 0]}
+  final: {q: free, v: free}
+"""

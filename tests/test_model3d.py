@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import LEG3D
 
 from absgen import dynamics
 from absgen.model import ModelError, ModelProblem, check_size, parse_model
@@ -135,24 +136,6 @@ def test_sprint_starts_standing_on_the_ground(stem: str) -> None:
 # --------------------------------------------------------------------------------------------
 # A small 3D model to vary
 
-LEG3D = """\
-name: leg3d
-dimension: 3
-formulation: relative
-bodies:
-  trunk: {mass: 5.0, tip: [0.4, 0, 0], radius: 0.05}
-  thigh: {mass: 0.6, length: 0.25, radius: 0.01}
-joints:
-  base: {type: floating, parent: world, child: trunk}
-  hip: {type: hooke, parent: trunk, child: thigh, parent_point: [0.2, 0, 0], torque_limit: 10}
-contacts:
-  foot: {body: thigh}
-task:
-  nodes: 10
-  time_step: 0.05
-  initial: {q: [0, 0, 1, 0, 0, 0, 0, 0]}
-  final: {q: free, v: free}
-"""
 
 
 def _problems(text: str) -> tuple[ModelProblem, ...]:

@@ -12,6 +12,7 @@ import json
 from pathlib import Path
 
 import pytest
+from helpers import LEG3D as SPATIAL_LEG
 
 from absgen import codegen, load
 from absgen.build import build
@@ -21,24 +22,8 @@ from absgen.problem import transcribe
 ROOT = Path(__file__).resolve().parents[1]
 PENDULUM2 = (ROOT / "examples" / "pendulum2.yaml").read_text(encoding="utf-8")
 
-LEG3D = """\
-name: leg3d
-dimension: 3
-formulation: relative
-bodies:
-  trunk: {mass: 5.0, tip: [0.4, 0, 0], radius: 0.05}
-  thigh: {mass: 0.6, length: 0.25, radius: 0.01}
-joints:
-  base: {type: floating, parent: world, child: trunk}
-  hip: {type: hooke, parent: trunk, child: thigh, parent_point: [0.2, 0, 0], torque_limit: 10}
-contacts:
-  foot: {body: thigh}
-task:
-  nodes: 4
-  time_step: 0.05
-  initial: {q: [0, 0, 1, 0, 0, 0, 0, 0]}
-  final: {q: free, v: free}
-"""
+LEG3D = SPATIAL_LEG.replace("nodes: 10", "nodes: 4")
+"""helpers.LEG3D at 4 nodes: the smallest spatial build with a floating base and a contact."""
 
 
 def _with_task_options(text: str, block: str) -> str:

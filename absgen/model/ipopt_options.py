@@ -23,7 +23,6 @@ from typing import Any
 
 from .errors import Issue
 
-
 _PRINT_DOCUMENTATION = {
     "print_options_documentation": "yes", "print_options_mode": "doxygen",
     "print_advanced_options": "yes", "file_print_level": 3, "print_level": 0, "sb": "yes", "max_iter": 0,
@@ -34,7 +33,8 @@ _PRINT_DOCUMENTATION = {
 def casadi_ipopt_options() -> dict[str, dict[str, Any]] | None:
     """The option table of the casadi wheel's Ipopt (``absgen.runtime.option_table``), read once;
     None if it could not be read (then names are left to the check at solve time)."""
-    from absgen.runtime import option_table  # the solve-time reader's parser: one reading of Ipopt's text
+    # the solve-time reader's parser: one reading of Ipopt's text
+    from absgen.runtime import option_table
     try:
         import casadi as ca
     except ImportError:
@@ -58,7 +58,9 @@ def checked_task_options(options: tuple[tuple[str, Any], ...]
     Ipopt does not take, at field ``task.ipopt.<name>``."""
     if not options:
         return (), []
-    from absgen.runtime import checked_option  # the rule options given when solving meet
+    from absgen.runtime import (
+        checked_option,  # the rule options given when solving meet
+    )
     table = casadi_ipopt_options()
     checked: list[tuple[str, str | int | float]] = []
     issues: list[Issue] = []
@@ -75,7 +77,7 @@ def checked_task_options(options: tuple[tuple[str, Any], ...]
 def _without_prefix(message: str, name: str) -> str:
     """checked_option's message without its leading ``option 'name': `` (the field path says it)."""
     prefix = f"option {name!r}: "
-    return message[len(prefix):] if message.startswith(prefix) else message
+    return message.removeprefix(prefix)
 
 
 def iter_kinds(options: tuple[tuple[str, str | int | float], ...]) -> Iterator[tuple[str, str, str | int | float]]:
