@@ -104,6 +104,18 @@ def _lagrange(nodes: list[float], x: float) -> list[float]:
     return weights
 
 
+def control_weights(kind: str, tau: list[float], points: list[int], x: float) -> list[tuple[int, float]]:
+    """(point of a mesh interval, weight) of a scheme's control interpolation (layout.json
+    ``collocation`` ``control_interpolation``: zero_order_hold_end, linear or lagrange through
+    ``points``) at fraction ``x`` of the interval whose points sit at ``tau``."""
+    stride = len(tau) - 1
+    if kind == "zero_order_hold_end":
+        return [(stride, 1.0)]
+    if kind == "linear":
+        return [(0, 1.0 - x), (stride, x)]
+    return list(zip(points, _lagrange([tau[p] for p in points], x)))
+
+
 def table_inputs(entry: Mapping[str, Any], u: np.ndarray, lam: np.ndarray, i: int) -> IntervalInputs:
     """A multi-point scheme (layout.json ``collocation``: tau, stride, control_interpolation,
     control_points): audit interval i runs between consecutive points i → i + 1, the j-th
@@ -119,11 +131,7 @@ def table_inputs(entry: Mapping[str, Any], u: np.ndarray, lam: np.ndarray, i: in
 
     def weights(t: float) -> list[tuple[int, float]]:
         x = tau[j] + t * (tau[j + 1] - tau[j])
-        if kind == "zero_order_hold_end":
-            return [(first + stride, 1.0)]
-        if kind == "linear":
-            return [(first, 1.0 - x), (first + stride, x)]
-        return [(first + p, w) for p, w in zip(points, _lagrange([tau[p] for p in points], x))]
+        return [(first + p, w) for p, w in control_weights(kind, tau, points, x)]
 
     def at(values: np.ndarray) -> Callable[[float], np.ndarray]:
         return lambda t: sum((w * values[k] for k, w in weights(t)), np.zeros(values.shape[1]))

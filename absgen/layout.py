@@ -17,6 +17,7 @@ import casadi as ca
 from absgen import __version__, collocation
 from absgen.model.ipopt_options import iter_kinds
 from absgen.problem import ConstraintBlock, CostBlock, Problem
+from absgen.runtime import SPATIAL_OPTIONS
 from absgen.schemes import DEFAULT_SCHEME
 
 LAYOUT_FORMAT = 2
@@ -139,23 +140,16 @@ def layout_of(problem: Problem, functions: dict[str, dict[str, ca.Function]]) ->
     }
 
 
-SPATIAL_COLD_START: tuple[tuple[str, str, str], ...] = (("mu_strategy", "str", "adaptive"),)
-"""Ipopt options of a cold start (no multipliers given) of a spatial model, under the task's and
-the caller's. Ipopt's default monotone barrier took 1331 iterations (absolute) or failed in
-restoration (relative) on the spatial monoped's drop test from the straight-line guess; the
-adaptive update takes about 100 in either (docs/benchmarks.md, "Spatial monoped"). Planar models
-keep the monotone default their recorded results rest on."""
-
-
 def ipopt_entry(problem: Problem) -> dict[str, Any]:
     """``{"ipopt": {"cold_start": [...], "task": [...]}}``, each a list of {"name", "type"
     ("str", "int", "num"), "value"}: the default Ipopt options the Python module and the C
-    driver apply, the cold-start ones (SPATIAL_COLD_START, spatial models only) under the task's
+    driver apply, the cold-start ones (the runtime's SPATIAL_OPTIONS, spatial models only; why:
+    its docstring) under the task's
     (``Task.ipopt_options``, every solve), both under the caller's. An option the task sets is
     not repeated as a cold-start one. {} when there are none, so planar layouts keep their bytes."""
     task = [{"name": n, "type": k, "value": v} for n, k, v in iter_kinds(problem.model.task.ipopt_options)]
     given = {o["name"] for o in task}
-    cold = [{"name": n, "type": k, "value": v} for n, k, v in SPATIAL_COLD_START
+    cold = [{"name": n, "type": k, "value": v} for n, k, v in iter_kinds(tuple(SPATIAL_OPTIONS.items()))
             if problem.model.dimension == 3 and n not in given]
     return {"ipopt": {"cold_start": cold, "task": task}} if cold or task else {}
 

@@ -94,10 +94,13 @@ def instance_interval(block: Mapping[str, Any], i: int, stride: int, intervals: 
     return min(k, intervals - 1)
 
 
+def placement(rule: Mapping[str, Sequence[int]], m: int) -> tuple[int, int]:
+    """(first, count) of a block at m intervals by its placement rule (layout.json ``rule``)."""
+    return rule["first"][0] + rule["first"][1] * m, rule["count"][0] + rule["count"][1] * m
+
+
 def _place(block: dict[str, Any], m: int) -> None:
-    rule = block["rule"]
-    block["first"] = rule["first"][0] + rule["first"][1] * m
-    block["count"] = rule["count"][0] + rule["count"][1] * m
+    block["first"], block["count"] = placement(block["rule"], m)
 
 
 def layout_at_mesh(layout: Mapping[str, Any], intervals: int | None = None,

@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from absgen import mesh as _mesh
 from absgen import refine_mesh as rm
 
 POSITION_TOLERANCE = 1e-3
@@ -242,7 +243,7 @@ def _record(index: int, result: Any, audit: Any, round_time: float) -> RefineRou
         energy = float(np.nanmax(np.abs(audit.energy_error))) if np.any(np.isfinite(audit.energy_error)) else math.nan
     lay = result.layout
     return RefineRound(
-        round=index, intervals=rm.intervals_of(lay), nodes=int(lay["N"]), status=result.status_name,
+        round=index, intervals=_mesh.build_intervals(lay), nodes=int(lay["N"]), status=result.status_name,
         objective=float(result.objective), iterations=int(result.iterations), position_error=pos,
         energy_error=energy, worst_score=float(np.max(audit.score())), failing=int(audit.failing.size),
         passed=bool(audit.passed), solve_time=float(result.solve_time), audit_time=float(audit.elapsed),
@@ -252,7 +253,7 @@ def _record(index: int, result: Any, audit: Any, round_time: float) -> RefineRou
 def next_mesh(audit: Any, layout: Mapping[str, Any], s: Settings) -> np.ndarray | None:
     """The fractions of the next round's mesh, or None when nothing can be split (every
     interval passes, or the next split would exceed ``max_intervals``)."""
-    scores = rm.interval_scores(audit.score(), rm.stride_of(layout))
+    scores = rm.interval_scores(audit.score(), _mesh.stride_of(layout))
     pieces = rm.split_pieces(scores, uniform=s.uniform, pieces=s.pieces, neighbours=s.neighbours,
                              budget=s.max_intervals)
     if np.all(pieces == 1):
@@ -265,7 +266,7 @@ def solve_on_mesh(solver: Any, result: Any, fractions: np.ndarray,
                   ) -> tuple[Any, Any]:
     """(new solver, its result): ``result`` carried onto the mesh ``fractions`` and solved there,
     with the result's parameters but h scaled so that the horizon keeps its duration."""
-    m_old, m_new = rm.intervals_of(result.layout), fractions.size
+    m_old, m_new = _mesh.build_intervals(result.layout), fractions.size
     uniform = rm.is_uniform(fractions)
     new_solver = solver.with_mesh(m_new, None if uniform else [float(f) for f in fractions])
     params = params_of(result)

@@ -20,7 +20,8 @@ Hermite–Simpson and Radau: the Lagrange polynomial through the control points)
 coincides with an old one (within ``COINCIDENT`` of the horizon) takes the old values exactly,
 so a result carried onto its own mesh, or onto a split of it, keeps every one of its nodes.
 
-This module needs only numpy and absgen.mesh (the run-time mesh rules), like absgen.audit.
+This module needs only numpy and absgen's pure-Python mesh, schemes and audit modules (the
+run-time mesh rules, the Lagrange weights, the control interpolation the audit also reads).
 """
 
 from __future__ import annotations
@@ -32,6 +33,8 @@ from typing import Any
 import numpy as np
 
 from absgen import mesh as _mesh
+from absgen.audit import control_weights
+from absgen.schemes import lagrange_weights
 
 STATE_BLOCKS = ("q", "v")
 """Node blocks interpolated as states (the collocation polynomial); every other block is
@@ -47,12 +50,6 @@ MAX_PIECES = 16
 # ------------------------------------------------------------------------------ the mesh
 
 
-def stride_of(layout: Mapping[str, Any]) -> int:
-    """Points per mesh interval after its start: layout ``collocation.stride``, 1 without one
-    (``absgen.mesh.stride_of``)."""
-    return _mesh.stride_of(layout)
-
-
 def tau_of(layout: Mapping[str, Any]) -> list[float]:
     """Fractions of an interval at its points (stride + 1 values, 0 … 1)."""
     entry = layout.get("collocation")
@@ -61,16 +58,11 @@ def tau_of(layout: Mapping[str, Any]) -> list[float]:
     return [0.0, 1.0]
 
 
-def intervals_of(layout: Mapping[str, Any]) -> int:
-    """Mesh intervals m of a layout: (N − 1) / stride."""
-    return (int(layout["N"]) - 1) // stride_of(layout)
-
-
 def fractions_of(layout: Mapping[str, Any]) -> np.ndarray:
     """The mesh fractions of a layout (``layout["mesh"]``, uniform 1/m when absent or null),
     checked to be one per interval."""
     fractions = _mesh.fractions_of(layout)
-    m = intervals_of(layout)
+    m = _mesh.build_intervals(layout)
     if fractions.shape != (m,):
         raise ValueError(f"layout mesh: expected {m} fractions (one per interval), got {fractions.shape}")
     return fractions
@@ -166,16 +158,6 @@ def split_fractions(fractions: np.ndarray, pieces: np.ndarray) -> np.ndarray:
 # ------------------------------------------------------------------------- interpolation
 
 
-def _lagrange(nodes: Sequence[float], x: float) -> np.ndarray:
-    """Weights of the Lagrange polynomial through ``nodes`` at ``x``."""
-    w = np.ones(len(nodes))
-    for j, xj in enumerate(nodes):
-        for i, xi in enumerate(nodes):
-            if i != j:
-                w[j] *= (x - xi) / (xj - xi)
-    return w
-
-
 def _weights(rule: str, tau: Sequence[float], points: Sequence[int], x: float) -> list[tuple[int, float]]:
     """(point index within the interval, weight) of a value at fraction ``x`` of an interval.
 
@@ -183,12 +165,11 @@ def _weights(rule: str, tau: Sequence[float], points: Sequence[int], x: float) -
     interpolation of layout ``collocation``: "zero_order_hold_end", "linear", "lagrange"
     (through ``points``)."""
     stride = len(tau) - 1
-    if rule == "zero_order_hold_end":
-        return [(stride, 1.0)]
-    if rule == "linear" or (rule == "polynomial" and stride == 1):
-        return [(0, 1.0 - x), (stride, x)]
-    nodes = list(range(stride + 1)) if rule == "polynomial" else list(points)
-    return list(zip(nodes, _lagrange([tau[p] for p in nodes], x)))
+    if rule != "polynomial":
+        return control_weights(rule, list(tau), list(points), x)
+    if stride == 1:
+        return [(0, 1.0 - x), (1, x)]
+    return list(enumerate(lagrange_weights(tuple(tau), x)))
 
 
 def control_rule(layout: Mapping[str, Any]) -> tuple[str, list[int]]:
@@ -197,7 +178,7 @@ def control_rule(layout: Mapping[str, Any]) -> tuple[str, list[int]]:
     entry = layout.get("collocation")
     if not isinstance(entry, Mapping):
         return "zero_order_hold_end", [1]
-    stride = stride_of(layout)
+    stride = _mesh.stride_of(layout)
     return (str(entry.get("control_interpolation", "zero_order_hold_end")),
             [int(p) for p in entry.get("control_points", range(stride + 1))])
 
@@ -207,7 +188,7 @@ def interpolate_nodes(nodes: np.ndarray, layout: Mapping[str, Any], old: np.ndar
     """The per-node array ``nodes`` (N_old × nz) of a result on mesh ``old`` (fractions) carried
     onto mesh ``new``: (N_new × nz), by the rules of the module docstring."""
     old, new = checked_fractions(old), checked_fractions(new)
-    stride, tau = stride_of(layout), tau_of(layout)
+    stride, tau = _mesh.stride_of(layout), tau_of(layout)
     if nodes.shape[0] != old.size * stride + 1:
         raise ValueError(f"nodes: expected {old.size * stride + 1} rows for {old.size} intervals, "
                          f"got {nodes.shape[0]}")

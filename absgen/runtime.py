@@ -50,8 +50,9 @@ WARM_START_OPTIONS: dict[str, Any] = {
 """Ipopt options for a start from a previous result's primal and dual solution."""
 
 SPATIAL_OPTIONS: dict[str, Any] = {"mu_strategy": "adaptive"}
-"""Ipopt options of a cold start of a spatial model (layout dimension 3), under the caller's.
-Ipopt's default monotone barrier took 1331 iterations (absolute) or failed in restoration
+"""Ipopt options of a cold start of a spatial model (layout dimension 3), under the task's and the
+caller's. absgen.layout records them in layout.json "ipopt" "cold_start", which the C driver and
+this module apply; this constant is read directly only for a layout without that entry. Ipopt's default monotone barrier took 1331 iterations (absolute) or failed in restoration
 (relative) on the spatial monoped's drop test from the straight-line guess; the adaptive barrier
 update takes about 100 in either (docs/benchmarks.md, "Spatial monoped"). 2D models keep the
 monotone default, on which their recorded results rest."""
@@ -460,8 +461,6 @@ class Solver:
         summing to 1, interval k lasting h·m·f_k). No rebuild; this solver is untouched. A
         uniform mesh of m intervals is exactly the NLP of a build with m intervals."""
         m = self.intervals if intervals is None else _mesh.check_intervals(intervals, self._build_layout)
-        if fractions is not None:
-            _mesh.check_fractions(fractions, m)
         if fractions is None and m == _mesh.build_intervals(self._build_layout):
             return Solver(self._ffi, self._lib, self._build_layout, self._prefix)
         return Solver(self._ffi, self._lib, self._build_layout, self._prefix, m, fractions)
@@ -1502,13 +1501,9 @@ def _check_layout_consistency(layout: Mapping[str, Any], where: str) -> None:
 def _rules_hold(layout: Mapping[str, Any]) -> bool:
     """Every block's placement rule (layout ``rule``, absgen.mesh) gives its first and count at
     the layout's own interval count; a block without a rule (an older layout) passes."""
-    m = (layout["N"] - 1) // _mesh.stride_of(layout)
-    for block in (*layout["constraints"], *layout["costs"]):
-        rule = block.get("rule")
-        if rule is not None and (rule["first"][0] + rule["first"][1] * m != block["first"]
-                                 or rule["count"][0] + rule["count"][1] * m != block["count"]):
-            return False
-    return True
+    m = _mesh.build_intervals(layout)
+    return all(_mesh.placement(block["rule"], m) == (block["first"], block["count"])
+               for block in (*layout["constraints"], *layout["costs"]) if block.get("rule") is not None)
 
 
 def _bounds_array(values: list[float | None], sign: float) -> np.ndarray:

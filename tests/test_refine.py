@@ -20,6 +20,7 @@ import pytest
 from click.testing import CliRunner
 from conftest import EXAMPLES
 
+from absgen import mesh
 from absgen import refine_mesh as rm
 from absgen.build import build
 from absgen.cli import main
@@ -220,7 +221,7 @@ def test_a_result_carried_onto_its_own_mesh_or_a_split_keeps_every_node(pendulum
     res = pendulum2[scheme].result
     assert res.success
     lay = res.layout
-    m, stride = rm.intervals_of(lay), rm.stride_of(lay)
+    m, stride = mesh.build_intervals(lay), mesh.stride_of(lay)
     assert m == 39 and lay["N"] == 39 * stride + 1
     f = rm.fractions_of(lay)
     assert np.array_equal(rm.interpolate_x(res, f), res.x)
@@ -277,7 +278,7 @@ def resimulate(result: Any, dyn: Any) -> tuple[np.ndarray, np.ndarray]:
     optimised state at point i and (b) chained from the initial state through the whole motion,
     both minus the optimised position at point i + 1: ((N − 1) × nq each)."""
     lay = result.layout
-    stride, step = rm.stride_of(lay), cvodes_stepper(dyn, lay)
+    stride, step = mesh.stride_of(lay), cvodes_stepper(dyn, lay)
     q, v, u, t = result["q"], result["v"], result["u"], result.t
     restart, chained = [], []
     qc, vc = q[0], v[0]
