@@ -118,3 +118,42 @@ def test_compare_option_is_checked_before_anything_and_reaches_every_solve(tmp_p
     assert extra == {"max_wall_time": 300.0, "tol": 1.0}
     options = command._run_options(2, 1, 4, None, 8, None, True, 3, {"max_iter": 50}, {"max_iter": 7})
     assert options["ipopt"]["max_iter"] == 7 and options["ipopt"]["mu_strategy"] == "adaptive"
+
+
+@pytest.mark.compile
+def test_a_task_option_text_with_quotes_and_comment_marks_reaches_c_escaped(tmp_path: Path) -> None:
+    """A free-text option value (output_file) with quotes, a backslash, a comment end and a
+    trigraph reaches the driver as a C string literal that compiles strictly and holds the bytes
+    given: a tiny C program prints the table's literal back."""
+    import shutil
+    import subprocess
+
+    import casadi as ca
+
+    if shutil.which("gcc") is None:
+        pytest.skip("needs gcc")
+    value = 'run "a" \\\\ */ ??= {x}.txt'
+    model = parse_model(_with_task_options(LEG3D, f"    output_file: '{value}'\n"))
+    assert model.task.ipopt_options == (("output_file", value),)
+    files = codegen.generated_files(transcribe(model))
+    for name, data in files.items():
+        (tmp_path / name).write_bytes(data)
+    driver = files["leg3d_solver.c"].decode()
+    assert "TASK_OPTIONS" in driver
+    probe = tmp_path / "probe.c"
+    include = Path(ca.__file__).parent / "include" / "coin-or"
+    exe = tmp_path / "probe"
+    compiled = subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-fsyntax-only",
+                               "-I", str(tmp_path), "-I", str(include), str(tmp_path / "leg3d_solver.c")],
+                              capture_output=True, text=True)
+    assert compiled.returncode == 0, compiled.stderr
+    # only the table is needed to read the literal back: compile the probe without linking Ipopt
+    table = driver[driver.index("typedef struct {\n    char* key;"):]
+    table = table[:table.index("} preset_option;") + len("} preset_option;")] + "\n" + \
+        driver[driver.index("static const preset_option TASK_OPTIONS"):].split("};", 1)[0] + "};\n"
+    probe.write_text("#include <stdio.h>\n#include <stddef.h>\nenum option_type { OPTION_STR, OPTION_NUM, OPTION_INT };\n"
+                     + table + "int main(void) { fputs(TASK_OPTIONS[0].str, stdout); return 0; }\n")
+    built = subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", str(probe), "-o", str(exe)],
+                           capture_output=True, text=True)
+    assert built.returncode == 0, built.stderr
+    assert subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout == value
