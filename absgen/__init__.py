@@ -38,5 +38,9 @@ def __getattr__(name: str) -> Any:
 
         module, attr = _LAZY[name]
         imported = importlib.import_module(module)
-        return imported if attr is None else getattr(imported, attr)
+        value = imported if attr is None else getattr(imported, attr)
+        # Importing the submodule absgen.build binds the package attribute "build" to that
+        # module; bind it to the function again, once, so that a second call still calls it.
+        globals()[name] = value
+        return value
     raise AttributeError(f"module 'absgen' has no attribute {name!r}")

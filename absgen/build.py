@@ -25,6 +25,7 @@ import subprocess
 import sys
 import threading
 import time
+import types
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -373,3 +374,15 @@ def _progress_pipe(progress: Progress) -> Iterator[int]:
     finally:
         os.close(write_fd)
         reader.join(timeout=5)
+
+
+class _CallableModule(types.ModuleType):
+    """This module, callable as its function ``build``: the package's API is ``absgen.build(...)``,
+    and Python's import system binds the package attribute ``absgen.build`` to this module
+    whenever it is imported first by name (``from absgen.build import BuildReport``)."""
+
+    def __call__(self, *args: object, **kwargs: object) -> BuildReport:
+        return build(*args, **kwargs)  # type: ignore[arg-type]
+
+
+sys.modules[__name__].__class__ = _CallableModule

@@ -251,6 +251,31 @@ def test_unchanged_model_reuses_changed_model_rebuilds(example, tmp_path):
     assert build(EXAMPLE, out=out, nodes=20).reused  # and that one is reused in turn
 
 
+def test_absgen_build_is_callable_every_time(example, tmp_path):
+    """``absgen.build(...)`` is the package API. Python's import system binds the package
+    attribute ``absgen.build`` to the submodule of that name when it is imported, which once
+    made every call after the first (and any call after ``from absgen.build import …``) fail
+    with "'module' object is not callable". A fresh interpreter, as a user's script has."""
+    out = tmp_path / "out"
+    shutil.copytree(example.path, out / "pendulum2")
+    script = "\n".join([
+        "import absgen",
+        f"first = absgen.build({str(EXAMPLE)!r}, out={str(out)!r})",
+        f"second = absgen.build({str(EXAMPLE)!r}, out={str(out)!r})",
+        "from absgen.build import BuildReport",
+        f"third = absgen.build({str(EXAMPLE)!r}, out={str(out)!r})",
+        "print(all(isinstance(r, BuildReport) and r.reused for r in (first, second, third)))",
+    ])
+    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=False)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.strip() == "True"
+    imported_first = "from absgen.build import BuildReport\nimport absgen\n" \
+                     f"print(absgen.build({str(EXAMPLE)!r}, out={str(out)!r}).reused)"
+    run = subprocess.run([sys.executable, "-c", imported_first], capture_output=True, text=True, check=False)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.strip() == "True"
+
+
 def test_altered_module_is_rebuilt_not_reused(example, tmp_path):
     out = tmp_path / "out"
     shutil.copytree(example.path, out / "pendulum2")
