@@ -667,14 +667,16 @@ class Solver:
 
         x: q, v and a are mapped through joint coordinates, the common ground of both
         formulations: the source's compiled ``joints_of_q`` (``result.solver``), then this
-        solver's ``q_of_joints``, rates and accelerations through their Jacobians (exact for the
-        planar maps, which are linear); u, s and contact variables are copied block by block when
-        both have the block with the same name and entry names; other blocks (e.g. constraint
-        torques Tc) start at zero. Multipliers: every constraint block present in both with the same name and size carries over; "defect"
-        (rows in coordinates) and "dynamics" (rows in generalised forces) are transformed with
-        the coordinate map so that λᵀg is unchanged; joint ranges, range_of_motion rows in the
-        absolute formulation and bounds on q in the relative one, move between lam_g and lam_x;
-        other blocks found in one formulation only are reset to zero. Bound multipliers of copied
+        solver's ``q_of_joints``, rates through their Jacobians, accelerations through them
+        plus the curvature J̇ θ̇ of both maps (zero in the plane, where the maps are linear);
+        u, s and contact variables are copied block by block when both have the block with the
+        same name and entry names; constraint torques Tc (absolute only) are the least-squares
+        balance of each point's dynamics rows at the carried values (seed eq. 3.3), within
+        their bounds; other blocks start at zero. Multipliers: every constraint block present
+        in both with the same name and size carries over; "defect" (rows in coordinates) and
+        "dynamics" (rows in generalised forces) are transformed with the coordinate map so that
+        λᵀg is unchanged; joint ranges, range_of_motion rows in the absolute formulation and
+        bounds on q in the relative one, move between lam_g and lam_x; other blocks found in one formulation only are reset to zero. Bound multipliers of copied
         blocks carry over, other ones of q, v, a are reset. Start.carried and Start.reset list
         the names. On the examples every carried multiplier is the one the other formulation
         converges to (tests/test_solve.py), so a warm start from it takes a few iterations.
@@ -1091,6 +1093,9 @@ def _carry_over(src: Mapping[str, Any], target: Solver, x: Any, lam_g: Any, lam_
     xs, ls = x.reshape(N, -1), lam_x.reshape(N, -1)
     kinematic, M = _mapped_kinematics(src, xs, source, target)
     xd, ld, carried, reset = _carry_nodes(src, dst, xs, ls, kinematic)
+    if "Tc" in reset and _fill_constraint_torques(target, xd):
+        reset.remove("Tc")
+        carried.append("Tc (least squares on the dynamics rows)")
     lam, more_carried, more_reset = _carry_constraints(src, dst, lam_g, M)
     carried += more_carried
     reset += more_reset
@@ -1104,12 +1109,63 @@ def _carry_over(src: Mapping[str, Any], target: Solver, x: Any, lam_g: Any, lam_
 def _mapped_kinematics(src: Mapping[str, Any], xs: np.ndarray, source: Solver, target: Solver
                        ) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """q, v, a of every node (N × nq_dst each) in the target's coordinates, and M (N × nq_dst ×
-    nq_src). Accelerations go through the Jacobians as rates do; the curvature term J̇ · rates of
-    a nonlinear map is left out (it is zero for the linear planar maps)."""
+    nq_src). With q = q(θ) in either formulation, v = J θ̇ and a = J θ̈ + J̇ θ̇: rates map by
+    M = J_dst J_src⁺, accelerations by M plus the curvature of both maps,
+    a_dst = M a_src + J̇_dst θ̇ − M J̇_src θ̇ (zero for the linear planar maps, and computed as
+    exactly zero there; in space it is what keeps the carried a consistent with the carried v)."""
     q, v, a = (xs[:, _slice(src, name)] for name in ("q", "v", "a"))
     joints = source.joints_of_q(q)
-    M = target.joint_jacobian(joints) @ np.linalg.pinv(source.joint_jacobian(joints))
-    return {"q": target.q_of_joints(joints), "v": _apply_maps(M, v), "a": _apply_maps(M, a)}, M
+    J_src = source.joint_jacobian(joints)
+    pinv = np.linalg.pinv(J_src)
+    M = target.joint_jacobian(joints) @ pinv
+    rates = np.einsum("kij,kj->ki", pinv, v)
+    bend = _curvature(target, joints, rates) - np.einsum("kij,kj->ki", M, _curvature(source, joints, rates))
+    return {"q": target.q_of_joints(joints), "v": _apply_maps(M, v), "a": _apply_maps(M, a) + bend}, M
+
+
+def _curvature(solver: Solver, joints: np.ndarray, rates: np.ndarray) -> np.ndarray:
+    """J̇ θ̇ of the map q(θ) at each row of (joints, rates): the directional derivative of the
+    compiled joint Jacobian along θ̇ by a central difference (step 1e-6 / max(1, |θ̇|); its
+    error, O(step²) and O(1e-16 / step), is far below what a warm start needs). A constant
+    Jacobian gives exactly zero."""
+    step = 1e-6 / np.maximum(1.0, np.linalg.norm(rates, axis=1))[:, None]
+    ahead = solver.joint_jacobian(joints + step * rates)
+    behind = solver.joint_jacobian(joints - step * rates)
+    return np.einsum("kij,kj->ki", ahead - behind, rates) / (2.0 * step)
+
+
+def _fill_constraint_torques(target: Solver, xd: np.ndarray) -> bool:
+    """Constraint torques T_c (the absolute formulation's, which the relative one has no
+    counterpart of) that best balance each point's dynamics rows, M a + h − B u − J_Lᵀ λ − J_cᵀ T_c
+    (seed eq. 3.3), at the carried q, v, a, u and contact forces: those rows are linear in T_c,
+    so one least-squares solve per point of the compiled Jacobian's T_c columns against the
+    rows' values at T_c = 0 gives it, then clipped to the T_c bounds. In place on xd (N × nz);
+    False (xd untouched) when the layout has no per-point dynamics block."""
+    lay = target.layout
+    dyn = next((c for c in lay["constraints"] if c["name"] == "dynamics"), None)
+    if dyn is None or dyn.get("arity", 1) != 1:
+        return False
+    tc = _slice(lay, "Tc")
+    trial = xd.copy()
+    trial[:, tc] = 0.0
+    flat = trial.ravel()
+    _, g = target.evaluate(flat)
+    rows, cols, values = target.jacobian(flat)
+    nz, stride, width, count = lay["nz"], dyn.get("stride", 1), dyn["rows"], dyn["count"]
+    local = rows - dyn["offset"]
+    instance, row = np.divmod(local, width)
+    column = cols - (dyn["first"] + instance * stride) * nz - tc.start
+    hit = (local >= 0) & (instance < count) & (column >= 0) & (column < tc.stop - tc.start)
+    D = np.zeros((count, width, tc.stop - tc.start))
+    np.add.at(D, (instance[hit], row[hit], column[hit]), values[hit])
+    lower, upper = target.bounds()
+    for i in range(count):
+        node = dyn["first"] + i * stride
+        residual = g[dyn["offset"] + i * width:dyn["offset"] + (i + 1) * width]
+        torques = np.linalg.lstsq(D[i], -residual, rcond=None)[0]
+        span = slice(node * nz + tc.start, node * nz + tc.stop)
+        xd[node, tc] = np.clip(torques, lower[span], upper[span])
+    return True
 
 
 def _apply_maps(M: np.ndarray, rows: np.ndarray) -> np.ndarray:
