@@ -395,11 +395,11 @@ def _simulate_interval(solver: Any, q0: np.ndarray, v0: np.ndarray, duration: fl
             e0 = _energy(solver._terms_unchecked(q0, v0p))
             y, steps = dormand_prince(rhs, np.concatenate([q0, v0p, [0.0, 0.0]]), duration,
                                       INTEGRATOR_TOLERANCE, MAX_STEPS)
+            if y is None or not np.all(np.isfinite(y)):     # the integrator gave up (step limit)
+                return failed
             q, v = np.ascontiguousarray(y[:nq]), np.ascontiguousarray(y[nq:2 * nq])
             e1 = _energy(solver._terms_unchecked(q, v))
     except (np.linalg.LinAlgError, FloatingPointError):
-        return failed
-    if y is None or not np.all(np.isfinite(y)):
         return failed
     return _Run(q, v, float(y[-2]), float(y[-1]), e0, e1, drift[0], start_rate, steps, True)
 

@@ -449,6 +449,18 @@ def test_an_interval_that_cannot_be_re_simulated_fails_and_is_named(folders: dic
     assert np.max(report.position_error[report.resolved]) < 1e-7
 
 
+def test_an_interval_the_integrator_gives_up_on_fails_and_is_named(folders: dict[str, Any], pendulum_solved: Any,
+                                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    """When Dormand–Prince reaches its step limit (it returns no state: on the quadruped sprint's
+    absolute optimum, whose tail rolls to its Euler singularity, this once raised a TypeError
+    out of ``Result.audit``), the interval is unresolved and fails, like a non-finite state."""
+    runtime = sys.modules[type(folders["pendulum2"].solver).__module__]
+    monkeypatch.setattr(runtime._audit_module(), "MAX_STEPS", 1)
+    report = pendulum_solved.audit()
+    assert not report.resolved.any() and not report.passed
+    assert f"{report.resolved.size} interval(s) could not be re-simulated" in report.summary()
+
+
 @pytest.mark.compile
 @pytest.mark.solve
 def test_multi_point_schemes_are_audited_through_their_layout_table(tmp_path: Path) -> None:
