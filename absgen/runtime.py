@@ -667,9 +667,9 @@ class Solver:
 
         x: q, v and a are mapped through joint coordinates, the common ground of both
         formulations: the source's compiled ``joints_of_q`` (``result.solver``), then this
-        solver's ``q_of_joints``, rates through their Jacobians, accelerations through them
-        plus the curvature J̇ θ̇ of both maps (zero in the plane, where the maps are linear);
-        u, s and contact variables are copied block by block when both have the block with the
+        solver's ``q_of_joints``, rates and accelerations through their Jacobians (exact for
+        the planar maps, which are linear; in space without the curvature J̇ θ̇, see
+        ``_mapped_kinematics``); u, s and contact variables are copied block by block when both have the block with the
         same name and entry names; constraint torques Tc (absolute only) are the least-squares
         balance of each point's dynamics rows at the carried values (seed eq. 3.3), within
         their bounds; other blocks start at zero. Multipliers: every constraint block present
@@ -1109,29 +1109,16 @@ def _carry_over(src: Mapping[str, Any], target: Solver, x: Any, lam_g: Any, lam_
 def _mapped_kinematics(src: Mapping[str, Any], xs: np.ndarray, source: Solver, target: Solver
                        ) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """q, v, a of every node (N × nq_dst each) in the target's coordinates, and M (N × nq_dst ×
-    nq_src). With q = q(θ) in either formulation, v = J θ̇ and a = J θ̈ + J̇ θ̇: rates map by
-    M = J_dst J_src⁺, accelerations by M plus the curvature of both maps,
-    a_dst = M a_src + J̇_dst θ̇ − M J̇_src θ̇ (zero for the linear planar maps, and computed as
-    exactly zero there; in space it is what keeps the carried a consistent with the carried v)."""
+    nq_src). Accelerations go through the Jacobians as rates do. The curvature term J̇ · rates
+    of a nonlinear map is left out (it is zero for the linear planar maps): it makes the carried
+    a the continuous-time image of the source's, but the scheme's velocity defects then disagree
+    with it wherever rates are large, and near a body's Euler singularity J̇ θ̇ is huge: on the
+    quadruped sprint it raised the carried start's worst defect from 133 to 955 and the
+    absolute solve from it diverged (docs/benchmarks.md, "Sprint, solved")."""
     q, v, a = (xs[:, _slice(src, name)] for name in ("q", "v", "a"))
     joints = source.joints_of_q(q)
-    J_src = source.joint_jacobian(joints)
-    pinv = np.linalg.pinv(J_src)
-    M = target.joint_jacobian(joints) @ pinv
-    rates = np.einsum("kij,kj->ki", pinv, v)
-    bend = _curvature(target, joints, rates) - np.einsum("kij,kj->ki", M, _curvature(source, joints, rates))
-    return {"q": target.q_of_joints(joints), "v": _apply_maps(M, v), "a": _apply_maps(M, a) + bend}, M
-
-
-def _curvature(solver: Solver, joints: np.ndarray, rates: np.ndarray) -> np.ndarray:
-    """J̇ θ̇ of the map q(θ) at each row of (joints, rates): the directional derivative of the
-    compiled joint Jacobian along θ̇ by a central difference (step 1e-6 / max(1, |θ̇|); its
-    error, O(step²) and O(1e-16 / step), is far below what a warm start needs). A constant
-    Jacobian gives exactly zero."""
-    step = 1e-6 / np.maximum(1.0, np.linalg.norm(rates, axis=1))[:, None]
-    ahead = solver.joint_jacobian(joints + step * rates)
-    behind = solver.joint_jacobian(joints - step * rates)
-    return np.einsum("kij,kj->ki", ahead - behind, rates) / (2.0 * step)
+    M = target.joint_jacobian(joints) @ np.linalg.pinv(source.joint_jacobian(joints))
+    return {"q": target.q_of_joints(joints), "v": _apply_maps(M, v), "a": _apply_maps(M, a)}, M
 
 
 def _fill_constraint_torques(target: Solver, xd: np.ndarray) -> bool:
