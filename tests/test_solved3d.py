@@ -19,7 +19,8 @@ that produced them:
   line in parent and child, a Hooke's joint's two axes stay perpendicular, at every node.
 - **Feet** from this file's forward kinematics of the model's bodies, joints and contact points
   (both formulations: world angles, or joint coordinates composed down the tree): never below
-  the ground, no normal force on a foot in the air (the f_n block read by name), and on the
+  the ground, no normal force on a foot in the air (more than AIR up; the f_n block read by
+  name), force × height at the relaxed complementarity's tolerance everywhere, and on the
   ground wherever it pushes.
 - **The task**: a sprint's base covers the distance and ends level; a drop test's final bounds
   (base height, world pitch of each leg, signs flipped behind) hold, world pitch again from
@@ -63,10 +64,19 @@ STATIONARITY_TOL = 1e-6
 scaled problem (gradient-based scaling of f and g), so the unscaled residual is looser."""
 AXIS_TOL = 1e-7
 HEIGHT_TOL = 1e-6
-"""m: a foot at least this high is in the air; none may be lower than −HEIGHT_TOL."""
+"""m: no foot may be lower than −HEIGHT_TOL."""
+ON_GROUND = 1e-5
+"""m: a foot that pushes (more than 1 % of the largest normal force) is within this of the
+ground (the stored solutions: within 2.5e-6)."""
+AIR = 1e-3
+"""m: a foot this high is in the air. The contact model relaxes f_n · height ≤ π_c with the
+penalty π_c (seed eq. 3.4), so a foot microns up may still carry a little force: the quadruped
+sprint's absolute optimum has 0.077 body weights on a foot 2.4 µm up (product 2e-7)."""
 FORCE_TOL = 1e-3
 """The largest normal force allowed on a foot in the air, in the f_n block's unit (body weights,
-absgen.collocation): 1e-3 of the robot's weight; the stored solutions have none above 0."""
+absgen.collocation): 1e-3 of the robot's weight; the stored solutions have at most 2e-7."""
+PRODUCT_TOL = 1e-5
+"""Body weights × m: the largest f_n · height at any node (the stored solutions: ≤ 4.4e-6)."""
 
 
 # ------------------------------------------------------------------------ kinematics here
@@ -213,11 +223,12 @@ def test_feet_above_ground_and_no_force_in_the_air(example: str, form: str) -> N
     height = np.array([feet(model, q, names_of(problem), form)[:, 2] for q in c["q"]]) - model.task.ground_height
     force = c["nodes"][:, problem.node_block("f_n").slice]
     assert height.min() >= -HEIGHT_TOL
-    airborne = height > HEIGHT_TOL
+    airborne = height > AIR
     assert airborne.any() and (~airborne).any(), "a motion with contact changes"
     assert float(np.max(force[airborne], initial=0.0)) <= FORCE_TOL
+    assert float(np.max(force * np.maximum(height, 0.0))) <= PRODUCT_TOL
     pushing = force > 0.01 * force.max()      # and where a foot pushes, this file puts it on the ground
-    assert pushing.any() and float(np.max(np.abs(height[pushing]))) <= HEIGHT_TOL
+    assert pushing.any() and float(np.max(np.abs(height[pushing]))) <= ON_GROUND
 
 
 @pytest.mark.parametrize(("example", "form"), CASES)
@@ -256,11 +267,12 @@ def test_consistency_report_agrees(example: str, form: str) -> None:
     res = Result(layout=layout, x=c["x"], g=c["g"], lam_g=c["lam_g"], lam_x=c["lam_x"], params=c["params"],
                  status=0, status_name="stored", iterations=c["meta"]["iterations"], objective=c["f"],
                  constr_viol=0.0, dual_inf=float("nan"), solve_time=0.0, eval_time=0.0)
-    report = consistency(res)
+    report = consistency(res, tol=AIR)
     assert report["max_dynamics_residual"] <= FEASIBILITY_TOL
     if form == "absolute":
         assert report["max_joint_constraint_residual"] <= FEASIBILITY_TOL
     else:
         assert report["max_joint_constraint_residual"] is None
+    weight = sum(b.mass for b in c["model"].bodies) * c["model"].gravity
     assert report["min_height"] >= -HEIGHT_TOL
-    assert report["max_force_off_ground"] <= FORCE_TOL
+    assert report["max_force_off_ground"] <= FORCE_TOL * weight          # newtons in the report
