@@ -14,8 +14,6 @@ Hooke's hip and a rotary knee, standing on one foot, 6 nodes.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
