@@ -129,7 +129,9 @@ def _folders(target: str, formulation: str | None, out_dir: str, nodes: int | No
 @SCHEME
 @NAME
 @click.option("--param", "-p", "params", multiple=True, metavar="NAME=V1,V2,...",
-              help="Override a runtime parameter (h, q_init, v_init, q_final, v_final, effort_weight).")
+              help="Override a runtime parameter (h, q_init, v_init, q_final, v_final, effort_weight; "
+                   "where the model has them time_weight, distance, penalty_weight, contact_penalties, "
+                   "ground_height).")
 @click.option("--option", "options", multiple=True, metavar="KEY=VALUE",
               help="An Ipopt option, e.g. --option tol=1e-10 --option max_iter=200.")
 @click.option("--save", type=click.Path(dir_okay=False), help="Write the result (.npz); with 'both', "

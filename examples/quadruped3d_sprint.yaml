@@ -19,15 +19,20 @@
 # -0.7), the absolute one all but pitch (y -0.5 and +0.5, z 0.35, yaw -0.5, roll +0.5) — the
 # optimiser pushes against each (docs/benchmarks.md, "Spatial quadruped", "Sprint").
 #
-# Status: NOT solved yet. Capped at 10 minutes each with Ipopt's monotone barrier (task.ipopt
-# below, which every solve of the generated solver starts from),
-#   absgen solve examples/quadruped3d_sprint.yaml --formulation both --option max_wall_time=600
-# stops with Maximum_WallTime_Exceeded in both formulations, still descending (absolute 1225
-# iterations, objective 57.1, violation 8e-2; relative 991, 177.7, 2e-3; load 4-8 on 2 cores);
-# 7 more minutes of absolute, warm-started from its last iterate (--guess), reached 1598
-# iterations and objective 41.0, still unconverged. The spatial default (adaptive barrier)
-# is slower here: absolute, 955 iterations in 7 minutes, objective 334.8 (monotone: 91 by then).
-#
+# Status: solved in both formulations from the default start (the straight line), with the
+# monotone barrier of task.ipopt below and Ipopt's iteration cap raised (it needs more than its
+# default 3000 in absolute):
+#   absgen solve examples/quadruped3d_sprint.yaml --formulation both --option max_iter=20000
+# relative: Solve_Succeeded after 3139 iterations, 939 s, objective 55.02; absolute:
+# Solved_To_Acceptable_Level after 6455 iterations, 2112 s, objective 11.87 (2026-12-15, the
+# two solves side by side on the 2 cores). Both are runs within the ranges below (5 m in 1.88
+# and 2.11 s), with the contact model's own relaxation left in them: the relative optimum still
+# has 4.45 N on a foot 17 mm up (its penalty weight 1000 is not enough there; raised to 1e5
+# from that optimum, --param penalty_weight=100000 --guess, it converges again in 3010 iterations
+# to objective 46.88 with none), and the absolute one turns both tail links to world roll
+# +pi/2, their Euler singularity, at node 48 (the consistency report warns). Numbers, pictures
+# and what they answer: docs/results.md section 9 and docs/benchmarks.md ("Sprint, solved").
+
 # Conventions: z up, gravity along -z, +x forward, +y to the left. A body's orientation is the
 # ZXY Euler sequence R = Rz(yaw) Rx(roll) Ry(pitch) (singular only at roll = +-pi/2). A positive
 # pitch turns +z towards +x, so a hanging leg with positive pitch swings its foot towards -x.
