@@ -52,10 +52,11 @@ WARM_START_OPTIONS: dict[str, Any] = {
 SPATIAL_OPTIONS: dict[str, Any] = {"mu_strategy": "adaptive"}
 """Ipopt options of a cold start of a spatial model (layout dimension 3), under the task's and the
 caller's. absgen.layout records them in layout.json "ipopt" "cold_start", which the C driver and
-this module apply; this constant is read directly only for a layout without that entry. Ipopt's default monotone barrier took 1331 iterations (absolute) or failed in restoration
-(relative) on the spatial monoped's drop test from the straight-line guess; the adaptive barrier
-update takes about 100 in either (docs/benchmarks.md, "Spatial monoped"). 2D models keep the
-monotone default, on which their recorded results rest."""
+this module apply; this constant is read directly only for a layout without that entry. Ipopt's
+default monotone barrier took 1331 iterations (absolute) or failed in restoration (relative) on
+the spatial monoped's drop test from the straight-line guess; the adaptive barrier update takes
+about 100 in either (docs/benchmarks.md, "Spatial monoped"). 2D models keep the monotone
+default, on which their recorded results rest."""
 
 ERROR_INPUT = -1003
 """NAME_ERROR_INPUT: the C driver refused a non-finite or out-of-range number."""
@@ -669,17 +670,19 @@ class Solver:
         formulations: the source's compiled ``joints_of_q`` (``result.solver``), then this
         solver's ``q_of_joints``, rates and accelerations through their Jacobians (exact for
         the planar maps, which are linear; in space without the curvature J̇ θ̇, see
-        ``_mapped_kinematics``); u, s and contact variables are copied block by block when both have the block with the
-        same name and entry names; constraint torques Tc (absolute only) are the least-squares
-        balance of each point's dynamics rows at the carried values (seed eq. 3.3), within
-        their bounds; other blocks start at zero. Multipliers: every constraint block present
-        in both with the same name and size carries over; "defect" (rows in coordinates) and
-        "dynamics" (rows in generalised forces) are transformed with the coordinate map so that
-        λᵀg is unchanged; joint ranges, range_of_motion rows in the absolute formulation and
-        bounds on q in the relative one, move between lam_g and lam_x; other blocks found in one formulation only are reset to zero. Bound multipliers of copied
-        blocks carry over, other ones of q, v, a are reset. Start.carried and Start.reset list
-        the names. On the examples every carried multiplier is the one the other formulation
-        converges to (tests/test_solve.py), so a warm start from it takes a few iterations.
+        ``_mapped_kinematics``); u, s and contact variables are copied block by block when
+        both have the block with the same name and entry names; constraint torques Tc
+        (absolute only) are the least-squares balance of each point's dynamics rows at the
+        carried values (seed eq. 3.3), within their bounds; other blocks start at zero.
+        Multipliers: every constraint block present in both with the same name and size
+        carries over; "defect" (rows in coordinates) and "dynamics" (rows in generalised
+        forces) are transformed with the coordinate map so that λᵀg is unchanged; joint
+        ranges, range_of_motion rows in the absolute formulation and bounds on q in the
+        relative one, move between lam_g and lam_x; other blocks found in one formulation
+        only are reset to zero. Bound multipliers of copied blocks carry over, other ones of
+        q, v, a are reset. Start.carried and Start.reset list the names. On the examples
+        every carried multiplier is the one the other formulation converges to
+        (tests/test_solve.py), so a warm start from it takes a few iterations.
         """
         if not _is_result(result) and not _is_start(result):
             raise TypeError(f"guess_from: expected a Result, got {_describe(result)}")

@@ -6,6 +6,8 @@ Import them by module name (pytest puts tests/ on sys.path, as for ``pinocchio_m
 
 from __future__ import annotations
 
+import math
+
 import casadi as ca
 import numpy as np
 
@@ -52,6 +54,27 @@ def dense(rows: np.ndarray, cols: np.ndarray, values: np.ndarray, shape: tuple[i
     out = np.zeros(shape)
     np.add.at(out, (rows, cols), values)
     return out
+
+
+X, Y, Z = np.eye(3)
+"""World axes, for ``rodrigues``."""
+
+
+def rodrigues(axis: np.ndarray, angle: float) -> np.ndarray:
+    """R = I + sin θ K + (1 − cos θ) K², K = [axis]× (a unit axis): written apart from absgen's matrices."""
+    x, y, z = axis
+    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * K @ K
+
+
+def zxy(yaw: float, roll: float, pitch: float) -> np.ndarray:
+    """World-from-body rotation R = Rz(yaw) Rx(roll) Ry(pitch), the docs' Euler sequence."""
+    return rodrigues(Z, yaw) @ rodrigues(X, roll) @ rodrigues(Y, pitch)
+
+
+def world_pitch(R: np.ndarray) -> float:
+    """The pitch of the ZXY triple of R: R[2, :] = (−cos r sin p, sin r, cos r cos p)."""
+    return float(np.arctan2(-R[2, 0], R[2, 2]))
 
 
 # A small spatial model: a floating trunk with one Hooke's-jointed leg and a foot contact.

@@ -32,6 +32,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
+from helpers import X, Y, rodrigues, world_pitch, zxy
 
 from absgen.build import build
 from absgen.consistency import consistency, contact_rows, rows
@@ -54,32 +55,13 @@ measured 0.012 m (absolute) and 0.014 m (relative) at k = 5, growing about linea
 RESIM_INTERVALS = 5
 
 
-def rot(axis: int, angle: float) -> np.ndarray:
-    """Rotation about world axis 0 (x), 1 (y) or 2 (z)."""
-    c, s = np.cos(angle), np.sin(angle)
-    i, j = [(1, 2), (2, 0), (0, 1)][axis]
-    R = np.eye(3)
-    R[i, i], R[i, j], R[j, i], R[j, j] = c, -s, s, c
-    return R
-
-
-def zxy(yaw: float, roll: float, pitch: float) -> np.ndarray:
-    """R = Rz(yaw) Rx(roll) Ry(pitch), the docs' Euler sequence."""
-    return rot(2, yaw) @ rot(0, roll) @ rot(1, pitch)
-
-
-def world_pitch(R: np.ndarray) -> float:
-    """The pitch of the ZXY triple of R: R[2, :] = (−cos r sin p, sin r, cos r cos p)."""
-    return float(np.arctan2(-R[2, 0], R[2, 2]))
-
-
 def rotations(q: np.ndarray, formulation: str) -> dict[str, np.ndarray]:
     """World rotations of body, thigh, shank at one node, from this file's rules."""
     if formulation == "absolute":
         return {b: zxy(*q[3 + 3 * i:6 + 3 * i]) for i, b in enumerate(("body", "thigh", "shank"))}
     body = zxy(*q[3:6])
-    thigh = body @ rot(0, q[6]) @ rot(1, q[7])   # Hooke's: roll about the body's x, then the turned y
-    shank = thigh @ rot(1, -q[8])                # knee about −y
+    thigh = body @ rodrigues(X, q[6]) @ rodrigues(Y, q[7])   # Hooke's: roll about the body's x, then the turned y
+    shank = thigh @ rodrigues(Y, -q[8])                      # knee about −y
     return {"body": body, "thigh": thigh, "shank": shank}
 
 

@@ -27,7 +27,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 import pytest
-from helpers import dense
+from helpers import dense, zxy
 
 from absgen import consistency
 from absgen.coordinates import q_of_joints
@@ -284,15 +284,6 @@ def drop() -> dict[str, dict[str, Any]]:
                             "x": np.array(sol["x"]).ravel(), "g": np.array(sol["g"]).ravel(),
                             "lam_g": np.array(sol["lam_g"]).ravel(), "lam_x": np.array(sol["lam_x"]).ravel()}
     return out
-
-
-def zxy(yaw: float, roll: float, pitch: float) -> np.ndarray:
-    """World-from-body rotation Rz(yaw)·Rx(roll)·Ry(pitch), written out here."""
-    cz, sz, cx, sx, cy, sy = math.cos(yaw), math.sin(yaw), math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
-    Rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
-    Rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
-    Ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
-    return Rz @ Rx @ Ry
 
 
 def nodes_of(run: dict[str, Any], name: str) -> np.ndarray:

@@ -10,6 +10,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 import pytest
+from helpers import rodrigues
 
 from absgen import rotations
 from absgen.rotations import PLANAR, SPATIAL, EulerSequence
@@ -17,13 +18,6 @@ from absgen.rotations import PLANAR, SPATIAL, EulerSequence
 ZYX = EulerSequence("ZYX", (2, 1, 0), ("yaw", "pitch", "roll"))  # Pinocchio's rpy, R = Rz(y) Ry(p) Rx(r)
 SEQUENCES = [PLANAR, SPATIAL, ZYX, EulerSequence("XZ", (0, 2), ("a", "b"))]
 RNG = np.random.default_rng(20261214)
-
-
-def rodrigues(axis: np.ndarray, angle: float) -> np.ndarray:
-    """R = I + sin θ K + (1 − cos θ) K², K = [axis]×: written apart from absgen's matrices."""
-    x, y, z = axis
-    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * K @ K
 
 
 def reference_matrix(sequence: EulerSequence, angles: np.ndarray) -> np.ndarray:

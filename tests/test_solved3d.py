@@ -32,13 +32,13 @@ that produced them:
 from __future__ import annotations
 
 import json
-import math
 from functools import cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+from helpers import rodrigues, world_pitch, zxy
 from nlp_oracle import stationarity, values
 
 from absgen.consistency import consistency
@@ -82,24 +82,10 @@ PRODUCT_TOL = 1e-5
 # ------------------------------------------------------------------------ kinematics here
 
 
-def rot(axis: np.ndarray, angle: float) -> np.ndarray:
-    """Rotation by ``angle`` about the unit vector ``axis`` (Rodrigues)."""
-    k = np.asarray(axis, dtype=float)
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
-
-
-X, Y, Z = np.eye(3)
-
-
-def zxy(yaw: float, roll: float, pitch: float) -> np.ndarray:
-    """R = Rz(yaw) Rx(roll) Ry(pitch), the docs' Euler sequence."""
-    return rot(Z, yaw) @ rot(X, roll) @ rot(Y, pitch)
-
-
-def world_pitch(R: np.ndarray) -> float:
-    """The pitch of the ZXY triple of R: R[2, :] = (−cos r sin p, sin r, cos r cos p)."""
-    return float(np.arctan2(-R[2, 0], R[2, 2]))
+def zxy_angles(R: np.ndarray) -> tuple[float, float, float]:
+    """(yaw, roll, pitch) of R = Rz Rx Ry away from the singularity: R[2, 1] = sin roll,
+    R[0, 1] = −cos roll sin yaw, R[1, 1] = cos roll cos yaw."""
+    return (float(np.arctan2(-R[0, 1], R[1, 1])), float(np.arcsin(np.clip(R[2, 1], -1, 1))), world_pitch(R))
 
 
 def rotations(model: Model, q: np.ndarray, names: tuple[str, ...], form: str) -> dict[str, np.ndarray]:
@@ -120,7 +106,7 @@ def rotations(model: Model, q: np.ndarray, names: tuple[str, ...], form: str) ->
             continue
         turn = R[joint.parent] @ np.array(joint.orientation)
         for axis, angle in zip(joint.joint_axes, angles):
-            turn = turn @ rot(axis, angle)
+            turn = turn @ rodrigues(axis, angle)
         R[joint.child] = turn
     return R
 
@@ -251,12 +237,6 @@ def test_the_task_is_met(example: str, form: str) -> None:
     for body, angle, lower, upper in task.final_body_bounds:
         assert angle == "pitch"
         assert lower - FEASIBILITY_TOL <= world_pitch(R[body]) <= upper + FEASIBILITY_TOL
-
-
-def zxy_angles(R: np.ndarray) -> tuple[float, float, float]:
-    """(yaw, roll, pitch) of R = Rz Rx Ry away from the singularity: R[2, 1] = sin roll,
-    R[0, 1] = −cos roll sin yaw, R[1, 1] = cos roll cos yaw."""
-    return (float(np.arctan2(-R[0, 1], R[1, 1])), float(np.arcsin(np.clip(R[2, 1], -1, 1))), world_pitch(R))
 
 
 @pytest.mark.parametrize(("example", "form"), CASES)

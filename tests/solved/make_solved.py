@@ -15,9 +15,10 @@ exact to 1e-11, docs/benchmarks.md, "Spatial quadruped", "Sprint, solved"). The 
 every step's status, iterations and solve time, and the commit go into the file's ``meta``.
 
 ``--result FILE[,FILE…]`` stores results saved by ``Result.save`` / ``absgen solve --save``
-instead of solving: one per step of this route, computed already (the sprint's route takes
-half an hour per formulation), the last one stored; the meta records each step and says so. The test module never trusts this
-script: it checks each file against the NLP transcribed today and against its own kinematics.
+instead of solving: one per step of this route, computed already (the sprint's route takes half
+an hour per formulation), the last one stored; the meta records each step and says so. The test
+module never trusts this script: it checks each file against the NLP transcribed today and
+against its own kinematics.
 """
 
 from __future__ import annotations
