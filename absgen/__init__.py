@@ -6,9 +6,9 @@ Pipeline (one direction, one module per stage)::
 
 ``absgen.load(folder)`` needs only numpy and cffi; the rest (``build``, ``load_model``,
 ``transcribe``, ``derive``) imports casadi on first use. ``absgen.sweep(folder, grid, seeds)``
-(``absgen.sweep_run``: many solves, docs/sweeps.md) is imported on first use, and Dask and
-pyarrow only when a sweep uses them. ``absgen.consistency`` (the module:
-``absgen.consistency.consistency(res)``) is imported on first use too.
+(``absgen.sweep.run``: many solves, docs/sweeps.md) is imported on first use, and Dask and
+pyarrow only when a sweep uses them. ``absgen.analysis.consistency`` (the module:
+``absgen.analysis.consistency.consistency(res)``) is imported on first use too.
 """
 
 from __future__ import annotations
@@ -17,18 +17,18 @@ from typing import Any
 
 from absgen.runtime import DamagedFolderError, Iteration, Result, Solver, Start, load
 
-__version__ = "0.1.0"
+from absgen._version import __version__
 
 __all__ = ["DamagedFolderError", "Iteration", "Result", "Solver", "Start", "__version__", "build",
            "consistency", "derive", "load", "load_model", "sweep", "transcribe"]
 
 _LAZY: dict[str, tuple[str, str | None]] = {
-    "build": ("absgen.build", "build"),
-    "consistency": ("absgen.consistency", None),
-    "derive": ("absgen.dynamics", "derive"),
+    "build": ("absgen.build.pipeline", "build"),
+    "consistency": ("absgen.analysis.consistency", None),
+    "derive": ("absgen.physics.dynamics", "derive"),
     "load_model": ("absgen.model", "load_model"),
-    "sweep": ("absgen.sweep_run", "sweep"),
-    "transcribe": ("absgen.problem", "transcribe"),
+    "sweep": ("absgen.sweep.run", "sweep"),
+    "transcribe": ("absgen.nlp.problem", "transcribe"),
 }
 
 
@@ -39,7 +39,7 @@ def __getattr__(name: str) -> Any:
         module, attr = _LAZY[name]
         imported = importlib.import_module(module)
         value = imported if attr is None else getattr(imported, attr)
-        # Importing the submodule absgen.build binds the package attribute "build" to that
+        # Importing the submodule absgen.build.pipeline binds the package attribute "build" to that
         # module; bind it to the function again, once, so that a second call still calls it.
         globals()[name] = value
         return value

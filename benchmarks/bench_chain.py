@@ -5,7 +5,7 @@ For every chain size n and both formulations (absolute, relative) the script bui
 solver and, in the same process, solves the identical NLP from the identical start with the
 identical Ipopt options three ways:
 
-* absgen: the compiled C solver of ``absgen.build`` (per-node CasADi kernels + Ipopt driver);
+* absgen: the compiled C solver of ``absgen.build.pipeline`` (per-node CasADi kernels + Ipopt driver);
 * nlpsol: CasADi's ``nlpsol("ipopt")`` on ``Problem.flat_nlp()`` (one SX graph, evaluated by
   CasADi's SX virtual machine);
 * casadi-codegen ("cg" in the tables): CasADi's own generated C. The NLP is an MX graph calling the per-node kernels
@@ -50,12 +50,12 @@ import casadi as ca  # noqa: E402
 import numpy as np  # noqa: E402
 
 from absgen import __version__ as absgen_version  # noqa: E402
-from absgen.build import BuildReport, build  # noqa: E402
-from absgen.codegen import kernel_functions  # noqa: E402
+from absgen.build.pipeline import BuildReport, build  # noqa: E402
+from absgen.codegen.generate import kernel_functions  # noqa: E402
 from absgen.model import chain_model  # noqa: E402
 from absgen.model.types import Model  # noqa: E402
-from absgen.problem import Problem, transcribe  # noqa: E402
-from absgen.runtime import Solver, load  # noqa: E402
+from absgen.nlp.problem import Problem, transcribe  # noqa: E402
+from absgen.runtime.solver import Solver, load  # noqa: E402
 
 FORMULATIONS = ("absolute", "relative")
 TORQUE_LIMIT = 25.0

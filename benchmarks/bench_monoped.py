@@ -8,7 +8,7 @@ the absgen solver and solves the NLP from K seeded random starts ``Solver.random
 seeds 0 … K − 1 (the same seed is the same physical start in both formulations), twice per
 start, with identical Ipopt options:
 
-* absgen: the compiled C solver of ``absgen.build`` (per-node CasADi kernels + Ipopt driver);
+* absgen: the compiled C solver of ``absgen.build.pipeline`` (per-node CasADi kernels + Ipopt driver);
 * nlpsol: CasADi's ``nlpsol("ipopt")`` on ``Problem.flat_nlp()`` (one SX graph, evaluated by
   CasADi's SX virtual machine), from the identical start with the identical parameters and
   bounds (checked against absgen's ``layout.json``).
@@ -46,10 +46,10 @@ import casadi as ca  # noqa: E402
 import numpy as np  # noqa: E402
 
 from absgen.analysis.timing import Quartiles  # noqa: E402
-from absgen.build import build  # noqa: E402
+from absgen.build.pipeline import build  # noqa: E402
 from absgen.model import load_model  # noqa: E402
-from absgen.problem import Problem, transcribe  # noqa: E402
-from absgen.runtime import Solver, load  # noqa: E402
+from absgen.nlp.problem import Problem, transcribe  # noqa: E402
+from absgen.runtime.solver import Solver, load  # noqa: E402
 
 FORMULATIONS = bc.FORMULATIONS
 SOLVERS = ("absgen", "nlpsol")

@@ -3,7 +3,7 @@
 
 Subcommands (run with the worktree's absgen on PYTHONPATH):
 
-* ``build [--formulation F] [--out DIR]``: ``absgen.build`` the example (forced) per formulation and
+* ``build [--formulation F] [--out DIR]``: ``absgen.build.pipeline`` the example (forced) per formulation and
   print the stages' wall times (derive, generate, compile), the build's total wall time, the CPU
   seconds of this process (derive + generate) and of the compiler children (getrusage), the
   kernels' C size, and whether the kernels' files generated at N = 10 and N = 40 are
@@ -43,9 +43,9 @@ def cpu_times() -> tuple[float, float]:
 
 def kernel_files(model_path: Path, formulation: str, nodes: int) -> dict[str, bytes]:
     """The generated kernels' files (names containing '_kernels') at ``nodes`` nodes, no compile."""
-    from absgen import codegen
+    from absgen.codegen import generate as codegen
     from absgen.model import load_model
-    from absgen.problem import transcribe
+    from absgen.nlp.problem import transcribe
 
     model = load_model(model_path)
     problem = transcribe(model, formulation=formulation, nodes=nodes, name=f"quadruped3d_{formulation}")
@@ -54,7 +54,7 @@ def kernel_files(model_path: Path, formulation: str, nodes: int) -> dict[str, by
 
 def run_build(model_path: Path, formulation: str, out: Path) -> dict:
     """Build once (forced): stages, wall, CPU (own and compiler), kernel sizes, flat-in-N check."""
-    from absgen.build import build
+    from absgen.build.pipeline import build
 
     own0, kids0 = cpu_times()
     start = time.perf_counter()
@@ -91,8 +91,8 @@ def report_progress(label: str):
 def run_solve(folder: Path, seeds: list[int], options: dict, default: bool, save: Path | None) -> list[dict]:
     """The default start (unless ``default`` is False) then the random starts ``seeds``: one JSON
     line each with the consistency report and singularity warnings; each result saved into ``save``."""
-    from absgen import consistency
-    from absgen.runtime import load
+    from absgen.analysis import consistency
+    from absgen.runtime.solver import load
 
     solver = load(folder)
     rows = []

@@ -52,8 +52,8 @@ from typing import Any
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as bench_chain.py: less noise on 2 cores
 
 from absgen.analysis.audits import AuditSummary
-from absgen.build import build
-from absgen.runtime import Result, Solver, load
+from absgen.build.pipeline import build
+from absgen.runtime.solver import Result, Solver, load
 
 ROOT = Path(__file__).resolve().parent.parent
 SCHEMES = ("implicit_euler", "trapezoidal", "hermite_simpson", "radau3")

@@ -18,9 +18,9 @@ import statistics
 import time
 from pathlib import Path
 
-from absgen.build import build
+from absgen.build.pipeline import build
 from absgen.model import load_model
-from absgen.runtime import load
+from absgen.runtime.solver import load
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "monoped3d.yaml"
 SEED_LIBRARY_S = {"derive": 37.0, "pyomo": 10.0, "solve": 77.0, "iterations": 196}

@@ -4,7 +4,7 @@
 Subcommands (run with the worktree's absgen on PYTHONPATH):
 
 * ``quad [--formulation F] [--out DIR]``: build the 12-body spatial quadruped (hooke hips,
-  revolute knees, 4 point feet; defined below) with ``absgen.build``, N = 20, and print the
+  revolute knees, 4 point feet; defined below) with ``absgen.build.pipeline``, N = 20, and print the
   stages' wall times, the CPU time of the compile stage (the compiler processes, summed), the
   kernels' C size and every translation unit with its flags. Then generate (no compile) at
   N = 10 and N = 40 and check that the kernels' files are byte-identical.
@@ -82,9 +82,9 @@ def children_cpu() -> float:
 
 def run_quad(formulation: str, out: Path) -> dict:
     """Build the quadruped once (forced) and report stages, CPU, sizes and units."""
-    from absgen import codegen
-    from absgen.build import build
-    from absgen.problem import transcribe
+    from absgen.codegen import generate as codegen
+    from absgen.build.pipeline import build
+    from absgen.nlp.problem import transcribe
 
     model = quadruped(formulation)
     stages: list[tuple[str, float]] = []
@@ -159,7 +159,7 @@ def run_levels(folder: Path, units: list[str], levels: list[str], work: Path) ->
 
 
 def run_solve2d(reference: Path, new: Path, repeats: int) -> dict:
-    from absgen.runtime import load
+    from absgen.runtime.solver import load
 
     times: dict[str, list[float]] = {"reference": [], "new": []}
     results = {}

@@ -18,7 +18,7 @@ Measured (docs/sweeps.md records one run):
 4. data moved per task: pickled size of the arguments (cold and warm start) and of the result.
 5. continuation on the monoped distance sweep (default examples/monoped2d.yaml, distance
    1:5:0.5, straight-line start): a cold sweep against a continuation sweep, both serial;
-   iterations and solve time saved (``absgen.sweep_table.iterations_saved``).
+   iterations and solve time saved (``absgen.sweep.table.iterations_saved``).
 
 The machine is shared (other jobs run): every number comes with the load average before and
 after. OPENBLAS_NUM_THREADS is pinned to 1 unless set, so that a worker is one core.
@@ -52,7 +52,7 @@ def load_text() -> str:
 
 
 def build_folder(model: Path, out: Path) -> Path:
-    from absgen.build import build
+    from absgen.build.pipeline import build
     from absgen.model import load_model
 
     return build(load_model(model), out=out).path
@@ -194,7 +194,7 @@ def gil_check(folder: Path, seeds: int) -> dict[str, float]:
 def data_sizes(folder: Path) -> dict[str, int]:
     """Pickled bytes a task sends and receives (what Dask moves), cold and warm."""
     import absgen
-    from absgen.sweep_exec import solve_task
+    from absgen.sweep.execute import solve_task
 
     solver = absgen.load(folder)
     params = {"q_final": [float(np.pi)] + [0.0] * (solver.layout["nj"] - 1)}
@@ -208,7 +208,7 @@ def data_sizes(folder: Path) -> dict[str, int]:
 
 def continuation(folder: Path, values: np.ndarray, jobs: int, tmp: Path) -> dict[str, Any]:
     import absgen
-    from absgen.sweep_table import iterations_saved
+    from absgen.sweep.table import iterations_saved
 
     grid = {"distance": values}
     options = {"max_iter": 3000}
@@ -239,7 +239,7 @@ def main() -> None:
 
     import distributed
 
-    from absgen.sweep_grid import parse_axis
+    from absgen.sweep.grid import parse_axis
 
     tmp = args.out_dir or Path(tempfile.mkdtemp(prefix="absgen-sweep-bench-"))
     report: dict[str, Any] = {"cpus": os.cpu_count(), "load_before": os.getloadavg()}
@@ -252,7 +252,7 @@ def main() -> None:
               file=sys.stderr)
         report["throughput"] = throughput(folder, args.seeds, args.repeats, client, tmp / "sweeps")
         report["data"] = data_sizes(folder)
-        from absgen.sweep_exec import solve_task
+        from absgen.sweep.execute import solve_task
 
         payload = solve_task(str(folder), {}, 0, {}, None)
         report["overhead"] = task_overhead(client, payload, 200)

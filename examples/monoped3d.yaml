@@ -10,7 +10,7 @@
 # Reference: docs/model-format.md ("3D models").
 # The objective is degenerate: every landing without contact penalty scores 0 (the seed's task,
 # kept as it is). absgen solves spatial models from a cold start with Ipopt's adaptive barrier
-# (absgen.runtime.SPATIAL_OPTIONS): about 110 iterations in either formulation from the default
+# (absgen.runtime.solver.SPATIAL_OPTIONS): about 110 iterations in either formulation from the default
 # straight-line guess (docs/benchmarks.md, "Spatial monoped: drop test and sprint").
 #
 # Conventions: z up, gravity along -z. A body's orientation is the ZXY Euler sequence

@@ -11,7 +11,7 @@ from typing import Callable
 
 import pytest
 
-from absgen.build import BuildReport, build
+from absgen.build.pipeline import BuildReport, build
 from absgen.model import Model, chain_model
 
 REPO = Path(__file__).resolve().parent.parent

@@ -13,7 +13,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from absgen.problem import Problem
+from absgen.nlp.problem import Problem
 
 
 def windows(problem: Problem, block: object, x: np.ndarray) -> np.ndarray:

@@ -1,7 +1,7 @@
 """Task functions for the sweep tests, importable by worker processes (tests/ is on their path).
 
 ``slow_task`` leaves a marker file naming its task and process, sleeps, then solves like
-``absgen.sweep_exec.solve_task``: long enough for a test to kill the worker while the task runs.
+``absgen.sweep.execute.solve_task``: long enough for a test to kill the worker while the task runs.
 ``counting_task`` refuses to run at all, so a test can show that nothing was solved.
 """
 
@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from absgen.sweep_exec import solve_task
+from absgen.sweep.execute import solve_task
 
 
 def task_label(params: Any, seed: Any) -> str:

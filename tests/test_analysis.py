@@ -23,12 +23,12 @@ from click.testing import CliRunner
 from rich.progress import Progress
 
 from absgen.analysis import command, counts, figures, report, sparsity, timing
-from absgen.cli import main
-from absgen.codegen import kernel_functions
-from absgen.dynamics import Dynamics, derive
-from absgen.layout import layout_of
+from absgen.cli.main import main
+from absgen.codegen.generate import kernel_functions
+from absgen.physics.dynamics import Dynamics, derive
+from absgen.nlp.layout import layout_of
 from absgen.model import chain_model, chain_yaml, load_model
-from absgen.problem import transcribe
+from absgen.nlp.problem import transcribe
 from conftest import EXAMPLES, chain
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

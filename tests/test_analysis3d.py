@@ -22,9 +22,9 @@ import pytest
 from test_plot3d import absolute_motion, joint_motion, result_of, spatial_monoped
 
 from absgen.analysis import command, counts, figures, motion, report, sizes, sparsity
-from absgen.dynamics import derive
-from absgen.plot import stick_motion
-from absgen.problem import transcribe
+from absgen.physics.dynamics import derive
+from absgen.view.plot import stick_motion
+from absgen.nlp.problem import transcribe
 
 pytest.importorskip("matplotlib")
 

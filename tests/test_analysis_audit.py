@@ -20,7 +20,7 @@ from rich.progress import Progress
 
 from absgen.analysis import audit_report, command, report, timing
 from absgen.analysis.audits import SWEEP_COLUMNS, AuditSummary
-from absgen.runtime import load
+from absgen.runtime.solver import load
 
 pytestmark = [pytest.mark.compile, pytest.mark.solve]
 
@@ -143,9 +143,9 @@ def test_compare_with_a_scheme_measures_and_audits_that_scheme(tmp_path: Path) -
 
     from click.testing import CliRunner
 
-    from absgen.cli import main
+    from absgen.cli.main import main
     from absgen.model import chain_yaml, load_model
-    from absgen.problem import transcribe
+    from absgen.nlp.problem import transcribe
 
     model = tmp_path / "pendulum2.yaml"
     model.write_text(chain_yaml(2, torque_limit=25.0, nodes=12))

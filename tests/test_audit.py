@@ -1,4 +1,4 @@
-"""The physics audit (absgen.audit, Result.audit) and the compiled dynamics terms it runs on.
+"""The physics audit (absgen.runtime.audit, Result.audit) and the compiled dynamics terms it runs on.
 
 Oracles: CasADi's own Dynamics functions (the kernel, to 1e-12), CasADi's CVODES integrator (a
 variable-order BDF/Adams code, not the audit's Dormand–Prince) on CasADi's forward dynamics for
@@ -22,12 +22,12 @@ import pytest
 from click.testing import CliRunner
 from conftest import EXAMPLES
 
-from absgen import audit as audit_module
-from absgen.build import build
-from absgen.cli import main
-from absgen.dynamics import Dynamics, derive
+from absgen.runtime import audit as audit_module
+from absgen.build.pipeline import build
+from absgen.cli.main import main
+from absgen.physics.dynamics import Dynamics, derive
 from absgen.model import WORLD, Body, Contact, Joint, Model, State, Task, load_model
-from absgen.runtime import Result, load
+from absgen.runtime.solver import Result, load
 
 pytestmark = [pytest.mark.compile, pytest.mark.solve]
 

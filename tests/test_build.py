@@ -1,4 +1,4 @@
-"""absgen.build: atomic builds, reuse, and a generated folder that stands on its own.
+"""absgen.build.pipeline: atomic builds, reuse, and a generated folder that stands on its own.
 
 - A failed or interrupted build leaves nothing behind: no new entries in the output folder (no
   hidden staging folders either), nothing in the working directory, and a previous good build
@@ -26,11 +26,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-import absgen.build
-from absgen import codegen
-from absgen.build import BuildError, BuildReport, build
+import absgen.build.pipeline
+from absgen.codegen import generate as codegen
+from absgen.build.pipeline import BuildError, BuildReport, build
 from absgen.model import load_model
-from absgen.runtime import load
+from absgen.runtime.solver import load
 from conftest import EXAMPLES, chain
 
 pytestmark = pytest.mark.compile
@@ -119,7 +119,7 @@ def interrupting_compile(monkeypatch: pytest.MonkeyPatch) -> list[Path]:
         (folder / "tmp_build").mkdir()
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(absgen.build, "compile_module", interrupted)
+    monkeypatch.setattr(absgen.build.pipeline, "compile_module", interrupted)
     return seen
 
 
@@ -155,17 +155,17 @@ def test_build_from_model_file_path(example):
     assert example.formulation == model.formulation == "relative"  # the file's default
     layout = json.loads((example.path / "layout.json").read_text())
     assert layout["name"] == "pendulum2" and layout["N"] == model.task.nodes
-    record = json.loads((example.path / absgen.build.BUILD_RECORD).read_text())
+    record = json.loads((example.path / absgen.build.pipeline.BUILD_RECORD).read_text())
     files = {p.name for p in example.path.iterdir()}
     # besides the generated files: the record, the module and where build_cffi.py found Ipopt
-    assert files == set(example.sizes) | {absgen.build.BUILD_RECORD, record["module"], "ipopt.cmake"}
+    assert files == set(example.sizes) | {absgen.build.pipeline.BUILD_RECORD, record["module"], "ipopt.cmake"}
     assert all((example.path / n).stat().st_size == size for n, size in example.sizes.items())
     assert load(example.path).solve().success
 
 
 def test_build_record_hashes_every_file_including_the_module(example):
-    record = json.loads((example.path / absgen.build.BUILD_RECORD).read_text())
-    on_disk = {p.name for p in example.path.iterdir() if p.is_file()} - {absgen.build.BUILD_RECORD}
+    record = json.loads((example.path / absgen.build.pipeline.BUILD_RECORD).read_text())
+    on_disk = {p.name for p in example.path.iterdir() if p.is_file()} - {absgen.build.pipeline.BUILD_RECORD}
     assert set(record["files"]) == on_disk and record["module"] in record["files"]
     for name, digest in record["files"].items():
         assert digest == hashlib.sha256((example.path / name).read_bytes()).hexdigest(), name
@@ -253,8 +253,8 @@ def test_unchanged_model_reuses_changed_model_rebuilds(example, tmp_path):
 
 def test_absgen_build_is_callable_every_time(example, tmp_path):
     """``absgen.build(...)`` is the package API. Python's import system binds the package
-    attribute ``absgen.build`` to the submodule of that name when it is imported, which once
-    made every call after the first (and any call after ``from absgen.build import …``) fail
+    attribute ``absgen.build.pipeline`` to the submodule of that name when it is imported, which once
+    made every call after the first (and any call after ``from absgen.build.pipeline import …``) fail
     with "'module' object is not callable". A fresh interpreter, as a user's script has."""
     out = tmp_path / "out"
     shutil.copytree(example.path, out / "pendulum2")
@@ -262,14 +262,14 @@ def test_absgen_build_is_callable_every_time(example, tmp_path):
         "import absgen",
         f"first = absgen.build({str(EXAMPLE)!r}, out={str(out)!r})",
         f"second = absgen.build({str(EXAMPLE)!r}, out={str(out)!r})",
-        "from absgen.build import BuildReport",
+        "from absgen.build.pipeline import BuildReport",
         f"third = absgen.build({str(EXAMPLE)!r}, out={str(out)!r})",
         "print(all(isinstance(r, BuildReport) and r.reused for r in (first, second, third)))",
     ])
     run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=False)
     assert run.returncode == 0, run.stderr
     assert run.stdout.strip() == "True"
-    imported_first = "from absgen.build import BuildReport\nimport absgen\n" \
+    imported_first = "from absgen.build.pipeline import BuildReport\nimport absgen\n" \
                      f"print(absgen.build({str(EXAMPLE)!r}, out={str(out)!r}).reused)"
     run = subprocess.run([sys.executable, "-c", imported_first], capture_output=True, text=True, check=False)
     assert run.returncode == 0, run.stderr
@@ -314,7 +314,7 @@ def test_generated_folder_imports_with_only_numpy_and_cffi(example, example_run)
 def test_build_cffi_rebuilds_the_module_standalone(example, example_run, tmp_path):
     copy = tmp_path / "copy" / "pendulum2"
     shutil.copytree(example.path, copy)
-    module = json.loads((copy / absgen.build.BUILD_RECORD).read_text())["module"]
+    module = json.loads((copy / absgen.build.pipeline.BUILD_RECORD).read_text())["module"]
     (copy / module).unlink()
     files = sorted(os.listdir(copy))
 
@@ -336,7 +336,7 @@ def test_loading_a_rebuilt_folder_in_the_same_process_is_refused(tmp_path):
     """The dynamic loader returns the already-mapped library for a path it has seen, so the new
     build's layout would meet the old build's code; absgen refuses instead of corrupting memory."""
     from absgen.model import chain_model
-    from absgen.runtime import load
+    from absgen.runtime.solver import load
 
     model = chain_model(1, torque_limit=10.0)
     first = load(build(model, out=tmp_path, name="again", nodes=10).path)

@@ -1,4 +1,4 @@
-"""absgen.build under faults: SIGKILL at every step, concurrent builds, full and read-only disks.
+"""absgen.build.pipeline under faults: SIGKILL at every step, concurrent builds, full and read-only disks.
 
 - A build killed (SIGKILL, in a child process) at any step leaves ``OUT/<name>`` a complete build
   (every file matches the SHA-256 its build.json records): the previous one, or, once swapped,
@@ -30,11 +30,12 @@ from typing import Iterator
 
 import pytest
 
-import absgen.build
-from absgen import codegen, staging
-from absgen.build import BuildError, build
+import absgen.build.pipeline
+from absgen.codegen import generate as codegen
+from absgen.build import staging
+from absgen.build.pipeline import BuildError, build
 from absgen.model import load_model
-from absgen.problem import transcribe
+from absgen.nlp.problem import transcribe
 from conftest import EXAMPLES
 
 pytestmark = pytest.mark.compile
@@ -44,7 +45,7 @@ REPO = Path(__file__).resolve().parent.parent
 
 KILL_AT = r"""
 import os, signal, sys
-import absgen.staging as st
+import absgen.build.staging as st
 
 point, mode = sys.argv[3], sys.argv[4]
 
@@ -55,7 +56,7 @@ def checkpoint(p):
 st.checkpoint = checkpoint
 if mode == "fallback":
     st.exchange = lambda a, b: False
-from absgen.build import build
+from absgen.build.pipeline import build
 build(sys.argv[1], out=sys.argv[2], force=True, nodes=int(sys.argv[5]))
 """
 
@@ -132,7 +133,7 @@ def test_killed_build_leaves_a_complete_folder_and_the_next_build_cleans_up(out,
 
 
 def test_concurrent_builds_of_one_target_both_succeed_and_leave_one_complete_build(out):
-    script = "import sys\nfrom absgen.build import build\nbuild(sys.argv[1], out=sys.argv[2], nodes=int(sys.argv[3]))\n"
+    script = "import sys\nfrom absgen.build.pipeline import build\nbuild(sys.argv[1], out=sys.argv[2], nodes=int(sys.argv[3]))\n"
     procs = [child(str(EXAMPLE), str(out), n, script=script) for n in ("10", "12", "10")]
     for proc in procs:
         _, err = proc.communicate(timeout=600)
@@ -284,7 +285,7 @@ def test_compile_output_with_no_space_left_is_reported_as_a_full_disk(out, monke
         return subprocess.CompletedProcess(args, 1, "", "gcc -c pendulum2_kernels.c\n/usr/bin/ld: final link "
                                            "failed: No space left on device\nerror: command 'gcc' failed\n")
 
-    monkeypatch.setattr(absgen.build.subprocess, "run", no_space)
+    monkeypatch.setattr(absgen.build.pipeline.subprocess, "run", no_space)
     with pytest.raises(BuildError) as info:
         build(EXAMPLE, out=out, force=True)
     assert f"no space left on {out} " in str(info.value) and "Check that gcc" not in str(info.value)
@@ -297,13 +298,13 @@ def test_compiler_temporary_files_out_of_space_points_at_tmpdir(out, monkeypatch
         return subprocess.CompletedProcess(args, 1, "", "pendulum2_kernels.c: fatal error: error writing to "
                                            "/tmp/ccQ1x2.s: No space left on device\ncompilation terminated.\n")
 
-    monkeypatch.setattr(absgen.build.subprocess, "run", no_space)
+    monkeypatch.setattr(absgen.build.pipeline.subprocess, "run", no_space)
     with pytest.raises(BuildError, match=r"no space left on /tmp/ccQ1x2.s .*set TMPDIR to a folder with room"):
         build(EXAMPLE, out=out, force=True)
 
 
 def test_build_name_is_checked_before_any_work(tmp_path, monkeypatch):
-    monkeypatch.setattr(absgen.build, "transcribe", lambda *a, **k: pytest.fail("derived anyway"))
+    monkeypatch.setattr(absgen.build.pipeline, "transcribe", lambda *a, **k: pytest.fail("derived anyway"))
     for bad in ("x" * 300, "bad name", "a__b", "int", "../escape"):
         with pytest.raises(ValueError, match="^name: expected"):
             build(EXAMPLE, out=tmp_path / "out", name=bad)
@@ -313,7 +314,7 @@ def test_build_name_is_checked_before_any_work(tmp_path, monkeypatch):
 def test_build_refuses_a_model_too_large_for_this_machine_before_deriving(tmp_path, monkeypatch):
     from absgen.model import ModelError, chain_model
 
-    monkeypatch.setattr(absgen.build, "transcribe", lambda *a, **k: pytest.fail("derived anyway"))
+    monkeypatch.setattr(absgen.build.pipeline, "transcribe", lambda *a, **k: pytest.fail("derived anyway"))
     with pytest.raises(ModelError, match="too large to build here"):
         build(chain_model(40), out=tmp_path / "out")
     with pytest.raises(ModelError, match=r"--nodes: expected an integer from 2 to \d+ nodes, got 1000000"):

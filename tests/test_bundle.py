@@ -18,8 +18,8 @@ from pathlib import Path
 
 import pytest
 
-from absgen import bundle
-from absgen.build import build
+from absgen.build import bundle
+from absgen.build.pipeline import build
 from absgen.model import chain_model
 
 pytestmark = [
@@ -180,7 +180,7 @@ def test_cli_build_bundle_flag(tmp_path: Path) -> None:
     """`absgen build --bundle` makes the same self-contained folder as build(bundle=True)."""
     from click.testing import CliRunner
 
-    from absgen.cli import main
+    from absgen.cli.main import main
 
     model = Path(__file__).resolve().parent.parent / "examples" / "pendulum2.yaml"
     result = CliRunner().invoke(main, ["build", str(model), "--out", str(tmp_path), "--bundle"])

@@ -19,7 +19,7 @@ from typing import Any, Callable
 import numpy as np
 import pytest
 
-from absgen.build import BuildReport
+from absgen.build.pipeline import BuildReport
 
 HERE = Path(__file__).resolve().parent
 CC = shutil.which("cc") or shutil.which("gcc")

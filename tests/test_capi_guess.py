@@ -18,8 +18,8 @@ from typing import Any, Callable
 import numpy as np
 import pytest
 
-from absgen.build import BuildReport, build
-from absgen.runtime import load
+from absgen.build.pipeline import BuildReport, build
+from absgen.runtime.solver import load
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -18,11 +18,11 @@ import numpy as np
 import pytest
 from conftest import chain
 
-from absgen.build import BuildReport, build
-from absgen.kernels import joint_map_functions
+from absgen.build.pipeline import BuildReport, build
+from absgen.nlp.kernels import joint_map_functions
 from absgen.model import load_model
-from absgen.problem import transcribe
-from absgen.runtime import Result, Solver, load
+from absgen.nlp.problem import transcribe
+from absgen.runtime.solver import Result, Solver, load
 
 REPO = Path(__file__).resolve().parents[1]
 MONOPED = REPO / "examples" / "monoped2d.yaml"
@@ -189,7 +189,7 @@ def test_plot_of_a_loaded_result_says_which_angles_it_shows(monoped: dict[str, P
     """Without its solver a loaded absolute result is plotted in its own (world) angles, and
     the axis says so; with the solver given, in joint angles."""
     pytest.importorskip("matplotlib")
-    from absgen.plot import plot_result
+    from absgen.view.plot import plot_result
 
     absolute = load(monoped["absolute"])
     res = absolute.solve(options={"max_iter": 3})
@@ -205,7 +205,7 @@ def test_plot_of_a_loaded_result_says_which_angles_it_shows(monoped: dict[str, P
 def test_per_node_maps_apply_row_by_row() -> None:
     """The carry-over's per-node maps (constant in the plane, varying in 3D): a varying stack is
     applied row by row, a constant one by one product; the multiplier transforms keep λᵀg."""
-    from absgen import runtime
+    from absgen.runtime import solver as runtime
 
     rng = np.random.default_rng(5)
     M = rng.normal(size=(4, 3, 3)) + 3 * np.eye(3)
@@ -233,8 +233,8 @@ def test_cli_plot_with_its_solver_shows_joint_angles(monoped: dict[str, Path], t
     pytest.importorskip("matplotlib")
     from click.testing import CliRunner
 
-    from absgen import plot as plots
-    from absgen.cli import main
+    from absgen.view import plot as plots
+    from absgen.cli.main import main
 
     res = load(monoped["absolute"]).solve(options={"max_iter": 3})
     res.save(tmp_path / "r.npz")

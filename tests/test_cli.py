@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from absgen.cli import main
+from absgen.cli.main import main
 from absgen.model import chain_yaml
-from absgen.runtime import Result
+from absgen.runtime.solver import Result
 
 from conftest import EXAMPLES
 
@@ -184,7 +184,7 @@ def test_bad_name_is_rejected_with_the_rule_and_nothing_is_written(tmp_path: Pat
 
 
 def test_size_limit_model_error_from_build_is_printed_like_check(tmp_path: Path, monkeypatch) -> None:
-    from absgen import build as build_module
+    from absgen.build import pipeline as build_module
     from absgen.model import ModelError, ModelProblem
 
     def too_big(*args, **kwargs):
@@ -198,7 +198,7 @@ def test_size_limit_model_error_from_build_is_printed_like_check(tmp_path: Path,
 
 
 def test_failed_compilation_exits_2_and_keeps_brackets(tmp_path: Path, monkeypatch) -> None:
-    from absgen import build as build_module
+    from absgen.build import pipeline as build_module
 
     def fails(*args, **kwargs):
         raise build_module.BuildError("gcc said [-Werror] in x.c")
@@ -240,7 +240,7 @@ def test_missing_matplotlib_message_keeps_the_brackets(monkeypatch) -> None:
 
 # --- progress of long solves ------------------------------------------------------------------
 
-from absgen.runtime import Iteration
+from absgen.runtime.solver import Iteration
 
 
 def iterations(times: list[float]) -> list[Iteration]:
@@ -252,7 +252,7 @@ def test_plain_progress_prints_about_once_per_second_and_the_last_iteration() ->
 
     from rich.console import Console
 
-    from absgen.cli_progress import solve_display
+    from absgen.cli.progress import solve_display
 
     buf = io.StringIO()
     console = Console(file=buf, force_terminal=False, width=200)
@@ -271,7 +271,7 @@ def test_live_progress_rewrites_the_status_line() -> None:
 
     from rich.console import Console
 
-    from absgen.cli_progress import solve_display
+    from absgen.cli.progress import solve_display
 
     buf = io.StringIO()
     console = Console(file=buf, force_terminal=True, width=200)
@@ -288,7 +288,7 @@ def test_quiet_gives_no_callback_and_prints_nothing() -> None:
 
     from rich.console import Console
 
-    from absgen.cli_progress import solve_display
+    from absgen.cli.progress import solve_display
 
     buf = io.StringIO()
     with solve_display(Console(file=buf), "x", quiet=True) as show:
@@ -318,8 +318,8 @@ class ProgressSolver:
 @pytest.mark.compile
 @pytest.mark.solve
 def test_solve_shows_progress_when_piped_and_quiet_silences_it(built, monkeypatch) -> None:
-    from absgen import cli_solve
-    from absgen.runtime import load
+    from absgen.cli import solve as cli_solve
+    from absgen.runtime.solver import load
 
     folder = built(1, "relative").path
     fake = ProgressSolver(load(folder))
@@ -377,7 +377,7 @@ def test_an_unknown_ipopt_option_is_reported_once(built) -> None:
     import subprocess
     import sys
 
-    proc = subprocess.run([sys.executable, "-m", "absgen.cli", "solve", str(built(1, "relative").path),
+    proc = subprocess.run([sys.executable, "-m", "absgen.cli.main", "solve", str(built(1, "relative").path),
                            "--option", "no_such_option=1"], capture_output=True, text=True, timeout=120)
     text = proc.stdout + proc.stderr
     assert proc.returncode == 1, text
@@ -386,8 +386,8 @@ def test_an_unknown_ipopt_option_is_reported_once(built) -> None:
 
 
 def test_save_with_both_formulations_names_two_files_checked_up_front(tmp_path: Path) -> None:
-    from absgen.cli_common import UsageProblem
-    from absgen.cli_solve import save_paths
+    from absgen.cli.common import UsageProblem
+    from absgen.cli.solve import save_paths
 
     paths = save_paths(str(tmp_path / "swing.npz"), True, ["absolute", "relative"])
     assert paths == {"absolute": tmp_path / "swing_absolute.npz", "relative": tmp_path / "swing_relative.npz"}

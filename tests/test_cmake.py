@@ -20,7 +20,7 @@ from typing import Callable
 
 import pytest
 
-from absgen.build import BuildReport, build
+from absgen.build.pipeline import BuildReport, build
 
 REPO = Path(__file__).resolve().parents[1]
 CMAKE = shutil.which("cmake")

@@ -27,10 +27,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from absgen import codegen, kernels
-from absgen.build import BuildReport
+from absgen.codegen import generate as codegen
+from absgen.nlp import kernels
+from absgen.build.pipeline import BuildReport
 from absgen.model import chain_model, parse_model
-from absgen.problem import Problem, transcribe
+from absgen.nlp.problem import Problem, transcribe
 
 GOLDEN = Path(__file__).resolve().parent / "golden" / "pendulum2"
 GOLDEN_FILES = ("pendulum2.h", "pendulum2_solver.c", "CMakeLists.txt", "build_cffi.py",
@@ -158,9 +159,9 @@ def test_hessian_kernels_are_lower_triangular(case: str) -> None:
 
 HASH_SCRIPT = """\
 import hashlib, json
-from absgen import codegen
+from absgen.codegen import generate as codegen
 from absgen.model import chain_model
-from absgen.problem import transcribe
+from absgen.nlp.problem import transcribe
 files = codegen.generated_files(transcribe(chain_model(3), "absolute"))
 print(json.dumps({"hash": codegen.content_hash(files),
                   "files": {n: hashlib.sha256(b).hexdigest() for n, b in files.items()}}))

@@ -22,11 +22,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from absgen import codegen
-from absgen.build import BuildReport, build
+from absgen.codegen import generate as codegen
+from absgen.build.pipeline import BuildReport, build
 from absgen.model import chain_model, load_model
-from absgen.problem import transcribe
-from absgen.runtime import load
+from absgen.nlp.problem import transcribe
+from absgen.runtime.solver import load
 
 REPO = Path(__file__).resolve().parent.parent
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]

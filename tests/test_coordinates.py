@@ -1,4 +1,4 @@
-"""Body orientations as rotations (absgen.coordinates with absgen.rotations): each frame's matrix
+"""Body orientations as rotations (absgen.physics.coordinates with absgen.physics.rotations): each frame's matrix
 is rotation_y of the body's world angle, found here apart from the code (sums of joint angles
 along the tree, or the absolute coordinate itself), and its angular-velocity Jacobian gives
 ω = vee(Ṙ Rᵀ) with Ṙ from CasADi's own derivative of that matrix."""
@@ -9,8 +9,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from absgen import rotations
-from absgen.coordinates import build_coordinates
+from absgen.physics import rotations
+from absgen.physics.coordinates import build_coordinates
 from absgen.model import WORLD, Model, parse_model
 
 HOPPER = """\

@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from absgen.dynamics import Dynamics, derive
+from absgen.physics.dynamics import Dynamics, derive
 from absgen.model import WORLD, Model, chain_model, parse_model
 
 from helpers import ancestry, dm

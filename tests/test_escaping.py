@@ -26,11 +26,12 @@ import jinja2
 import pytest
 from markdown_it import MarkdownIt
 
-from absgen import codegen, escape
-from absgen.build import build
+from absgen.codegen import generate as codegen
+from absgen.codegen import escape
+from absgen.build.pipeline import build
 from absgen.model import chain_model, load_model
-from absgen.problem import transcribe
-from absgen.runtime import load
+from absgen.nlp.problem import transcribe
+from absgen.runtime.solver import load
 from conftest import EXAMPLES
 
 HOSTILE = [

@@ -34,13 +34,13 @@ import numpy as np
 import pytest
 from helpers import X, Y, rodrigues, world_pitch, zxy
 
-from absgen.build import build
-from absgen.consistency import consistency, contact_rows, rows
-from absgen.kernels import joint_map_functions, kernel_functions
-from absgen.layout import layout_of
+from absgen.build.pipeline import build
+from absgen.analysis.consistency import consistency, contact_rows, rows
+from absgen.nlp.kernels import joint_map_functions, kernel_functions
+from absgen.nlp.layout import layout_of
 from absgen.model import load_model
-from absgen.problem import Problem, transcribe
-from absgen.runtime import SPATIAL_OPTIONS, Result, load
+from absgen.nlp.problem import Problem, transcribe
+from absgen.runtime.solver import SPATIAL_OPTIONS, Result, load
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "monoped3d.yaml"
 LEG = 0.25

@@ -17,9 +17,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from absgen.build import build
+from absgen.build.pipeline import build
 from absgen.model import parse_model
-from absgen.runtime import Solver, load
+from absgen.runtime.solver import Solver, load
 
 pytestmark = pytest.mark.compile
 

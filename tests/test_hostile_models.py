@@ -35,7 +35,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from ruamel.yaml import YAML
 
-from absgen.cli import main
+from absgen.cli.main import main
 from absgen.model import ModelError, chain_yaml, load_model, parse_model, schema
 from absgen.model.reading import MAX_FILE_BYTES, MAX_NESTING, MAX_YAML_NODES
 

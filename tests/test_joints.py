@@ -135,9 +135,9 @@ def test_messages_name_the_type_from_the_table() -> None:
 
 
 # Files of the model and coordinate stages: none may test a joint's type by its name.
-STAGE_FILES = [*(ROOT / "absgen" / "model").glob("*.py"), ROOT / "absgen" / "coordinates.py",
-               ROOT / "absgen" / "dynamics.py", ROOT / "absgen" / "rotations.py",
-               ROOT / "absgen" / "joint_kinematics.py"]
+STAGE_FILES = [*(ROOT / "absgen" / "model").glob("*.py"),
+               *(ROOT / "absgen" / "physics" / name for name in
+                 ("coordinates.py", "dynamics.py", "rotations.py", "joint_kinematics.py"))]
 TYPE_NAMES = "|".join(JOINT_TYPES)
 
 

@@ -31,14 +31,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from absgen import collocation
-from absgen.build import build
-from absgen.codegen import generated_files
-from absgen.consistency import consistency, contact_rows, prefixed_rows, rows
-from absgen.dynamics import Dynamics, derive
+from absgen.nlp import collocation
+from absgen.build.pipeline import build
+from absgen.codegen.generate import generated_files
+from absgen.analysis.consistency import consistency, contact_rows, prefixed_rows, rows
+from absgen.physics.dynamics import Dynamics, derive
 from absgen.model import Model, load_model, parse_model
-from absgen.problem import Problem, transcribe
-from absgen.runtime import Result, Solver, load
+from absgen.nlp.problem import Problem, transcribe
+from absgen.runtime.solver import Result, Solver, load
 
 from helpers import ancestry, dm, rel_close
 from pinocchio_models import pinocchio_model
@@ -271,7 +271,7 @@ def test_absolute_floating_base_is_the_same_system(name: str) -> None:
         np.testing.assert_allclose(dm(fs["inverse"](qa, va, aa)).ravel(), Li.T @ id_pin, rtol=0, atol=1e-9)
         np.testing.assert_allclose(dm(fs["B"](qa)), Li.T @ S, rtol=0, atol=1e-12)
         np.testing.assert_allclose(dm(fs["JL"](qa)), J_pin @ Li, rtol=0, atol=1e-12)
-    from absgen.kernels import joint_map_functions
+    from absgen.nlp.kernels import joint_map_functions
 
     joints = np.r_[rng.uniform(-1, 1, 2), rng.uniform(-np.pi, np.pi, nq - 2)]
     for formulation, expected in (("absolute", L), ("relative", np.eye(nq))):
@@ -463,7 +463,7 @@ def test_solved_motion_is_physical(legged: Legged, stem: str, formulation: str) 
         assert np.all(u[:, col] >= -tau * (1 + omega / w_max) - 1e-6)
         assert np.all(q_rel[:, i] >= joint.range[0] - 1e-7) and np.all(q_rel[:, i] <= joint.range[1] + 1e-7)
 
-    # absgen.consistency reports the same numbers
+    # absgen.analysis.consistency reports the same numbers
     report = consistency(res, tol=OFF_GROUND)
     assert report["min_height"] == pytest.approx(heights.min(), abs=1e-9)
     assert report["max_force_off_ground"] == pytest.approx((weight * f_n[off]).max(), abs=1e-9)
@@ -636,7 +636,7 @@ def test_combine_writes_unit_coefficients_as_sums() -> None:
 
 
 class FakeResult:
-    """Just what ``absgen.plot.tangential_force`` reads: a layout and node blocks by name."""
+    """Just what ``absgen.view.plot.tangential_force`` reads: a layout and node blocks by name."""
 
     def __init__(self, layout: dict, blocks: dict[str, np.ndarray]) -> None:
         self.layout, self.blocks = layout, blocks
@@ -648,7 +648,7 @@ class FakeResult:
 def test_plotted_tangential_force_follows_the_friction_basis() -> None:
     """In the plane (the layout's basis, or none in a layout older than the key) it is
     m·g₀ (f₊ − f₋); for a basis in space its magnitude |m·g₀ Σ_k f_k d_k|."""
-    from absgen.plot import tangential_force
+    from absgen.view.plot import tangential_force
 
     rng = np.random.default_rng(8)
     fp, fm = rng.uniform(0, 1, (5, 2)), rng.uniform(0, 1, (5, 2))
@@ -727,7 +727,7 @@ def test_joint_constraint_residual_is_read_by_name_or_reported_absent() -> None:
     printed as such, never a made-up 0; with a ``joint_constraint`` block it is max |φ| over the
     block's rows, whatever else g holds; a layout counting joint constraints without the block
     is refused."""
-    from absgen.consistency import NO_JOINT_CONSTRAINTS, format_report
+    from absgen.analysis.consistency import NO_JOINT_CONSTRAINTS, format_report
 
     lay = layout_json(transcribe(load_model(EXAMPLES / "pendulum2.yaml"), "absolute"))
     rng = np.random.default_rng(4)

@@ -740,7 +740,7 @@ def _dynamics_jacobian_wrt(model: Model, block: str) -> np.ndarray:
     """d(dynamics residual)/d(block) of one node, at a fixed arbitrary node vector."""
     import casadi as ca
 
-    from absgen.problem import transcribe
+    from absgen.nlp.problem import transcribe
 
     problem = transcribe(model, "relative")
     dynamics = next(c for c in problem.constraints if c.name == "dynamics")
@@ -847,9 +847,9 @@ def _star_yaml(legs: int) -> str:
 ], ids=["chain4-abs", "chain4-rel", "chain8-abs", "chain8-rel", "star16-rel", "hop2d-rel"])
 def test_the_size_estimate_bounds_the_generated_c(make: Any, formulation: str) -> None:
     """The estimate errs high, but not absurdly: against the C codegen really writes."""
-    from absgen import codegen
+    from absgen.codegen import generate as codegen
     from absgen.model.limits import estimate_build
-    from absgen.problem import transcribe
+    from absgen.nlp.problem import transcribe
 
     model = make()
     files = codegen.generated_files(transcribe(model, formulation))

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from helpers import LEG3D
 
-from absgen import dynamics
+from absgen.physics import dynamics
 from absgen.model import ModelError, ModelProblem, check_size, parse_model
 from absgen.model.limits import estimate_build, variables_per_node
 from absgen.model.loader import load_model

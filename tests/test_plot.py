@@ -1,4 +1,4 @@
-"""absgen.plot, Result.plot / Result.animate and `absgen plot`, checked on the matplotlib
+"""absgen.view.plot, Result.plot / Result.animate and `absgen plot`, checked on the matplotlib
 objects (labels, legends, the plotted data, figure size) and on the GIF's frames, never on
 snapshot pixels."""
 
@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from absgen.build import build
-from absgen.cli import main
+from absgen.build.pipeline import build
+from absgen.cli.main import main
 from absgen.model import load_model, parse_model
-from absgen.plot import body_segments, joint_space_names, plot_result
-from absgen.runtime import Result, load
+from absgen.view.plot import body_segments, joint_space_names, plot_result
+from absgen.runtime.solver import Result, load
 
 from conftest import EXAMPLES
 
@@ -144,7 +144,7 @@ def test_animation_is_readable_size_one_frame_per_node_and_moves(acrobot, tmp_pa
 
 
 def test_legged_animation_follows_the_robot(monoped, tmp_path: Path) -> None:
-    from absgen.plot import _Panel, _new_figure, stick_motion
+    from absgen.view.plot import _Panel, _new_figure, stick_motion
 
     solver, res = monoped
     motion = stick_motion(res, load_model(EXAMPLES / "monoped2d.yaml"))
@@ -212,7 +212,7 @@ def test_plot_command_without_matplotlib_names_the_extra(acrobot, tmp_path: Path
 
 
 def test_side_by_side_animation_keeps_the_readable_size(acrobot, tmp_path: Path) -> None:
-    from absgen.plot import stick_motion, write_gif
+    from absgen.view.plot import stick_motion, write_gif
 
     solver, res = acrobot
     motion = stick_motion(res, solver)

@@ -1,4 +1,4 @@
-"""The spatial stick figure, filmstrip and trajectory plots of absgen.plot, on a spatial monoped
+"""The spatial stick figure, filmstrip and trajectory plots of absgen.view.plot, on a spatial monoped
 built in Python (issue 9's: a 5 kg body 0.4 m along +x, thigh and shank 0.25 m, a Hooke's hip and
 a rotary knee, one foot contact) moved by hand-made joint trajectories.
 
@@ -17,12 +17,12 @@ import numpy as np
 import pytest
 from test_spatial_dynamics import absolute_state
 
-from absgen.dynamics import derive
-from absgen.kernels import kernel_functions
-from absgen.layout import layout_of
+from absgen.physics.dynamics import derive
+from absgen.nlp.kernels import kernel_functions
+from absgen.nlp.layout import layout_of
 from absgen.model import WORLD, Body, Contact, Joint, Model, State, Task
-from absgen.problem import transcribe
-from absgen.runtime import Result
+from absgen.nlp.problem import transcribe
+from absgen.runtime.solver import Result
 
 pytest.importorskip("matplotlib")
 
@@ -106,7 +106,7 @@ def dynamics_points(dyn: Any, q: np.ndarray) -> np.ndarray:
 
 
 def test_the_layout_reads_as_spatial(moving) -> None:
-    from absgen.plot import layout_dimension
+    from absgen.view.plot import layout_dimension
 
     _, res, _ = moving
     assert layout_dimension(res.layout) == 3
@@ -115,7 +115,7 @@ def test_the_layout_reads_as_spatial(moving) -> None:
 
 
 def test_segments_from_the_model_are_the_dynamics_body_points(moving) -> None:
-    from absgen.plot import body_segments
+    from absgen.view.plot import body_segments
 
     model, res, dyn = moving
     segments = body_segments(res, model)
@@ -129,8 +129,8 @@ def test_animation_frames_draw_the_body_points_feet_and_forces(moving) -> None:
     """What the 3D panel hands to matplotlib at every node: the segments' ends are
     Dynamics.body_points, the foot marker the contact point, the arrow starts at the foot and
     points along the force (0.4 weight up, 0.2 weight along +x)."""
-    from absgen.plot import _new_figure, stick_motion
-    from absgen.plot3d import ARROW_PER_WEIGHT, Panel3D
+    from absgen.view.plot import _new_figure, stick_motion
+    from absgen.view.plot3d import ARROW_PER_WEIGHT, Panel3D
 
     model, res, dyn = moving
     motion = stick_motion(res, model)
@@ -154,8 +154,8 @@ def test_animation_frames_draw_the_body_points_feet_and_forces(moving) -> None:
 
 
 def test_the_view_box_holds_the_whole_motion_with_equal_scales(moving) -> None:
-    from absgen.plot import _new_figure, stick_motion
-    from absgen.plot3d import AZIMUTH, ELEVATION, MIN_SIDE_SHARE, Panel3D
+    from absgen.view.plot import _new_figure, stick_motion
+    from absgen.view.plot3d import AZIMUTH, ELEVATION, MIN_SIDE_SHARE, Panel3D
 
     model, res, _ = moving
     motion = stick_motion(res, model)
@@ -191,7 +191,7 @@ def test_the_3d_gif_is_800_by_450_one_frame_per_node_and_moves(moving, tmp_path:
 
 def test_the_3d_gif_from_body_points_without_a_model(moving, tmp_path: Path) -> None:
     """An array of points (N × 2·nb × 3) is enough: no contacts then, only the bodies."""
-    from absgen.plot import stick_motion, write_gif
+    from absgen.view.plot import stick_motion, write_gif
 
     _, res, dyn = moving
     motion = stick_motion(res, dynamics_points(dyn, res["q"]))
@@ -201,7 +201,7 @@ def test_the_3d_gif_from_body_points_without_a_model(moving, tmp_path: Path) -> 
 
 
 def test_a_wrongly_shaped_point_array_is_refused(moving) -> None:
-    from absgen.plot import body_segments
+    from absgen.view.plot import body_segments
 
     _, res, _ = moving
     with pytest.raises(ValueError, match=r"x, y, z"):
@@ -209,7 +209,7 @@ def test_a_wrongly_shaped_point_array_is_refused(moving) -> None:
 
 
 def test_filmstrip_overlays_fading_poses_at_spread_nodes(moving, tmp_path: Path) -> None:
-    from absgen.plot import filmstrip, filmstrip_nodes
+    from absgen.view.plot import filmstrip, filmstrip_nodes
 
     model, res, dyn = moving
     assert filmstrip_nodes(NODES, 4) == [0, 2, 5, 7] and filmstrip_nodes(3, 6) == [0, 1, 2]
@@ -250,7 +250,7 @@ def line_by_label(ax: Any, label: str) -> Any:
 
 
 def test_spatial_trajectories_group_coordinates_by_joint() -> None:
-    from absgen.plot import plot_result
+    from absgen.view.plot import plot_result
 
     model = spatial_monoped("relative")
     q = joint_motion()
@@ -279,7 +279,7 @@ def test_spatial_trajectories_group_coordinates_by_joint() -> None:
 
 
 def test_absolute_spatial_result_shows_constraint_torques_by_joint_and_axis() -> None:
-    from absgen.plot import plot_result
+    from absgen.view.plot import plot_result
 
     model = spatial_monoped("absolute")
     res = result_of(model, absolute_motion(model, joint_motion()))
@@ -306,7 +306,7 @@ def test_absolute_spatial_result_shows_constraint_torques_by_joint_and_axis() ->
 def test_spatial_joint_space_names_of_an_absolute_layout() -> None:
     """Rebuilt from the floating base and the actuated coordinates' names (u), which are the
     rest of joint space for the monoped; q1 … when they are not all of it."""
-    from absgen.plot import joint_space_names
+    from absgen.view.plot import joint_space_names
 
     model = spatial_monoped("absolute")
     res = named(result_of(model, absolute_motion(model, joint_motion())), "u", ["hip.roll", "hip.pitch", "knee"])
@@ -323,7 +323,7 @@ def test_plot_command_writes_a_filmstrip(tmp_path: Path) -> None:
     from click.testing import CliRunner
     from conftest import EXAMPLES
 
-    from absgen.cli import main
+    from absgen.cli.main import main
     from absgen.model import load_model
 
     model = load_model(EXAMPLES / "monoped2d.yaml")
@@ -360,7 +360,7 @@ class KinematicsStub:
 
 
 def test_a_solvers_spatial_kinematics_place_the_bodies(moving) -> None:
-    from absgen.plot import body_segments, stick_motion
+    from absgen.view.plot import body_segments, stick_motion
 
     _, res, dyn = moving
     segments = body_segments(res, KinematicsStub(res.layout, dyn))

@@ -29,11 +29,11 @@ import pytest
 from conftest import EXAMPLES
 from pinocchio_models import pinocchio_model
 
-from absgen.coordinates import build_coordinates, q_of_joints
-from absgen.dynamics import Dynamics, derive
+from absgen.physics.coordinates import build_coordinates, q_of_joints
+from absgen.physics.dynamics import Dynamics, derive
 from absgen.model import WORLD, Body, Joint, Model, State, Task, load_model
 from absgen.model.joints import PLANAR_PRISMATIC, X_AXIS, Z_AXIS, joint_type
-from absgen.problem import Problem, transcribe
+from absgen.nlp.problem import Problem, transcribe
 
 # --------------------------------------------------------------------------------------------
 # Counts by hand

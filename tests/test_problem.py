@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from absgen.model import WORLD, Model, chain_model, parse_model
-from absgen.problem import Problem, transcribe
+from absgen.nlp.problem import Problem, transcribe
 
 from helpers import ancestry
 
@@ -286,7 +286,7 @@ def test_joint_maps_are_the_tree_sums(formulation: str) -> None:
     """kernels.joint_map_functions: ∂q/∂joints is L (ancestry, from the parent structure) in
     absolute, I in relative, at any point; q_of_joints is that linear map, and joints_of_q
     inverts it, rates too."""
-    from absgen.kernels import joint_map_functions
+    from absgen.nlp.kernels import joint_map_functions
 
     model = parse_model(RANGED)
     maps = joint_map_functions(transcribe(model, formulation))

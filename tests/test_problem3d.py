@@ -29,10 +29,10 @@ import numpy as np
 import pytest
 from helpers import dense, zxy
 
-from absgen import consistency
-from absgen.coordinates import q_of_joints
+from absgen.analysis import consistency
+from absgen.physics.coordinates import q_of_joints
 from absgen.model import WORLD, Body, Contact, Joint, Model, State, Task, chain_model
-from absgen.problem import Problem, transcribe
+from absgen.nlp.problem import Problem, transcribe
 
 INF = math.inf
 G0 = 9.81
@@ -354,8 +354,8 @@ CASADI_TIGHT = {"ipopt.tol": 1e-10, "ipopt.print_level": 0, "ipopt.sb": "yes", "
 
 @pytest.fixture(scope="module")
 def swing_solvers(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
-    from absgen.build import build
-    from absgen.runtime import load
+    from absgen.build.pipeline import build
+    from absgen.runtime.solver import load
 
     out = tmp_path_factory.mktemp("swing3d")
     folders = {f: build(swing(f), formulation=f, out=out, name=f"swing3d_{f}").path for f in ("absolute", "relative")}
@@ -416,8 +416,8 @@ def test_generated_monoped_is_nlpsols_nlp(drop: dict[str, dict[str, Any]], tmp_p
     degenerate, so Ipopt's path follows rounding: nlpsol alone took 349, 510 and 1215 iterations
     on identical input on this machine, and a warm start at its own optimum wanders too. The
     exact comparison of optima is made on the smooth spatial swing above."""
-    from absgen.build import build
-    from absgen.runtime import load
+    from absgen.build.pipeline import build
+    from absgen.runtime.solver import load
 
     run = drop["absolute"]
     problem = run["problem"]

@@ -25,10 +25,10 @@ import numpy as np
 import pytest
 from pinocchio_spatial import mass_and_bias, pinocchio_spatial_model
 
-from absgen.coordinates import q_of_joints
-from absgen.dynamics import derive
+from absgen.physics.coordinates import q_of_joints
+from absgen.physics.dynamics import derive
 from absgen.model import load_model
-from absgen.problem import Problem, transcribe
+from absgen.nlp.problem import Problem, transcribe
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 PI = math.pi
@@ -285,7 +285,7 @@ def test_spatial_size_estimate_errs_high_on_the_real_kernels(example: str, formu
     """absgen.model.limits' spatial coefficients against what codegen really writes: never
     lower, at most 1.5x higher. (The relative quadruped takes ~30 s to generate, too long here:
     benchmarks/bench_quadruped.py measured 21.3 MB against the estimate's 21.6 MB.)"""
-    from absgen import codegen
+    from absgen.codegen import generate as codegen
     from absgen.model.limits import estimate_build
 
     model = load_model(EXAMPLES / f"{example}.yaml")

@@ -57,7 +57,7 @@ def _absgen_invocations(doc: Path) -> list[tuple[Block, list[str]]]:
 
 def _unknown_options(args: list[str]) -> list[str]:
     """Options in ``absgen ARGS`` that the command does not define (or an unknown command)."""
-    from absgen.cli import main
+    from absgen.cli.main import main
 
     if not args:
         return []

@@ -1,4 +1,4 @@
-"""Mesh refinement (absgen.refine, absgen.refine_mesh, Solver.refine, absgen solve --refine).
+"""Mesh refinement (absgen.nlp.refine, absgen.nlp.refine_mesh, Solver.refine, absgen solve --refine).
 
 Oracles: hand arithmetic for the split rule and the fractions; polynomials, which a scheme's
 interpolation must reproduce exactly (a straight line for a stride of 1, the degree of the
@@ -20,15 +20,15 @@ import pytest
 from click.testing import CliRunner
 from conftest import EXAMPLES
 
-from absgen import mesh
-from absgen import refine_mesh as rm
-from absgen.build import build
-from absgen.cli import main
-from absgen.dynamics import derive
+from absgen.runtime import mesh
+from absgen.nlp import refine_mesh as rm
+from absgen.build.pipeline import build
+from absgen.cli.main import main
+from absgen.physics.dynamics import derive
 from absgen.model import load_model
-from absgen.refine import RefineReport, check_settings, refine
-from absgen.runtime import load
-from absgen.schemes import SCHEMES
+from absgen.nlp.refine import RefineReport, check_settings, refine
+from absgen.runtime.solver import load
+from absgen.nlp.schemes import SCHEMES
 
 # ------------------------------------------------------------------------- the split rule
 
@@ -419,7 +419,7 @@ def test_cli_refine_prints_a_round_table(pendulum2: dict[str, Any], tmp_path: An
     assert "refinement reached (position <= 0.01" in out
     assert "audit of" in res.stderr and "PASS" in res.stderr
     # the saved result is the last round's, at its own mesh
-    from absgen.runtime import Result
+    from absgen.runtime.solver import Result
 
     saved = Result.load(save)
     assert saved.layout["N"] > 40 and saved.layout.get("mesh") is not None

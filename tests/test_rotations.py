@@ -1,4 +1,4 @@
-"""absgen.rotations against independent references: Rodrigues' formula for elementary rotations,
+"""absgen.physics.rotations against independent references: Rodrigues' formula for elementary rotations,
 Pinocchio's roll-pitch-yaw matrix and its angular-velocity Jacobian, and ω = vee(Ṙ Rᵀ) from
 finite differences and from CasADi's own derivative."""
 
@@ -12,8 +12,8 @@ import pinocchio as pin
 import pytest
 from helpers import rodrigues
 
-from absgen import rotations
-from absgen.rotations import PLANAR, SPATIAL, EulerSequence
+from absgen.physics import rotations
+from absgen.physics.rotations import PLANAR, SPATIAL, EulerSequence
 
 ZYX = EulerSequence("ZYX", (2, 1, 0), ("yaw", "pitch", "roll"))  # Pinocchio's rpy, R = Rz(y) Ry(p) Rx(r)
 SEQUENCES = [PLANAR, SPATIAL, ZYX, EulerSequence("XZ", (0, 2), ("a", "b"))]

@@ -8,7 +8,7 @@ that names the argument, what is allowed and what was given, raised before any C
 Also here: parameter ranges in layout.json (contract 6); damaged folders (edited layout.json,
 another model's layout, a truncated module, a missing build.json), each loaded in a subprocess so
 that a crash fails the test instead of killing pytest; results that report only what was computed
-(a model that fails before iterating); the progress callback (contract 7); absgen.consistency.
+(a model that fails before iterating); the progress callback (contract 7); absgen.analysis.consistency.
 """
 
 from __future__ import annotations
@@ -23,15 +23,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from absgen.layout import layout_of
+from absgen.nlp.layout import layout_of
 from absgen.model import load_model
-from absgen.problem import PARAM_RANGES, transcribe
-from absgen.runtime import load
+from absgen.nlp.problem import PARAM_RANGES, transcribe
+from absgen.runtime.solver import load
 from conftest import EXAMPLES, REPO, chain
 
 
 def _layout(model, formulation="absolute"):
-    from absgen.codegen import kernel_functions
+    from absgen.codegen.generate import kernel_functions
 
     problem = transcribe(model, formulation, nodes=3)
     return layout_of(problem, kernel_functions(problem))
@@ -69,7 +69,7 @@ def pendulum(built):
 
 @pytest.fixture(scope="module")
 def monoped(build_root):
-    from absgen.build import build
+    from absgen.build.pipeline import build
 
     report = build(load_model(EXAMPLES / "monoped2d.yaml"), out=build_root, nodes=12, name="monoped_hostile")
     return load(report.path)
@@ -222,7 +222,7 @@ def test_bool_values_mean_yes_and_no(pendulum):
 
 def test_options_without_a_table_are_still_checked():
     """If the linked Ipopt's option list cannot be read, types follow the Python value."""
-    from absgen.runtime import checked_option
+    from absgen.runtime.solver import checked_option
 
     assert checked_option("sb", True, None) == ("sb", "str", "yes")
     assert checked_option("max_iter", 3, None) == ("max_iter", "int", 3)
@@ -234,7 +234,7 @@ def test_options_without_a_table_are_still_checked():
 
 def test_option_table_is_read_from_the_linked_ipopt(pendulum):
     """Facts from Ipopt's documented option list (coin-or.github.io/Ipopt/OPTIONS.html)."""
-    from absgen.runtime import _ipopt_options
+    from absgen.runtime.solver import _ipopt_options
 
     table = _ipopt_options(pendulum)
     assert table is not None and len(table) > 200
@@ -416,7 +416,7 @@ ends Ipopt gives up before its first iteration (Not_Enough_Degrees_Of_Freedom)."
 
 @pytest.fixture(scope="module")
 def floater(build_root, tmp_path_factory):
-    from absgen.build import build
+    from absgen.build.pipeline import build
 
     path = tmp_path_factory.mktemp("floater") / "floater.yaml"
     path.write_text(FLOATER)
@@ -432,7 +432,7 @@ def test_a_solve_that_never_iterates_reports_the_true_violation(floater):
     weight = 1.5 * 9.81
     assert res.constr_viol == pytest.approx(weight, rel=1e-12)
     assert np.abs(res.constraint("dynamics")).max() == pytest.approx(weight, rel=1e-12)
-    assert absgen.consistency.consistency(res)["max_dynamics_residual"] == pytest.approx(weight, rel=1e-12)
+    assert absgen.analysis.consistency.consistency(res)["max_dynamics_residual"] == pytest.approx(weight, rel=1e-12)
     assert math.isnan(res.dual_inf), "Ipopt never computed a dual infeasibility"
     assert "max violation 1.5e+01" in res.summary()
     f, g = floater.evaluate(res.x)
@@ -504,11 +504,11 @@ def test_solve_many_passes_progress_through(pendulum):
 
 
 def test_consistency_is_reachable_from_the_package():
-    """A fresh interpreter: in this one some test may already have imported absgen.consistency."""
-    code = "import absgen; print(absgen.consistency.consistency.__module__)"
+    """A fresh interpreter: in this one some test may already have imported absgen.analysis.consistency."""
+    code = "import absgen; print(absgen.analysis.consistency.consistency.__module__)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          env={"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin"})
-    assert out.stdout.strip() == "absgen.consistency"
+    assert out.stdout.strip() == "absgen.analysis.consistency"
 
 
 def test_build_record_without_the_module_checksum_is_refused(copy_of):

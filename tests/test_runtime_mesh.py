@@ -1,6 +1,6 @@
 """The run-time mesh (issue 10 item 2): one build serves any interval count and any mesh.
 
-Oracles: the transcription itself at another node count (absgen.problem.transcribe, the code
+Oracles: the transcription itself at another node count (absgen.nlp.problem.transcribe, the code
 path of a build with that N), sizes counted by hand from one instance's kernel sizes, a build
 with N fixed in its model file, CasADi's own nlpsol on an NLP assembled here instance by
 instance with each interval's step, and the C entry point called directly through cffi.
@@ -17,12 +17,12 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from absgen import mesh
-from absgen.build import build
-from absgen.codegen import kernel_functions
-from absgen.layout import layout_of
+from absgen.runtime import mesh
+from absgen.build.pipeline import build
+from absgen.codegen.generate import kernel_functions
+from absgen.nlp.layout import layout_of
 from absgen.model import load_model
-from absgen.problem import Problem, transcribe
+from absgen.nlp.problem import Problem, transcribe
 
 REPO = Path(__file__).resolve().parent.parent
 EXAMPLES = REPO / "examples"
@@ -51,7 +51,7 @@ def folders(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 
 @pytest.fixture(scope="module")
 def solvers(folders: dict[str, Path]) -> dict[str, Any]:
-    from absgen.runtime import load
+    from absgen.runtime.solver import load
     return {key: load(path) for key, path in folders.items()}
 
 
@@ -393,7 +393,7 @@ def test_contacts_and_time_scaling_at_a_non_uniform_mesh(tmp_path: Path) -> None
     (which reads interval i's last point, node i + 1) use h_i and node n's effort the interval
     ending at n; the contact blocks, which never read h, are unchanged."""
     folder = build(EXAMPLES / "hop2d.yaml", out=tmp_path).path
-    from absgen.runtime import load
+    from absgen.runtime.solver import load
     m = 8
     fr = fractions_for(m, seed=8)
     s = load(folder).with_mesh(intervals=m, fractions=fr)
@@ -409,7 +409,7 @@ def test_cli_solve_at_other_intervals(folders: dict[str, Path]) -> None:
     (h = 0.04·49/19) without rebuilding; bad counts are a one-line user error, exit 1."""
     from click.testing import CliRunner
 
-    from absgen.cli import main
+    from absgen.cli.main import main
     nz = json.loads((folders["default"] / "layout.json").read_text())["nz"]
     run = CliRunner().invoke(main, ["solve", str(folders["default"]), "--intervals", "19", "-q",
                                     "--no-audit"], catch_exceptions=False)

@@ -1,4 +1,4 @@
-"""Collocation schemes (absgen.schemes) against oracles nobody on this project wrote.
+"""Collocation schemes (absgen.nlp.schemes) against oracles nobody on this project wrote.
 
 - The coefficient tables against the textbook order conditions (B(p): Σ b_j c_j^(k−1) = 1/k,
   C(q): Σ_j A_ij c_j^(k−1) = c_i^k / k), not against themselves.
@@ -26,12 +26,13 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from absgen import codegen, schemes
-from absgen.build import build
-from absgen.bundle import casadi_dir
+from absgen.codegen import generate as codegen
+from absgen.nlp import schemes
+from absgen.build.pipeline import build
+from absgen.build.bundle import casadi_dir
 from absgen.model import ModelError, load_model, parse_model
-from absgen.problem import Problem, transcribe
-from absgen.runtime import load
+from absgen.nlp.problem import Problem, transcribe
+from absgen.runtime.solver import load
 from helpers import rel_close
 
 REPO = Path(__file__).resolve().parent.parent
@@ -312,7 +313,7 @@ def test_task_collocation_is_read_and_checked() -> None:
 
 
 def test_cli_refuses_an_unknown_scheme() -> None:
-    from absgen.cli import main
+    from absgen.cli.main import main
 
     result = CliRunner().invoke(main, ["build", str(REPO / "examples" / "pendulum2.yaml"), "--scheme", "rk4"])
     assert result.exit_code == 1 and "radau3" in result.output and "Traceback" not in result.output
@@ -418,7 +419,7 @@ def test_compare_passes_the_scheme_through(tmp_path: Path) -> None:
     """``absgen compare --scheme hermite_simpson --nodes 8``: both formulations transcribed with
     15 points (8 mesh nodes, one midpoint per interval, counted here by hand), the scheme in
     summary.json's options."""
-    from absgen.cli import main
+    from absgen.cli.main import main
 
     out = tmp_path / "r"
     result = CliRunner().invoke(main, ["compare", str(REPO / "examples" / "pendulum2.yaml"), "--out", str(out),

@@ -24,9 +24,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from absgen.build import BuildReport
-from absgen.problem import Problem, transcribe
-from absgen.runtime import Result, Solver, load
+from absgen.build.pipeline import BuildReport
+from absgen.nlp.problem import Problem, transcribe
+from absgen.runtime.solver import Result, Solver, load
 from conftest import chain
 from helpers import dense, rel_close
 
@@ -273,7 +273,7 @@ def test_guess_from_carries_a_solution_to_the_other_formulation(built, n, src, d
 def monopeds(build_root):
     """The chapter's monoped task at 20 nodes in both formulations (joint ranges, contacts, time
     scaling; the sprint example's hip-height bound needs more nodes than 20 to be feasible)."""
-    from absgen.build import build
+    from absgen.build.pipeline import build
     from absgen.model import load_model
     from conftest import EXAMPLES
 
@@ -530,7 +530,7 @@ def test_result_save_load_round_trip(built, tmp_path):
 
 
 def test_loaded_result_warm_starts_like_the_original(built, tmp_path):
-    """A result read back with ``absgen.runtime.Result.load`` is a guess the solver accepts."""
+    """A result read back with ``absgen.runtime.solver.Result.load`` is a guess the solver accepts."""
     res = cold(built, 2, "absolute")
     res.save(tmp_path / "result.npz")
     back = Result.load(tmp_path / "result.npz")

@@ -41,12 +41,12 @@ import pytest
 from helpers import rodrigues, world_pitch, zxy
 from nlp_oracle import stationarity, values
 
-from absgen.consistency import consistency
-from absgen.kernels import kernel_functions
-from absgen.layout import layout_of
+from absgen.analysis.consistency import consistency
+from absgen.nlp.kernels import kernel_functions
+from absgen.nlp.layout import layout_of
 from absgen.model import WORLD, Model, load_model
-from absgen.problem import Problem, transcribe
-from absgen.runtime import Result
+from absgen.nlp.problem import Problem, transcribe
+from absgen.runtime.solver import Result
 
 ROOT = Path(__file__).resolve().parent
 EXAMPLES = ROOT.parent / "examples"
@@ -74,7 +74,7 @@ penalty π_c (seed eq. 3.4), so a foot microns up may still carry a little force
 sprint's absolute optimum has 0.077 body weights on a foot 2.4 µm up (product 2e-7)."""
 FORCE_TOL = 1e-3
 """The largest normal force allowed on a foot in the air, in the f_n block's unit (body weights,
-absgen.collocation): 1e-3 of the robot's weight; the stored solutions have at most 2e-7."""
+absgen.nlp.collocation): 1e-3 of the robot's weight; the stored solutions have at most 2e-7."""
 PRODUCT_TOL = 1e-5
 """Body weights × m: the largest f_n · height at any node (the stored solutions: ≤ 4.4e-6)."""
 

@@ -19,9 +19,9 @@ import pinocchio as pin
 import pytest
 from pinocchio_spatial import mass_and_bias, pinocchio_spatial_model
 
-from absgen import rotations
-from absgen.coordinates import build_coordinates, q_of_joints
-from absgen.dynamics import derive
+from absgen.physics import rotations
+from absgen.physics.coordinates import build_coordinates, q_of_joints
+from absgen.physics.dynamics import derive
 from absgen.model import WORLD, Body, Joint, Model, State, Task, chain_model
 from absgen.model.joints import JointType, joint_type, joint_types
 

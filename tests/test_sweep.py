@@ -14,12 +14,12 @@ from click.testing import CliRunner
 from sweep_tasks import refusing_task
 
 import absgen
-from absgen.cli import main
-from absgen.runtime import Result, load
-from absgen.sweep_grid import GridError, check_grid, parse_axis, seeds_list
-from absgen.sweep_run import SweepStoreError, SweepTable
-from absgen.sweep_store import SweepStore, read_table
-from absgen.sweep_table import iterations_saved
+from absgen.cli.main import main
+from absgen.runtime.solver import Result, load
+from absgen.sweep.grid import GridError, check_grid, parse_axis, seeds_list
+from absgen.sweep.run import SweepStoreError, SweepTable
+from absgen.sweep.store import SweepStore, read_table
+from absgen.sweep.table import iterations_saved
 
 pytestmark = [pytest.mark.compile, pytest.mark.solve]
 
@@ -226,7 +226,7 @@ def test_store_rows_are_whole_json_files(folder: Path, tmp_path: Path) -> None:
 def test_csv_table_without_pyarrow(folder: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     import csv
 
-    import absgen.sweep_store as store
+    import absgen.sweep.store as store
 
     monkeypatch.setattr(store, "has_pyarrow", lambda: False)
     table = absgen.sweep(folder, GRID, [0], out=tmp_path / "csv")

@@ -18,8 +18,8 @@ from conftest import REPO
 from test_sweep import GRID, SEEDS, assert_same_as, serial_loop
 
 import absgen
-from absgen.runtime import Result, load
-from absgen.sweep_store import read_table
+from absgen.runtime.solver import Result, load
+from absgen.sweep.store import read_table
 
 pytestmark = [pytest.mark.compile, pytest.mark.solve]
 
@@ -27,7 +27,7 @@ TOTAL = 5 * 6
 
 
 def command(folder: Path, out: Path, *extra: str) -> list[str]:
-    return [sys.executable, "-m", "absgen.cli", "sweep", str(folder), "-p", "q_final[0]=2.9:3.3:0.1",
+    return [sys.executable, "-m", "absgen.cli.main", "sweep", str(folder), "-p", "q_final[0]=2.9:3.3:0.1",
             "--seeds", "6", "--out", str(out), "-q", *extra]
 
 

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 import sympy
 
-from absgen.dynamics import derive
+from absgen.physics.dynamics import derive
 from absgen.model import chain_model, load_model
-from absgen.symbolic import equations
+from absgen.physics.symbolic import equations
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 

@@ -14,10 +14,11 @@ from pathlib import Path
 import pytest
 from helpers import LEG3D as SPATIAL_LEG
 
-from absgen import codegen, load
-from absgen.build import build
+from absgen import load
+from absgen.codegen import generate as codegen
+from absgen.build.pipeline import build
 from absgen.model import parse_model
-from absgen.problem import transcribe
+from absgen.nlp.problem import transcribe
 
 ROOT = Path(__file__).resolve().parents[1]
 PENDULUM2 = (ROOT / "examples" / "pendulum2.yaml").read_text(encoding="utf-8")
@@ -106,7 +107,7 @@ def test_compare_option_is_checked_before_anything_and_reaches_every_solve(tmp_p
     from click.testing import CliRunner
 
     from absgen.analysis import command
-    from absgen.cli import main
+    from absgen.cli.main import main
 
     for bad, expected in (("max_wall_tme=300", "did you mean max_wall_time"), ("max_iter=-3", "max_iter"),
                           ("max_iter", "expected NAME=VALUE")):

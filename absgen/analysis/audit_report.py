@@ -17,7 +17,7 @@ from typing import Any
 from absgen.analysis.audits import AuditSummary
 from absgen.analysis.report import ORDER, Comparison, md_table, sig
 from absgen.analysis.timing import SolveRecord, TimingStats
-from absgen.audit import ENERGY_TOLERANCE, POSITION_TOLERANCE
+from absgen.runtime.audit import ENERGY_TOLERANCE, POSITION_TOLERANCE
 
 
 def record_dict(record: SolveRecord) -> dict[str, Any]:
@@ -65,7 +65,7 @@ def section_audit(c: Comparison) -> str:
         "### The physics audit of every solve", "",
         ("Each returned motion re-simulated interval by interval with an accurate integrator of the "
         "true dynamics under the scheme's own control interpolation (`Result.audit()`, "
-        f"`absgen.audit`; collocation `{first.scheme}`). Errors are the worst over the "
+        f"`absgen.runtime.audit`; collocation `{first.scheme}`). Errors are the worst over the "
         "intervals, in joint space (rad, or m for a translation; rad/s, m/s); the energy error is "
         "the energy from nowhere of the worst interval (change of mechanical energy minus the work "
         "of actuators and contacts), with its share of the motion's energy scale. PASS: every "

@@ -1,12 +1,12 @@
 """The physics audit of a solve, boiled down to the numbers a table row carries.
 
-``Result.audit()`` (``absgen.audit``) reports per interval; ``absgen compare`` (every seeded
+``Result.audit()`` (``absgen.runtime.audit``) reports per interval; ``absgen compare`` (every seeded
 solve and the motion solve of both formulations) and ``absgen sweep`` (every task) keep only its
 worst figures and its verdict: ``AuditSummary.of(result.audit())``. The worst position and
 velocity errors are the largest over the intervals (joint space: rad, or m for a translation;
 rad/s or m/s); the worst energy error is the signed energy from nowhere of the interval where
 its magnitude is largest (J), also as a percentage of the audit's energy scale (the tolerance,
-``absgen.audit.ENERGY_TOLERANCE``, is 1 % of it). A number the audit could not compute (every
+``absgen.runtime.audit.ENERGY_TOLERANCE``, is 1 % of it). A number the audit could not compute (every
 interval unresolved) is NaN, and the verdict is then FAIL, as the audit's own.
 
 numpy only: the sweep workers import this module.
@@ -49,7 +49,7 @@ class AuditSummary:
 
     @classmethod
     def of(cls, audit: Any) -> AuditSummary:
-        """The summary of an ``absgen.audit.Audit``."""
+        """The summary of an ``absgen.runtime.audit.Audit``."""
         position, ip = _worst(np.asarray(audit.position_error, dtype=float))
         velocity, _ = _worst(np.asarray(audit.velocity_error, dtype=float))
         energy = np.asarray(audit.energy_error, dtype=float)

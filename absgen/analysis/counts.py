@@ -22,9 +22,9 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 
-from absgen.dynamics import Dynamics
-from absgen.kernels import kernel_functions
-from absgen.problem import Problem
+from absgen.physics.dynamics import Dynamics
+from absgen.nlp.kernels import kernel_functions
+from absgen.nlp.problem import Problem
 
 EXCLUDED_OPS = (ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST)
 """Instructions that move data rather than compute: not counted."""

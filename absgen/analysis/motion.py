@@ -4,7 +4,7 @@ Both formulations are solved once from the solver's deterministic straight-line 
 angles interpolated from the initial to the final state), so the picture is reproducible and
 not one random start among many. Joint angles are shown in joint space for both (absolute
 coordinates are mapped back through the solver's compiled ``joints_of_q``), so the curves are comparable.
-The stick figure is drawn by ``absgen.plot`` (the same animation as ``absgen plot``): body
+The stick figure is drawn by ``absgen.view.plot`` (the same animation as ``absgen plot``): body
 points from the model (a floating trunk through its centre of mass) or, without the model,
 from ``Solver.kinematics``; written as an animated GIF with matplotlib's ``PillowWriter``.
 """
@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 
 from absgen.analysis.audits import AuditSummary
-from absgen.plot import joint_space_names, stick_motion
-from absgen.runtime import load
+from absgen.view.plot import joint_space_names, stick_motion
+from absgen.runtime.solver import load
 
 
 @dataclass(frozen=True)
@@ -80,7 +80,7 @@ class Motion:
 def solve_motion(folder: Path, options: Mapping[str, Any], model: Any = None, audit: bool = True) -> Motion:
     """Solve the compiled problem in ``folder`` once from the straight-line guess (and audit it
     unless ``audit`` is False); body points from ``model`` when given, else the solver's; points,
-    trunk and ground as ``absgen plot`` animates them (``absgen.plot.stick_motion``)."""
+    trunk and ground as ``absgen plot`` animates them (``absgen.view.plot.stick_motion``)."""
     solver = load(folder)
     res = solver.solve(options=dict(options))
     lay = solver.layout
@@ -143,16 +143,16 @@ def plot_trajectories(motions: Mapping[str, Motion], path: Path, dpi: int = 100)
 
 def write_animation(motions: Mapping[str, Motion], path: Path, fps: int | None = None) -> Path:
     """An animated GIF of the stick figure, one panel per formulation, one frame per node
-    (``absgen.plot.write_gif``: ground, time stamp, ≈ 800 pixels wide; 3D axes for a spatial
+    (``absgen.view.plot.write_gif``: ground, time stamp, ≈ 800 pixels wide; 3D axes for a spatial
     model)."""
-    from absgen.plot import write_gif
+    from absgen.view.plot import write_gif
 
     return write_gif(stick_panels(motions), path, fps)
 
 
 def stick_panels(motions: Mapping[str, Motion]) -> list[Any]:
-    """One ``absgen.plot.StickMotion`` per formulation (absolute blue, relative orange)."""
-    from absgen.plot import StickMotion
+    """One ``absgen.view.plot.StickMotion`` per formulation (absolute blue, relative orange)."""
+    from absgen.view.plot import StickMotion
 
     return [StickMotion(t=m.t, segments=m.points.reshape(len(m.t), -1, 2, m.dimension), trunk=m.trunk,
                         ground=m.ground, title=f"{form} ({m.status_name})",
@@ -162,9 +162,9 @@ def stick_panels(motions: Mapping[str, Motion]) -> list[Any]:
 
 
 def write_filmstrip(motions: Mapping[str, Motion], path: Path, dpi: int = 100) -> Path:
-    """The static filmstrip of both solutions side by side (``absgen.plot.filmstrip_figure``:
+    """The static filmstrip of both solutions side by side (``absgen.view.plot.filmstrip_figure``:
     poses overlaid, the earliest faintest)."""
     from absgen.analysis.figures import save
-    from absgen.plot import filmstrip_figure
+    from absgen.view.plot import filmstrip_figure
 
     return save(filmstrip_figure(stick_panels(motions)), path, dpi)

@@ -100,7 +100,7 @@ def versions(build_folder: Path | None) -> dict[str, str]:
     import matplotlib
     import numpy
 
-    from absgen import __version__
+    from absgen._version import __version__
 
     return {"python": platform.python_version(), "casadi": casadi.__version__,
             "ipopt": ipopt_version(build_folder), "absgen": __version__,

@@ -19,9 +19,9 @@ import casadi as ca
 import numpy as np
 
 from absgen.analysis.sparsity import numeric_pattern
-from absgen.kernels import kernel_functions
-from absgen.layout import layout_of
-from absgen.problem import Problem
+from absgen.nlp.kernels import kernel_functions
+from absgen.nlp.layout import layout_of
+from absgen.nlp.problem import Problem
 
 
 @dataclass(frozen=True)

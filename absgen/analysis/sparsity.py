@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from absgen.dynamics import Dynamics
+from absgen.physics.dynamics import Dynamics
 
 THRESHOLD = 1e-9
 """Relative magnitude below which an evaluated entry counts as zero."""

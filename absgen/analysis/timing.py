@@ -30,7 +30,7 @@ import numpy as np
 
 from absgen.analysis.audits import AuditSummary
 from absgen.model.types import FORMULATIONS, Model
-from absgen.runtime import DEFAULT_OPTIONS, SPATIAL_OPTIONS, Solver, load
+from absgen.runtime.solver import DEFAULT_OPTIONS, SPATIAL_OPTIONS, Solver, load
 
 SWEEP_FAMILIES = ("chain",)
 """Model families ``--sweep`` accepts: ``chain`` is the n-link pendulum swing-up."""
@@ -111,7 +111,7 @@ class TimingStats:
 def build_pair(model: Model, out: Path, nodes: int | None, stem: str,
                progress: Callable[[str], None] = lambda _: None) -> dict[str, Path]:
     """Build ``model`` in both formulations into ``out/<stem>_<formulation>``; return the folders."""
-    from absgen.build import build
+    from absgen.build.pipeline import build
 
     folders = {}
     for form in FORMULATIONS:

@@ -12,7 +12,6 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from absgen.schemes import DEFAULT_SCHEME
 
 from . import geometry
 from .checks import FREE, REST, topological_order
@@ -27,6 +26,7 @@ from .types import (
     STANDARD_GRAVITY,
     WORLD,
     Body,
+    DEFAULT_SCHEME,
     Contact,
     Joint,
     Mat3,

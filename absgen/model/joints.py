@@ -235,7 +235,7 @@ one row (a constraint torque, as a spatial weld). Its range bounds the translati
 variable in both formulations."""
 
 SPATIAL_ANGLE_NAMES: tuple[str, ...] = ("yaw", "roll", "pitch")
-"""A spatial body's world angles, the ZXY sequence ``absgen.rotations.SPATIAL`` (about z, x, y)."""
+"""A spatial body's world angles, the ZXY sequence ``absgen.physics.rotations.SPATIAL`` (about z, x, y)."""
 SPATIAL_FIELDS: tuple[str, ...] = OPTIONAL_FIELDS
 """Attachment and limit fields of a spatial joint between bodies (its ``geometry`` adds axes and
 orientation)."""

@@ -239,6 +239,10 @@ class State:
     v: tuple[float | None, ...]
 
 
+DEFAULT_SCHEME = "implicit_euler"
+"""The collocation scheme of a task that names none (``absgen.nlp.schemes.SCHEMES`` has them all)."""
+
+
 @dataclass(frozen=True)
 class Task:
     """The trajectory-optimisation task.
@@ -261,7 +265,7 @@ class Task:
     final_body_bounds: (body, angle, lower, upper) inequalities on a body's world Euler angle at
     the last node, angle one of ``Model.world_angle_names`` (pitch in the plane; yaw, roll,
     pitch in space), e.g. a thigh pitched forward: ("thigh", "pitch", 0.01, inf).
-    collocation: the collocation scheme (``absgen.schemes.SCHEMES``): implicit_euler (the
+    collocation: the collocation scheme (``absgen.nlp.schemes.SCHEMES``): implicit_euler (the
     default), trapezoidal, hermite_simpson or radau3. ``nodes`` counts mesh nodes (interval
     ends) whatever the scheme; a scheme with interior points has (N − 1)·stride + 1 points.
     ipopt_options: (name, value) Ipopt options every solve of the task starts from (file
@@ -282,7 +286,7 @@ class Task:
     ground_height: float = 0.0
     final_joint_bounds: tuple[tuple[str, float, float], ...] = ()
     final_body_bounds: tuple[tuple[str, str, float, float], ...] = ()
-    collocation: str = "implicit_euler"
+    collocation: str = DEFAULT_SCHEME
     ipopt_options: tuple[tuple[str, str | int | float], ...] = ()
 
 
@@ -292,7 +296,7 @@ class Model:
 
     joints are in topological order (every parent before its children); joint i owns the next
     ``joints[i].dofs`` generalised coordinates in both formulations (planar; a spatial model's
-    absolute coordinates are laid out by ``absgen.coordinates``), so for a model of revolute
+    absolute coordinates are laid out by ``absgen.physics.coordinates``), so for a model of revolute
     joints only, joint i owns coordinate i. A floating base is always joints[0] (coordinates
     0..2, 0..5 in space). contacts are in file order. dimension 3 (spatial) models come from
     ``dimension: 3`` files (docs/model-format.md, "3D models") or are built in Python.

@@ -1,0 +1,188 @@
+"""How physical a solution is: residuals a user should look at before trusting a trajectory.
+
+Works on any ``Result`` (numpy only, no runtime import): it reads the per-node contact variables
+and the constraint rows back from the solution, so it checks what the solver actually returned.
+Rows are found by the names layout.json gives them (each constraint block's ``row_names``, see
+``absgen.nlp.problem.ConstraintBlock``), e.g. ``foot.height`` or ``foot.cone`` of block ``contact``, never
+by position, so the report holds for any friction basis and any number of contacts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+JOINT_CONSTRAINT_BLOCK = "joint_constraint"
+"""The constraint block holding φ(q) = 0 in a formulation with joint constraints (absent when
+there are none: every planar formulation)."""
+
+NO_JOINT_CONSTRAINTS = "none: this formulation has no joint constraints"
+"""How ``format_report`` prints an absent max_joint_constraint_residual."""
+
+
+def _block(layout: dict[str, Any], name: str) -> dict[str, Any]:
+    for block in layout["constraints"]:
+        if block["name"] == name:
+            return block
+    known = ", ".join(b["name"] for b in layout["constraints"])
+    raise KeyError(f"no constraint block {name!r} in this layout (it has: {known})")
+
+
+def has_block(res: Any, name: str) -> bool:
+    """True when ``res``'s layout has a constraint block called ``name``."""
+    return any(b["name"] == name for b in res.layout["constraints"])
+
+
+def block_values(res: Any, name: str) -> np.ndarray:
+    """All rows of constraint block ``name`` at ``res``'s solution (count × rows)."""
+    block = _block(res.layout, name)
+    values = np.asarray(res.g)[block["offset"]:block["offset"] + block["count"] * block["rows"]]
+    return values.reshape(block["count"], block["rows"])
+
+
+def row_index(layout: dict[str, Any], block: str, names: Sequence[str]) -> list[int]:
+    """Positions of the rows ``names`` within one instance of constraint block ``block``."""
+    entry = _block(layout, block)
+    if "row_names" not in entry:
+        raise KeyError(f"constraint block {block!r} has no row names (a layout written by an older "
+                       "absgen); rebuild the solver")
+    where = {n: i for i, n in enumerate(entry["row_names"])}
+    missing = [n for n in names if n not in where]
+    if missing:
+        raise KeyError(f"constraint block {block!r} has no rows {missing} (it has: {entry['row_names']})")
+    return [where[n] for n in names]
+
+
+def rows(res: Any, block: str, names: Sequence[str]) -> np.ndarray:
+    """The rows ``names`` of constraint block ``block`` (count × len(names)), by name."""
+    return block_values(res, block)[:, row_index(res.layout, block, names)]
+
+
+def prefixed_rows(res: Any, block: str, name_prefix: str) -> np.ndarray:
+    """Every row of ``block`` whose name starts with ``name_prefix`` (count × matches), e.g. all
+    rows of one contact (``"foot."``) or all its slip rows (``"foot.slip"``: one per friction
+    direction; no other contact row name starts so). A plain string prefix: end it with the
+    separator (``"foot."``, not ``"foot"``) unless another contact's name may extend it."""
+    names = [n for n in _block(res.layout, block).get("row_names", ()) if n.startswith(name_prefix)]
+    return rows(res, block, names)
+
+
+def contact_rows(res: Any, block: str, kind: str) -> np.ndarray:
+    """Row ``<contact>.<kind>`` of ``block`` for every contact, in the layout's contact order
+    (count × ncontact): e.g. ``contact_rows(res, "contact", "height")``."""
+    return rows(res, block, [f"{c}.{kind}" for c in res.layout["contacts"]])
+
+
+def consistency(res: Any, tol: float = 1e-6) -> dict[str, float | None]:
+    """Residuals of ``res`` (forces in newtons, heights in metres).
+
+    max_dynamics_residual: largest |M q̈ + C q̇ + G − B u − J_Lᵀ λ| row over all nodes.
+    max_joint_constraint_residual: largest |φ(q)| over all nodes and rows of the
+    JOINT_CONSTRAINT_BLOCK, None when the formulation has no joint constraints (every planar one).
+    For models with contacts, also: min_height, min_friction_margin (μ f_n − Σ_k f_k), the
+    largest of each complementarity product (force × height, friction margin × slip, friction ×
+    slip velocity), the penalty sum Σ π and its weighted value P, and max_force_off_ground, the
+    largest normal force at a node whose contact point is higher than ``tol`` above the ground.
+    Spatial models, also: min_abs_cos_roll, the smallest |cos roll| of any ZXY Euler triple at
+    any node (``euler_rolls``; near 0 means near the singularity, ``singularity_warnings``).
+    """
+    report: dict[str, float | None] = {
+        "max_dynamics_residual": float(np.max(np.abs(block_values(res, "dynamics")))),
+        "max_joint_constraint_residual": joint_constraint_residual(res),
+        "max_constraint_violation": float(res.constr_viol),
+    }
+    if res.layout.get("contacts"):
+        report.update(_contact_consistency(res, tol))
+    rolls = euler_rolls(res.layout)
+    if rolls:
+        q = res["q"]
+        report["min_abs_cos_roll"] = float(np.min(np.abs(np.cos(q[:, list(rolls.values())]))))
+    return report
+
+
+SINGULARITY_COS = 0.1
+"""A ZXY Euler triple is reported near its singularity when |cos roll| < this (roll within
+about 5.7° of ±π/2): there the angle-rate map E loses rank (det E = cos roll for ZXY,
+``rotations.map_determinant``), yaw and pitch turn about the same axis, and their rates blow up."""
+
+
+def euler_rolls(layout: dict[str, Any]) -> dict[str, int]:
+    """Owner → position in q of the roll of every ZXY Euler triple of the layout's coordinates:
+    every body's world angles in absolute spatial coordinates (``<body>.yaw/.roll/.pitch``), a
+    floating base's and a ball joint's own angles in relative ones (``<joint>.yaw/...``). Read
+    by name: an entry ``X.roll`` belongs to a triple when ``X.yaw`` is a coordinate too (a
+    Hooke's joint's ``hip.roll, hip.pitch`` is no Euler triple and has no singularity). {} in
+    the plane."""
+    names = layout["coordinates"]
+    return {name[:-len(".roll")]: i for i, name in enumerate(names)
+            if name.endswith(".roll") and f"{name[:-len('.roll')]}.yaw" in names}
+
+
+def singularity_warnings(res: Any, threshold: float = SINGULARITY_COS) -> list[str]:
+    """One line per Euler triple of ``res`` (``euler_rolls``) that comes near the ZXY
+    singularity (|cos roll| < threshold) at some node, naming the body (absolute) or joint
+    (relative), the first such node, the roll there and how many nodes are near; [] when none
+    is (or in the plane)."""
+    q = res["q"]
+    lines = []
+    for owner, i in euler_rolls(res.layout).items():
+        near = np.flatnonzero(np.abs(np.cos(q[:, i])) < threshold)
+        if near.size:
+            k = int(near[0])
+            lines.append(f"{owner}: roll {q[k, i]:+.4f} rad at node {k} (|cos roll| = {abs(np.cos(q[k, i])):.3g} "
+                         f"< {threshold:g}; {near.size} node(s) near the ZXY singularity roll = ±π/2): its yaw "
+                         "and pitch rates are ill-conditioned there; check the motion or reorient the body frame")
+    return lines
+
+
+def joint_constraint_residual(res: Any) -> float | None:
+    """max |φ(q)| over the rows of the JOINT_CONSTRAINT_BLOCK, or None when the formulation has
+    no joint constraints (nc = 0 and no such block). A layout that counts joint constraints
+    (nc > 0) but has no such block cannot be checked, and says so."""
+    if not has_block(res, JOINT_CONSTRAINT_BLOCK):
+        if res.layout.get("nc", 0):
+            raise KeyError(f"the layout has nc = {res.layout['nc']} joint constraints but no "
+                           f"{JOINT_CONSTRAINT_BLOCK!r} constraint block to read φ(q) from")
+        return None
+    values = block_values(res, JOINT_CONSTRAINT_BLOCK)
+    return float(np.max(np.abs(values))) if values.size else None
+
+
+def _contact_consistency(res: Any, tol: float) -> dict[str, float]:
+    height = contact_rows(res, "contact", "height")
+    margin = contact_rows(res, "contact", "cone")
+    scale = res.layout["force_scale"]
+    f_n = res["f_n"]
+    weights = res.param("contact_penalties")
+    pens = [res["pen_contact"], res["pen_friction"], res["pen_slip"]]
+    products = {
+        "force_height": contact_rows(res, "contact_complementarity", "force_height") + res["pen_contact"],
+        "friction_slip": contact_rows(res, "contact", "cone_slip_product") + res["pen_friction"],
+        "friction_velocity": contact_rows(res, "contact", "friction_velocity_product") + res["pen_slip"],
+    }
+    off_ground = height > tol
+    return {
+        "min_height": float(height.min()),
+        "min_friction_margin": float(margin.min() * scale),
+        "max_force_height_product": float(products["force_height"].max()),
+        "max_friction_slip_product": float(products["friction_slip"].max()),
+        "max_friction_velocity_product": float(products["friction_velocity"].max()),
+        "penalty_sum": float(sum(p.sum() for p in pens)),
+        "penalty_weighted": float(sum(w * p.sum() for w, p in zip(weights, pens))),
+        "max_force_off_ground": float((f_n * scale)[off_ground].max()) if off_ground.any() else 0.0,
+        "max_normal_force": float(f_n.max() * scale),
+    }
+
+
+ABSENT = {"max_joint_constraint_residual": NO_JOINT_CONSTRAINTS}
+"""What ``format_report`` prints for an entry that is None (absent, not zero)."""
+
+
+def format_report(report: dict[str, float | None]) -> str:
+    """The report as aligned lines for a terminal; an absent (None) entry says why it is absent."""
+    width = max(len(k) for k in report)
+    return "\n".join(
+        f"{k.replace('_', ' '):<{width}}  {ABSENT.get(k, 'none') if v is None else f'{v: .3e}'}"
+        for k, v in report.items())

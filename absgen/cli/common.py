@@ -1,0 +1,183 @@
+"""What every absgen command shares: the consoles, the user-error exception, exit codes, and
+the checks that turn a user mistake into a one-line message instead of a traceback.
+
+``absgen.cli.main`` (check, build, solve, plot, schema) and ``absgen.cli.compare`` (compare)
+both import from here; nothing here imports a command.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import click
+from rich.console import Console
+from rich.markup import escape
+
+EXIT_OK, EXIT_USER, EXIT_BUILD, EXIT_NOT_CONVERGED = 0, 1, 2, 3
+"""Exit statuses of every command (each command's --help lists those it can return)."""
+
+err = Console(stderr=True, highlight=False, soft_wrap=True)
+out = Console(highlight=False, soft_wrap=True)
+
+
+class UsageProblem(click.ClickException):
+    """A user error: printed as ``error: ...`` (message verbatim, no rich markup) with exit status 1."""
+
+    exit_code = EXIT_USER
+
+    def show(self, file: Any = None) -> None:
+        err.print(f"[bold red]error:[/] {escape(self.format_message())}")
+
+
+class AbsgenGroup(click.Group):
+    """A click group whose usage errors (unknown option, bad integer, ...) exit with status 1,
+    like every other user error, so that status 2 always means a failed build."""
+
+    def make_context(self, *args: Any, **kwargs: Any) -> click.Context:
+        try:
+            return super().make_context(*args, **kwargs)
+        except click.UsageError as exc:
+            exc.exit_code = EXIT_USER
+            raise
+
+    def invoke(self, ctx: click.Context) -> Any:
+        try:
+            return super().invoke(ctx)
+        except click.UsageError as exc:
+            exc.exit_code = EXIT_USER
+            raise
+
+
+def error_text(exc: Exception) -> str:
+    """The message of ``exc``; a KeyError's without the quotes its str() adds."""
+    if isinstance(exc, KeyError) and len(exc.args) == 1 and isinstance(exc.args[0], str):
+        return exc.args[0]
+    return str(exc)
+
+
+def print_model_error(exc: Any) -> None:
+    """Every problem of a ModelError, one line each, verbatim (brackets and all)."""
+    for problem in exc.problems:
+        err.print(str(problem), markup=False)
+
+
+@contextlib.contextmanager
+def build_errors(what: str) -> Iterator[None]:
+    """Inside: a build. A model too large for this machine (ModelError) becomes a user error
+    naming ``what``; a failed compilation prints its reason and exits with EXIT_BUILD."""
+    from absgen.build.pipeline import BuildError
+    from absgen.model import ModelError
+
+    try:
+        yield
+    except ModelError as exc:
+        print_model_error(exc)
+        raise UsageProblem(f"{what}: cannot build this model here; see the problem(s) above") from None
+    except BuildError as exc:
+        err.print(f"[bold red]build failed:[/] {escape(str(exc))}")
+        sys.exit(EXIT_BUILD)
+
+
+def load_model_file(path: str) -> Any:
+    """The Model in ``path``, or a UsageProblem after printing every problem of the file."""
+    from absgen.model import ModelError, load_model
+
+    if Path(path).is_dir():
+        raise UsageProblem(f"{path}: is a folder, expected a model file (.yaml)")
+    try:
+        return load_model(path)
+    except ModelError as exc:
+        print_model_error(exc)
+        raise UsageProblem(f"{len(exc.problems)} problem(s) in {path}; fix them and run again") from None
+    except FileNotFoundError:
+        raise UsageProblem(f"{path}: no such file") from None
+
+
+def check_writable_file(path: str | Path, what: str) -> Path:
+    """``path`` as a Path if a file can be written there (checked before any long work), else a
+    UsageProblem naming ``what`` (the option), the path and why."""
+    p = Path(path)
+    parent = p.parent if str(p.parent) else Path(".")
+    if p.is_dir():
+        raise UsageProblem(f"{what} {p}: is a folder; give a file name, e.g. {p / 'result.npz'}")
+    if not parent.is_dir():
+        raise UsageProblem(f"{what} {p}: folder {parent} does not exist; create it first")
+    if not os.access(parent, os.W_OK | os.X_OK) or (p.exists() and not os.access(p, os.W_OK)):
+        raise UsageProblem(f"{what} {p}: not writable (permission denied); choose another place")
+    return p
+
+
+def write_atomically(path: Path, write: Any, what: str) -> None:
+    """Call ``write(tmp)`` on a hidden file beside ``path``, then rename it onto ``path``: a
+    failure leaves no half-written file. An OSError becomes a UsageProblem naming ``what``."""
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.partial{path.suffix}")  # suffix kept: PIL reads it
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise UsageProblem(f"{what} {path}: cannot write: {exc.strerror or exc}") from None
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def load_result_file(path: str, what: str) -> Any:
+    """A Result saved by ``absgen solve --save`` / ``Result.save``, or a UsageProblem saying why
+    ``path`` (given as option or argument ``what``) is not one."""
+    from absgen.runtime.solver import Result
+
+    p = Path(path)
+    if p.is_dir():
+        raise UsageProblem(f"{what} {path}: is a folder, expected a result file (.npz) written by "
+                           "`absgen solve --save`")
+    try:
+        return Result.load(p)
+    except FileNotFoundError:
+        raise UsageProblem(f"{what} {path}: no such file") from None
+    except OSError as exc:
+        raise UsageProblem(f"{what} {path}: cannot read: {exc.strerror or exc}") from None
+    except (KeyError, TypeError, json.JSONDecodeError) as exc:
+        raise UsageProblem(f"{what} {path}: an .npz file, but not a result written by `absgen "
+                           f"solve --save` (missing or bad entry: {exc})") from None
+    except Exception:  # numpy and zipfile raise ValueError, BadZipFile, UnpicklingError, ...
+        raise UsageProblem(f"{what} {path}: not a result written by `absgen solve --save` "
+                           "(not an .npz file)") from None
+
+
+def load_solver_folder(folder: str | Path) -> Any:
+    """The Solver of a generated folder, or a UsageProblem: for a parent of generated folders
+    (listing them), for a folder that is not generated, and for a damaged one."""
+    from absgen.runtime.solver import load
+
+    path = Path(folder)
+    if not (path / "layout.json").is_file():
+        children = sorted(p.name for p in path.iterdir() if (p / "layout.json").is_file()) \
+            if path.is_dir() else []
+        if children:
+            shown = ", ".join(children[:8]) + (", ..." if len(children) > 8 else "")
+            raise UsageProblem(f"{folder}: holds generated folders ({shown}), it is not one "
+                               f"itself; pass one of them, e.g. {path / children[0]}")
+        raise UsageProblem(f"{folder}: not a generated absgen folder (no layout.json); build one "
+                           "with `absgen build MODEL.yaml` or pass the model file")
+    try:
+        return load(path)
+    except Exception as exc:  # a damaged folder can fail in json, the import, or cffi
+        raise UsageProblem(f"{folder}: cannot load this generated folder ({type(exc).__name__}: "
+                           f"{exc}); rebuild it with `absgen build MODEL.yaml --force`") from None
+
+
+PLOT_INSTALL = "pip install 'absgen[plot]' (in a source checkout: pip install '.[plot]')"
+
+
+def require_matplotlib(what: str) -> None:
+    """A UsageProblem naming the plot extra when matplotlib is not installed."""
+    try:
+        import matplotlib  # noqa: F401  (the figures need it; absgen's core does not)
+    except ImportError:
+        raise UsageProblem(f"{what} with matplotlib, which is not installed: {PLOT_INSTALL}") from None

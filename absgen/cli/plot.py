@@ -1,0 +1,111 @@
+"""``absgen plot``: the trajectories of a saved result as a PNG, and optionally a GIF."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from absgen.cli.common import (
+    UsageProblem,
+    check_writable_file,
+    err,
+    error_text,
+    load_model_file,
+    load_result_file,
+    load_solver_folder,
+    require_matplotlib,
+    write_atomically,
+)
+
+
+@click.command()
+@click.argument("result_file", metavar="RESULT.npz", type=click.Path(dir_okay=False))
+@click.option("--out", "-o", "png", type=click.Path(dir_okay=False), metavar="FILE.png",
+              help="Where the trajectories go (default: RESULT.png beside the result).")
+@click.option("--animate", "gif", type=click.Path(dir_okay=False), metavar="FILE.gif",
+              help="Also write an animated stick figure (needs --solver or --model).")
+@click.option("--filmstrip", "strip", type=click.Path(dir_okay=False), metavar="FILE.png",
+              help="Also write a still of several poses overlaid, the earliest faintest (needs "
+                   "--solver or --model).")
+@click.option("--solver", type=click.Path(exists=True, file_okay=False), metavar="DIR",
+              help="The generated folder that solved RESULT: its compiled kinematics place the bodies.")
+@click.option("--model", type=click.Path(exists=True, dir_okay=False), metavar="MODEL.yaml",
+              help="The model file of RESULT instead of --solver: bodies from the model, and a "
+                   "floating trunk drawn through its centre of mass.")
+def plot(result_file: str, png: str | None, gif: str | None, strip: str | None,
+         solver: str | None, model: str | None) -> None:
+    """Plot a result saved by `absgen solve --save`: angles, base, torques, contact forces.
+
+    Spatial (3D) models are drawn in 3D axes: bodies, the ground plane and, with --model, the
+    feet and their contact-force arrows.
+
+    \b
+    Examples:
+      absgen solve generated/pendulum4 --save swing.npz
+      absgen plot swing.npz                                   writes swing.png
+      absgen plot swing.npz --solver generated/pendulum4 --animate swing.gif
+      absgen plot hop.npz --model examples/monoped2d.yaml --animate hop.gif
+      absgen plot hop.npz --model examples/monoped2d.yaml --filmstrip hop_poses.png
+
+    \b
+    Needs matplotlib: pip install 'absgen[plot]' (in a source checkout: pip install '.[plot]').
+    Exit status: 0 ok, 1 user error (bad or missing file, folder or option; nothing written).
+    """
+    require_matplotlib("absgen plot draws")
+    for option, given in (("--animate", gif), ("--filmstrip", strip)):
+        if given and not (solver or model):
+            raise UsageProblem(f"{option} needs the body geometry: give --solver DIR (the "
+                               "generated folder) or --model MODEL.yaml")
+    if solver and model:
+        raise UsageProblem("--solver and --model both give the body geometry; give one of them")
+    png_path = check_writable_file(png or Path(result_file).with_suffix(".png"), "--out")
+    gif_path = check_writable_file(gif, "--animate") if gif else None
+    strip_path = check_writable_file(strip, "--filmstrip") if strip else None
+    _refuse_one_file_twice({"--out": png_path, "--animate": gif_path, "--filmstrip": strip_path},
+                           given_out=png is not None)
+    result = load_result_file(result_file, "RESULT")
+    from absgen.view import plot as plots
+
+    try:
+        handle = load_solver_folder(solver) if solver else None
+        if handle is not None:
+            result.attach(handle)  # its joint-space maps: joint angles rather than world angles
+        write_atomically(png_path, lambda tmp: plots.plot_result(result, tmp), "--out")
+        if gif_path is not None or strip_path is not None:
+            source = handle if handle is not None else _model_for(model or "", result)
+            motion = plots.stick_motion(result, source)
+        if gif_path is not None:
+            write_atomically(gif_path, lambda tmp: plots.write_gif([motion], tmp), "--animate")
+        if strip_path is not None:
+            write_atomically(strip_path, lambda tmp: plots.filmstrip_figure([motion]).savefig(
+                tmp, dpi=100, format="png"), "--filmstrip")
+    except (KeyError, ValueError) as exc:
+        raise UsageProblem(f"{result_file}: {error_text(exc)}") from None
+    written = [str(p) for p in (png_path, gif_path, strip_path) if p is not None]
+    err.print("wrote " + ", ".join(written[:-1]) + (" and " if len(written) > 1 else "") + written[-1],
+              markup=False)
+
+
+def _refuse_one_file_twice(paths: dict[str, Path | None], given_out: bool) -> None:
+    """Two outputs may not share one file (the second would silently replace the first); the
+    default --out (RESULT.png) names itself so the user knows which option to set."""
+    seen: dict[Path, str] = {}
+    for option, path in paths.items():
+        if path is None:
+            continue
+        key = Path(path).resolve()
+        if key in seen:
+            first = seen[key] if given_out or seen[key] != "--out" else "--out (default: RESULT.png)"
+            raise UsageProblem(f"{option} {path}: the same file as {first}; give each output its own file")
+        seen[key] = option
+
+
+def _model_for(path: str, result: object) -> object:
+    """The model of ``path``, which must be the one ``result`` was solved for."""
+    model = load_model_file(path)
+    solved = getattr(result, "layout", {}).get("model")
+    if solved and model.name != solved:
+        raise UsageProblem(f"--model {path}: is model {model.name!r}, but the result was solved "
+                           f"for {solved!r}")
+    return model

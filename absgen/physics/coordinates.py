@@ -1,0 +1,426 @@
+"""Generalised coordinates: every body's world orientation and position as functions of q.
+
+Two orientation formulations of the same model (seed §3.2):
+
+- ``relative``: q_i is the angle of joint i (child relative to parent), so a link's world angle
+  is the sum of the joint angles from the base to it (minimal, joint-space coordinates).
+- ``absolute``: q_i is the world angle of the child body of joint i, so each body's orientation
+  depends on one coordinate only.
+
+In both, positions are built recursively from the base: a child's origin is its parent's
+attachment point minus the child's own attachment point, both rotated into the world frame.
+So links stay joined without positional constraints; only orientation changes representation.
+
+Planar prismatic joints (``type: prismatic``, ``_slider_frame``): the joint owns one
+translation d (m) along a unit axis a in the x–z plane (default +x, or ``Joint.axes[0]``),
+fixed in the parent's frame, and the child keeps the parent's angle. Its child's origin is
+
+    parent attachment + R_parent a d − R_child child_point
+
+(R_parent = I on the world). Relative: q holds d, and the child's world angle is the parent's
+(0 on the world). Absolute: q holds d, then the child's own world angle θ_child like any other
+body's, and the joint's ``same_angle`` rule adds one row φ = θ_child − θ_parent = 0 (θ_parent = 0
+on the world; named ``<joint>.0`` like the spatial rows) with one constraint torque T_c, a torque
+about +y between parent and child: so the absolute formulation has one more coordinate and one
+constraint row per planar prismatic joint, and its dynamics are an index-reduced DAE
+(``Dynamics.functions()['forward']``). In both, the joint's joint-space coordinate (its entry of
+``joint_angle``) is d, which is also the same variable of q in both (``q_of_joints``), so its
+``range`` is a bound on q and a motor on it pushes with a force u along a (B = J_θᵀ, virtual
+work u·δd). A cart-pole is a cart on a prismatic joint on the world carrying a pendulum
+(examples/cartpole.yaml).
+
+Spatial models (dimension 3; ``_spatial_child``, the per-joint maths in
+``absgen.physics.joint_kinematics``): relative q are the joints' own coordinates (translations, then
+angles about the joints' axes); absolute q give each joint its translations and its child's
+three world angles in the ZXY sequence ``rotations.SPATIAL`` (yaw, roll, pitch), and the joints'
+rules add orientation constraints φ(q) = 0 (``Coordinates.constraints``, seed eqs. 3.2, 3.3).
+
+Each body's orientation is carried as a rotation (``Orientation``: world Euler angles, the
+world-from-body matrix and the angular-velocity Jacobian, from ``absgen.physics.rotations``); which
+coordinates a joint owns, and which are translations or rotations about which axis, come from
+the joint table (``absgen.model.joints``). Planar models use the x–z plane with angles about +y
+(see ``absgen.model.types``): the one-angle sequence ``rotations.PLANAR``, whose rotations
+compose by adding angles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+
+from absgen.physics import joint_kinematics
+from absgen.physics import rotations
+from absgen.model.joints import JointCoordinate
+from absgen.model.types import FORMULATIONS, WORLD, Joint, Model, Vec3
+from absgen.physics.rotations import EulerSequence
+
+
+@dataclass(frozen=True)
+class Orientation:
+    """A body's world orientation as expressions in q.
+
+    sequence: the Euler sequence of ``angles`` (``rotations.PLANAR`` for a planar model).
+    angles: k × 1 world Euler angles of the body in that sequence (the planar pitch θ; in
+    relative spatial coordinates atan2/asin expressions of ``matrix``, for reading only).
+    matrix: 3 × 3 world-from-body rotation R(angles) (``rotation_y(θ)`` in the plane).
+    omega_jacobian: 3 × nq, the world angular velocity ω = J_ω q̇ (ω = E(angles) ∂angles/∂q q̇;
+    in the plane (0, θ̇, 0), so only its y row is non-zero).
+    body_jacobian: 3 × nq, the same angular velocity in the body's own frame, ω_b = Rᵀ ω, built
+    directly where that is cheaper than Rᵀ J_ω (spatial models: E_body of the world angles in
+    absolute coordinates, the recursion ω_b = R_relᵀ (orientationᵀ ω_b,parent + E_rel θ̇) in
+    relative ones); None for Rᵀ J_ω (``body_omega_jacobian``).
+    """
+
+    sequence: EulerSequence
+    angles: ca.SX
+    matrix: ca.SX
+    omega_jacobian: ca.SX
+    body_jacobian: ca.SX | None = None
+
+    @property
+    def body_omega_jacobian(self) -> ca.SX:
+        """J_b with ω_b = J_b q̇ in the body frame (3 × nq)."""
+        return self.matrix.T @ self.omega_jacobian if self.body_jacobian is None else self.body_jacobian
+
+
+@dataclass(frozen=True)
+class BodyFrame:
+    """A body's world pose as expressions in q.
+
+    orientation: its world rotation and angular-velocity map (``Orientation``).
+    origin: 3×1 world position of the body-frame origin (its parent joint).
+    """
+
+    name: str
+    orientation: Orientation
+    origin: ca.SX
+
+    @property
+    def rotation(self) -> ca.SX:
+        """3×3 world-from-body rotation."""
+        return self.orientation.matrix
+
+    def point(self, local: Vec3) -> ca.SX:
+        """World position (3×1) of a point given in this body's frame."""
+        return self.origin + self.rotation @ ca.DM(local)
+
+
+@dataclass(frozen=True)
+class Coordinates:
+    """Generalised coordinates q (nq × 1) of one model in one formulation.
+
+    Joint i owns ``joints[i].dofs`` consecutive coordinates (one for a revolute or prismatic
+    joint, three for a planar floating base) in joint space; in absolute coordinates it owns
+    ``kind.absolute_coordinates`` (its translations and its child's world angles: one in the
+    plane, three in space; so a planar prismatic joint owns two).
+    joint_angle is the vector of joint-space coordinates (``model.n_coordinates`` × 1, in
+    ``model.coordinate_names`` order) as a function of q: for a revolute joint its angle (child
+    minus parent world angle), for a prismatic joint its translation, for a floating base its
+    child's world x, z and pitch. In the plane it is linear in q: the identity for ``relative``,
+    a difference and selection matrix for ``absolute``; in
+    space it is the identity for ``relative`` and, for ``absolute``, atan2 expressions of the
+    joints' relative rotations (``joint_kinematics.rotation_coordinates``; angles in (−π, π]).
+    joint_rates: J_θ (model.n_coordinates × nq), the joint-space rates θ̇ = J_θ q̇: ∂joint_angle/∂q,
+    except for absolute spatial revolute and Hooke's joints, whose rows are the relative angular
+    velocity about their axes (``joint_kinematics.rotation_rates``; equal on the constraint
+    manifold φ = 0, and much smaller than the derivative of atan2). The actuation map B is the
+    actuated rows of J_θ transposed (virtual work).
+    constraints: φ(q) (nc × 1), the absolute formulation's orientation constraints (the spatial
+    joints' rules; in the plane one same-angle row per prismatic joint), one name per row in
+    constraint_names (``<joint>.<k>``, k from 0 in the rule's order); empty otherwise (always
+    in the relative formulation).
+    """
+
+    model: Model
+    formulation: str
+    q: ca.SX
+    names: tuple[str, ...]
+    frames: dict[str, BodyFrame]
+    joint_angle: ca.SX
+    joint_rates: ca.SX
+    constraints: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
+    constraint_names: tuple[str, ...] = ()
+
+    @property
+    def nq(self) -> int:
+        return self.q.numel()
+
+    def coordinate_slice(self, joint_name: str) -> slice:
+        """The entries of q that joint ``joint_name`` owns in this formulation (its joint-space
+        slice, ``Model.coordinate_slice``, except in absolute coordinates, where it owns its
+        translations and its child's world angles: these differ for a planar prismatic joint and
+        every spatial joint but the floating base); KeyError if there is no such joint."""
+        return _slice_in(self.model, self.formulation, joint_name)
+
+
+def coordinate_names(model: Model, formulation: str) -> tuple[str, ...]:
+    """Names of q: joint coordinates (relative), or the world angle's body name (absolute).
+
+    The joint table names them (``JointType.absolute_coordinate_names``): a floating base's x
+    and z, and a prismatic joint's translation, keep their joint-coordinate names in both
+    formulations; the base's pitch is a world angle in both, named after the body in the
+    absolute formulation, where a prismatic joint's child's angle is named after the child.
+    """
+    if formulation == "relative":
+        return model.coordinate_names
+    return tuple(name for joint in model.joints
+                 for name in joint.kind.absolute_coordinate_names(joint.name, joint.child))
+
+
+def build_coordinates(model: Model, formulation: str) -> Coordinates:
+    """The world pose of every body of ``model`` as functions of q in ``formulation``."""
+    if formulation not in FORMULATIONS:
+        raise ValueError(f"formulation must be one of {FORMULATIONS}, got {formulation!r}")
+    if model.dimension == 3:
+        return _build_spatial(model, formulation)
+    if model.dimension != 2:
+        raise NotImplementedError(f"dimension {model.dimension}: only planar (2) and spatial (3) models")
+    return _build_planar(model, formulation)
+
+
+def _build_planar(model: Model, formulation: str) -> Coordinates:
+    """World poses of a planar model's bodies, its joint-space coordinates and (absolute
+    formulation, prismatic joints only) its same-angle constraints."""
+    q = ca.SX.sym("q", sum(_owned(formulation, j) for j in model.joints))
+    frames: dict[str, BodyFrame] = {}
+    parts, rows, row_names = [], [], []
+    for joint in model.joints:
+        own = q[_slice_in(model, formulation, joint.name)]
+        frames[joint.child] = _child_frame(joint, own, frames, formulation, q)
+        parts.append(_joint_coordinates(joint, own, frames))
+        phi = _planar_constraint(joint, frames, formulation)
+        rows.append(phi)
+        row_names += [f"{joint.name}.{k}" for k in range(phi.numel())]
+    joint_angle = ca.vertcat(*parts)
+    return Coordinates(
+        model=model,
+        formulation=formulation,
+        q=q,
+        names=coordinate_names(model, formulation),
+        frames=frames,
+        joint_angle=joint_angle,
+        joint_rates=ca.jacobian(joint_angle, q),
+        constraints=_stacked(rows),
+        constraint_names=tuple(row_names),
+    )
+
+
+def _child_frame(joint: Joint, own: ca.SX, frames: dict[str, BodyFrame], formulation: str,
+                 q: ca.SX) -> BodyFrame:
+    """The child's pose, from the joint table's coordinates of ``joint``: its translations
+    (along world axes for the floating base, whose parent is the world; a prismatic joint's in
+    ``_slider_frame``) and its rotations, the child's world angles (absolute) or the parent's
+    plus the joint's (relative).
+
+    In the plane every rotation is about +y, so composing rotations adds angles. The origin is
+    the parent's attachment point moved by the translations, minus the child's attachment
+    point rotated into the world.
+    """
+    kind = joint.kind
+    if kind.constraint == "same_angle":
+        return _slider_frame(joint, own, frames.get(joint.parent), formulation, q)
+    if kind.translations and not kind.is_floating:
+        raise NotImplementedError(f"{joint.name}: planar {kind.name} joints are not derived yet")
+    n_translations = len(kind.translations)
+    sequence = rotations.sequence_about(tuple(c.axis for c in kind.rotations))
+    if sequence is not rotations.PLANAR:
+        raise NotImplementedError(f"{joint.name}: only rotations about +y (planar models) are supported")
+    parent = frames.get(joint.parent)
+    own_angles = own[n_translations:]
+    if formulation == "relative" and not kind.is_floating:
+        parent_angles = ca.SX.zeros(sequence.size) if parent is None else parent.orientation.angles
+        angles = parent_angles + own_angles
+    else:  # absolute, and the floating base (its parent is the world) in both
+        angles = own_angles
+    orientation = _orientation(sequence, angles, q)
+    anchor = ca.DM(joint.parent_point) if parent is None else parent.point(joint.parent_point)
+    if n_translations:  # the floating base: both attachment points are the origin (the loader's rule)
+        origin = _translated(kind.translations, own[:n_translations])
+    else:
+        origin = anchor - orientation.matrix @ ca.DM(joint.child_point)
+    return BodyFrame(joint.child, orientation, origin)
+
+
+def _slider_frame(joint: Joint, own: ca.SX, parent: BodyFrame | None, formulation: str,
+                  q: ca.SX) -> BodyFrame:
+    """The child of a planar prismatic joint: own = (d,) (relative) or (d, θ_child) (absolute).
+
+    The child does not turn relative to its parent: its world angle is the parent's (0 on the
+    world) in relative coordinates, its own coordinate θ_child in absolute ones (held to the
+    parent's by ``_planar_constraint``). Its origin is the parent's attachment point moved by d
+    along the joint's axis a (x–z plane) turned with the parent, minus the child's attachment
+    point turned with the child: anchor + R_parent a d − R_child child_point.
+    """
+    axis = joint.joint_axes[0]
+    if axis[1] != 0.0:
+        raise ValueError(f"joint {joint.name}: a planar prismatic axis lies in the x-z plane, got {axis}")
+    if formulation == "absolute":
+        angles = own[1:]
+    else:
+        angles = ca.SX.zeros(rotations.PLANAR.size) if parent is None else parent.orientation.angles
+    orientation = _orientation(rotations.PLANAR, angles, q)
+    slide = joint_kinematics.translation((axis,), own[:1])
+    if parent is None:
+        moved = ca.DM(joint.parent_point) + slide
+    else:
+        moved = parent.point(joint.parent_point) + parent.rotation @ slide
+    return BodyFrame(joint.child, orientation, moved - orientation.matrix @ ca.DM(joint.child_point))
+
+
+def _planar_constraint(joint: Joint, frames: dict[str, BodyFrame], formulation: str) -> ca.SX:
+    """φ of a planar joint in ``formulation``: for a prismatic joint in absolute coordinates its
+    ``same_angle`` row θ_child − θ_parent (θ of the world is 0); no rows otherwise (a planar
+    revolute joint or floating base needs none, seed §3.2.2)."""
+    if formulation != "absolute" or joint.kind.constraint != "same_angle":
+        return ca.SX(0, 1)
+    child = frames[joint.child].orientation.angles
+    return child if joint.parent == WORLD else child - frames[joint.parent].orientation.angles
+
+
+def _orientation(sequence: EulerSequence, angles: ca.SX, q: ca.SX) -> Orientation:
+    """Rotation matrix and world angular-velocity Jacobian of world Euler angles ``angles``(q)."""
+    E = rotations.angular_velocity_map(sequence, angles, "world")
+    return Orientation(sequence, angles, rotations.rotation_matrix(sequence, angles),
+                       E @ ca.jacobian(angles, q))
+
+
+def _translated(translations: tuple[JointCoordinate, ...], values: ca.SX) -> ca.SX:
+    """The world point whose coordinate along each translation's (unit, world) axis is its value
+    and 0 along the others: (x, 0, z) for the planar floating base."""
+    entries: list[ca.SX | int] = [0, 0, 0]
+    for i, coordinate in enumerate(translations):
+        if sorted(coordinate.axis) != [0.0, 0.0, 1.0]:
+            raise NotImplementedError(f"translation along {coordinate.axis}: only along x, y or z")
+        entries[coordinate.axis.index(1.0)] = values[i]
+    return ca.vertcat(*entries)
+
+
+def _joint_coordinates(joint: Joint, own: ca.SX, frames: dict[str, BodyFrame]) -> ca.SX:
+    """The joint-space coordinates of ``joint`` as functions of q: a floating base's own (its
+    parent is the world, so its pitch is its world angle in both formulations), a prismatic
+    joint's translation (its first own coordinate in both), a revolute joint's child world angle
+    minus its parent's (the world has angle zero)."""
+    if joint.kind.is_floating:
+        return own
+    if joint.kind.translations:
+        return own[:len(joint.kind.translations)]
+    child = frames[joint.child].orientation.angles
+    return child - (0 if joint.parent == WORLD else frames[joint.parent].orientation.angles)
+
+
+def _build_spatial(model: Model, formulation: str) -> Coordinates:
+    """World poses of a spatial model's bodies, its joint-space coordinates and its constraints."""
+    absolute = formulation == "absolute"
+    q = ca.SX.sym("q", sum(_owned(formulation, j) for j in model.joints))
+    frames: dict[str, BodyFrame] = {}
+    parts, rates, rows, row_names = [], [], [], []
+    for joint in model.joints:
+        own = q[_slice_in(model, formulation, joint.name)]
+        frame, joint_coordinates, joint_rates, phi = _spatial_child(joint, own, frames, absolute, q)
+        frames[joint.child] = frame
+        parts.append(joint_coordinates)
+        rates.append(joint_rates)
+        rows.append(phi)
+        row_names += [f"{joint.name}.{k}" for k in range(phi.numel())]
+    return Coordinates(
+        model=model, formulation=formulation, q=q, names=coordinate_names(model, formulation),
+        frames=frames, joint_angle=_stacked(parts),
+        joint_rates=ca.vertcat(*rates) if rates else ca.SX(0, q.numel()), constraints=_stacked(rows),
+        constraint_names=tuple(row_names),
+    )
+
+
+def _spatial_child(joint: Joint, own: ca.SX, frames: dict[str, BodyFrame], absolute: bool,
+                   q: ca.SX) -> tuple[BodyFrame, ca.SX, ca.SX, ca.SX]:
+    """(child frame, joint-space coordinates, their rate Jacobian, constraint rows) of one
+    spatial joint.
+
+    R_pj = R_parent · orientation is the joint frame; relative: R = R_pj R_rel(θ) and
+    ω = ω_parent + R_pj E_rel θ̇; absolute: R = R_ZXY(child's world angles), ω = E(angles) angleṡ
+    and the joint's rows φ(R_pj, R) (see ``absgen.physics.joint_kinematics``).
+    """
+    kind = joint.kind
+    nt = len(kind.translations)
+    parent = frames.get(joint.parent)
+    R_parent = ca.SX.eye(3) if parent is None else parent.rotation
+    R_pj = R_parent @ ca.DM(joint.orientation)
+    anchor = ca.DM(joint.parent_point) if parent is None else parent.point(joint.parent_point)
+    t = joint_kinematics.translation(joint.joint_axes[:nt], own[:nt])
+    J_parent = ca.SX(3, q.numel()) if parent is None else parent.orientation.omega_jacobian
+    if absolute:
+        angles = own[nt:]
+        world = _orientation(rotations.SPATIAL, angles, q)
+        body = rotations.angular_velocity_map(rotations.SPATIAL, angles, "body") @ ca.jacobian(angles, q)
+        orientation = Orientation(world.sequence, angles, world.matrix, world.omega_jacobian, body)
+        R = orientation.matrix
+        phi = joint_kinematics.constraint_rows(joint, R_pj, R)
+        joint_coordinates = own if kind.is_floating else ca.vertcat(
+            own[:nt], joint_kinematics.rotation_coordinates(joint, R_pj.T @ R))
+        rates = None if kind.is_floating else joint_kinematics.rotation_rates(
+            joint, R_pj, R, orientation.omega_jacobian - J_parent)
+        joint_rates = (ca.jacobian(joint_coordinates, q) if rates is None
+                       else ca.vertcat(ca.jacobian(own[:nt], q), rates))
+    else:
+        R_rel, E_rel = joint_kinematics.relative_rotation(joint.joint_axes[nt:], own[nt:])
+        R = R_pj @ R_rel
+        rates = E_rel @ ca.jacobian(own[nt:], q)
+        omega_jacobian = J_parent + R_pj @ rates
+        body_parent = ca.SX(3, q.numel()) if parent is None else parent.orientation.body_omega_jacobian
+        body = R_rel.T @ (ca.DM(joint.orientation).T @ body_parent + rates)
+        angles = own[nt:] if kind.is_floating else rotations.euler_angles(rotations.SPATIAL, R)
+        orientation = Orientation(rotations.SPATIAL, angles, R, omega_jacobian, body)
+        phi, joint_coordinates, joint_rates = ca.SX(0, 1), own, ca.jacobian(own, q)
+    origin = anchor + R_pj @ t - R @ ca.DM(joint.child_point)
+    return BodyFrame(joint.child, orientation, origin), joint_coordinates, joint_rates, phi
+
+
+def _slice_in(model: Model, formulation: str, joint_name: str) -> slice:
+    """``Coordinates.coordinate_slice`` before the Coordinates exist."""
+    start = 0
+    for joint in model.joints:
+        if joint.name == joint_name:
+            return slice(start, start + _owned(formulation, joint))
+        start += _owned(formulation, joint)
+    raise KeyError(joint_name)
+
+
+def _owned(formulation: str, joint: Joint) -> int:
+    """How many entries of q ``joint`` owns: its joint-space dofs (relative), or the joint table's
+    ``absolute_coordinates`` (absolute: its translations plus its child's world angles, one in the
+    plane (the dofs again, but for a prismatic joint's two) and three in space)."""
+    return joint.kind.absolute_coordinates if formulation == "absolute" else joint.dofs
+
+
+def _stacked(parts: list[ca.SX]) -> ca.SX:
+    """The column of ``parts`` (0 × 1 if there are none or all are empty)."""
+    parts = [p for p in parts if p.numel()]
+    return ca.vertcat(*parts) if parts else ca.SX(0, 1)
+
+
+def q_of_joints(model: Model, formulation: str) -> ca.Function:
+    """The map from joint space to ``formulation``'s q and q̇: inputs ``joints`` and
+    ``joint_rates`` (model.n_coordinates each, ``model.coordinate_names`` order), outputs ``q``
+    and ``v`` (nq each), so that ``Coordinates.joint_angle`` of q gives the joints back.
+
+    Relative: the identity. Absolute: each joint's translations, then its child's world angles
+    read off the relative formulation's world rotation (the planar angle, a prismatic child's
+    being its parent's; ``rotations.euler_angles`` in space, valid away from roll ±π/2);
+    v = ∂q/∂joints · joint_rates.
+    """
+    relative = build_coordinates(model, "relative")
+    joints, rates = relative.q, ca.SX.sym("joint_rates", relative.nq)
+    if formulation == "relative":
+        q = joints
+    else:
+        parts = []
+        for joint in model.joints:
+            own = joints[model.coordinate_slice(joint.name)]
+            nt = len(joint.kind.translations)
+            orientation = relative.frames[joint.child].orientation
+            angles = (orientation.angles if model.dimension == 2
+                      else rotations.euler_angles(rotations.SPATIAL, orientation.matrix))
+            parts += [own[:nt], angles]
+        q = _stacked(parts)
+    v = ca.jtimes(q, joints, rates)
+    return ca.Function("q_of_joints", [joints, rates], [q, v], ["joints", "joint_rates"], ["q", "v"])

@@ -1,0 +1,361 @@
+"""The stick figure of a motion: body points, an animated GIF and a still "filmstrip".
+
+``animate_result(result, source, path)`` writes a GIF (matplotlib's PillowWriter; Pillow comes
+with matplotlib) of about 800 × 450 pixels with the ground, a time stamp and every body as a
+segment from its origin (parent joint) to its tip (``Body.tip``). ``source`` gives the body points:
+
+- a loaded ``Solver`` of the same problem (its compiled ``kinematics``), or
+- a ``Model`` (points computed here from the model, and a floating base's trunk without a
+  ``tip_point`` drawn as the rod through its centre of mass, i.e. where its mass is: a trunk
+  whose legs hang from its origin, like examples/monoped2d.yaml's, has its mass above the hip,
+  not along −z), or
+- an array (N × 2·nbodies × d) of world points, origin and tip per body: (x, z) for a planar
+  model, (x, y, z) for a spatial one.
+
+A planar motion is drawn in a 2D axis (x, z) that follows a travelling robot; a spatial one in
+an mplot3d axis (``absgen.view.plot3d``) with the ground plane and, with a Model source, the contact
+points and their force arrows. ``filmstrip(result, source, path)`` draws several poses
+overlaid in one still, the earliest faintest. Whether a result is spatial is read from its
+layout (``layout_dimension``).
+
+matplotlib is the ``plot`` extra; it is imported only inside the functions.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+GIF_SIZE = (8.0, 4.5)
+"""Inches of the GIF at ``GIF_DPI``: 800 × 450 pixels."""
+GIF_DPI = 100
+
+PLANAR_BASIS = {"directions": [[1.0], [-1.0]], "labels": ["+x", "-x"], "blocks": ["f_pos", "f_neg"]}
+"""The friction basis of a layout written before layout.json carried ``friction_basis``."""
+
+
+
+def _new_figure(width: float, height: float, layout: str | None = "constrained") -> Any:
+    """A Figure on its own Agg canvas, independent of any pyplot backend."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width, height), layout=layout)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+# --------------------------------------------------------------------------------------------
+# Body points
+
+
+def layout_dimension(layout: dict[str, Any]) -> int:
+    """2 (planar) or 3 (spatial) for a layout: its ``dimension`` key, else read from its
+    contents (a friction basis in the x–y plane, or a coordinate named like a spatial one:
+    ``<base>.y`` or an Euler angle ``.yaw`` / ``.roll``); 2 when nothing says spatial."""
+    if layout.get("dimension") in (2, 3):
+        return int(layout["dimension"])
+    basis = layout.get("friction_basis") or {}
+    if basis.get("directions") and len(basis["directions"][0]) == 2:
+        return 3
+    names = [*layout.get("coordinates", ()), *layout.get("joint_coordinates", ())]
+    return 3 if any(n.endswith((".yaw", ".roll", ".y")) for n in names) else 2
+
+
+def _rows(dimension: int) -> list[int]:
+    """The world rows drawn: x, z in the plane, x, y, z in space."""
+    return [0, 1, 2] if dimension == 3 else [0, 2]
+
+
+def model_points(model: Any, formulation: str, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(points, centres): world (x, z) — (x, y, z) for a spatial model — of every body's origin
+    and tip (N × 2·nb × d) and of every body's centre of mass (N × nb × d), from the model's
+    own kinematics."""
+    points, centres, _ = model_kinematics(model, formulation, q)
+    return points, centres
+
+
+def model_kinematics(model: Any, formulation: str, q: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``model_points`` and the world contact points (N × ncontact × d), from the model."""
+    import casadi as ca
+
+    from absgen.physics.coordinates import build_coordinates
+
+    coords = build_coordinates(model, formulation)
+    rows = _rows(model.dimension)
+    pts, coms = [], []
+    for body in model.bodies:
+        frame = coords.frames[body.name]
+        pts += [frame.origin[rows], frame.point(body.tip)[rows]]
+        coms.append(frame.point(body.com)[rows])
+    feet = [coords.frames[c.body].point(c.point)[rows] for c in model.contacts]
+    fn = ca.Function("points", [coords.q], [ca.horzcat(*pts), ca.horzcat(*coms),
+                                            ca.horzcat(*feet) if feet else ca.DM(len(rows), 0)])
+    q = np.atleast_2d(q)
+    values = [[np.array(v).T.reshape(-1, len(rows)) for v in fn(row)] for row in q]
+    return tuple(np.array([v[i] for v in values]) for i in range(3))  # type: ignore[return-value]
+
+
+def _source_dimension(source: Any, result: Any) -> int:
+    """The dimension the body points of ``source`` have (a Model's, a solver's layout's, an
+    array's last axis)."""
+    if hasattr(source, "kinematics"):
+        return layout_dimension(source.layout)
+    if hasattr(source, "bodies"):
+        return int(source.dimension)
+    shape = np.shape(source)
+    return int(shape[-1]) if shape and shape[-1] in (2, 3) else layout_dimension(result.layout)
+
+
+def body_segments(result: Any, source: Any) -> np.ndarray:
+    """Per node, one (start, end) world segment per body: (N × nb × 2 × d), d = 2 (x, z) for a
+    planar model, 3 (x, y, z) for a spatial one.
+
+    See the module docstring for ``source``. With a Model, a floating base's trunk without a
+    ``tip_point`` is the rod from its origin through its centre of mass to twice that distance.
+    """
+    q = result["q"]
+    nb = len(result.layout["bodies"])
+    d = _source_dimension(source, result)
+    if hasattr(source, "kinematics"):
+        if source.layout.get("formulation") != result.layout.get("formulation") or \
+                source.layout["nq"] != result.layout["nq"]:
+            raise ValueError(f"the solver ({source.layout.get('name')}, {source.layout.get('formulation')}) "
+                             f"is not the one of this result ({result.layout.get('name')}, "
+                             f"{result.layout.get('formulation')})")
+        points = source.kinematics(q)
+    elif hasattr(source, "bodies"):
+        points, coms = model_points(source, result.layout["formulation"], q)
+        if result.layout.get("floating_base") and source.bodies[0].tip_point is None:
+            points = points.copy()
+            points[:, 1] = 2 * coms[:, 0] - points[:, 0]
+    else:
+        points = np.asarray(source, dtype=float)
+    axes = "x, y, z" if d == 3 else "x, z"
+    if points.shape != (q.shape[0], 2 * nb, d):
+        raise ValueError(f"body points: expected shape {(q.shape[0], 2 * nb, d)} (nodes × "
+                         f"origin and tip of {nb} bodies × {axes}), got {points.shape}")
+    return points.reshape(q.shape[0], nb, 2, d)
+
+
+def contact_force_vectors(result: Any, dimension: int) -> np.ndarray | None:
+    """World contact forces per node and contact (N × nc × d), N: the normal m·g₀ f_n along +z
+    and the tangential m·g₀ Σ_k f_k d_k of the layout's friction basis; None without contacts."""
+    lay = result.layout
+    if not lay.get("contacts"):
+        return None
+    basis = lay.get("friction_basis") or PLANAR_BASIS
+    directions = np.asarray(basis["directions"], dtype=float)             # K × dt
+    forces = np.stack([result[b] for b in basis["blocks"]], axis=-1)      # N × nc × K
+    scale = float(lay["force_scale"])
+    tangent = scale * forces @ directions                                 # N × nc × dt
+    normal = scale * result["f_n"][..., None]                            # N × nc × 1
+    out = np.zeros((*normal.shape[:2], dimension))
+    out[..., : dimension - 1] = tangent[..., : dimension - 1]
+    out[..., -1:] = normal
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Animation
+
+
+@dataclass(frozen=True)
+class StickMotion:
+    """What one animation panel shows: t (N,) s, segments (N × nb × 2 × d) m (d = 2: x, z;
+    d = 3: x, y, z), the index of the trunk (drawn thick, None for a fixed base), the ground
+    height (None: no contacts, no ground drawn) and a title. Spatial panels also draw contacts
+    (N × nc × 3, m) and their world forces (N × nc × 3, N) when given, scaled by the body weight
+    m·g₀ (N)."""
+
+    t: np.ndarray
+    segments: np.ndarray
+    trunk: int | None
+    ground: float | None
+    title: str
+    colour: str = "C0"
+    contacts: np.ndarray | None = None
+    forces: np.ndarray | None = None
+    weight: float | None = None
+
+    @property
+    def dimension(self) -> int:
+        """2 for a planar motion (x, z), 3 for a spatial one (x, y, z)."""
+        return int(self.segments.shape[-1])
+
+
+def stick_motion(result: Any, source: Any, colour: str = "C0") -> StickMotion:
+    """The animation panel of ``result`` with body points from ``source``; contact points (and
+    forces, when the result has them) come with a Model source, which knows where they are."""
+    lay = result.layout
+    ground = None
+    if lay.get("contacts"):
+        has_height = any(p["name"] == "ground_height" for p in lay["params"])
+        ground = float(result.param("ground_height")[0]) if has_height else 0.0
+    segments = body_segments(result, source)
+    d = segments.shape[-1]
+    contacts = forces = weight = None
+    if lay.get("contacts") and hasattr(source, "bodies") and not hasattr(source, "kinematics"):
+        contacts = model_kinematics(source, lay["formulation"], result["q"])[2]
+        forces = contact_force_vectors(result, d)
+        weight = float(lay["force_scale"])
+    return StickMotion(t=np.asarray(result.t), segments=segments,
+                       trunk=0 if lay.get("floating_base") else None, ground=ground,
+                       title=f"{lay.get('name', '?')} ({lay.get('formulation', '?')}): "
+                             f"{result.status_name}", colour=colour,
+                       contacts=contacts, forces=forces, weight=weight)
+
+
+def animate_result(result: Any, solver_or_points: Any, path: str | Path,
+                   fps: int | None = None) -> Path:
+    """Write the stick-figure GIF of ``result`` to ``path`` (one frame per node, real time)."""
+    return write_gif([stick_motion(result, solver_or_points)], Path(path), fps)
+
+
+def real_time_fps(t: np.ndarray) -> int:
+    """Frames per second that play one frame per node in about the motion's real duration."""
+    duration = float(t[-1] - t[0]) if len(t) > 1 else 0.0
+    return int(np.clip(round((len(t) - 1) / duration), 5, 50)) if duration > 0 else 10
+
+
+def panels_for(fig: Any, motions: Sequence[StickMotion]) -> list[Any]:
+    """One animated panel per motion side by side: a 2D axis (``_Panel``) for a planar motion,
+    an mplot3d axis (``absgen.view.plot3d.Panel3D``) for a spatial one."""
+    from absgen.view.plot3d import Panel3D
+
+    panels: list[Any] = []
+    for i, m in enumerate(motions):
+        if m.dimension == 3:
+            panels.append(Panel3D(fig.add_subplot(1, len(motions), i + 1, projection="3d"), m))
+        else:
+            panels.append(_Panel(fig.add_subplot(1, len(motions), i + 1), m))
+    return panels
+
+
+def write_gif(motions: Sequence[StickMotion], path: Path, fps: int | None = None) -> Path:
+    """An animated GIF, one panel per motion side by side (≈ 800 × 450 pixels in all)."""
+    from matplotlib.animation import PillowWriter
+
+    width, height = GIF_SIZE
+    fig = _new_figure(width, height, layout=None)
+    spatial = any(m.dimension == 3 for m in motions)
+    fig.subplots_adjust(left=0.02 if spatial else 0.1, right=0.98, bottom=0.05 if spatial else 0.12,
+                        top=0.92, wspace=0.05 if spatial else 0.25)
+    panels = panels_for(fig, motions)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    writer = PillowWriter(fps=fps or real_time_fps(motions[0].t))
+    with writer.saving(fig, str(path), GIF_DPI):
+        for k in range(max(len(m.t) for m in motions)):
+            for panel in panels:
+                panel.draw(k)
+            writer.grab_frame()
+    return path
+
+
+FILMSTRIP_POSES = 6
+"""Poses a filmstrip shows by default."""
+
+
+def filmstrip_nodes(n_nodes: int, poses: int = FILMSTRIP_POSES) -> list[int]:
+    """``poses`` node indices spread evenly from the first to the last node (fewer for a short
+    motion, never a node twice)."""
+    return sorted({int(round(k)) for k in np.linspace(0, n_nodes - 1, min(poses, n_nodes))})
+
+
+def filmstrip_figure(motions: Sequence[StickMotion], poses: int = FILMSTRIP_POSES) -> Any:
+    """A static Figure: per motion (side by side) its poses at ``filmstrip_nodes`` overlaid in one
+    axis, the earliest faintest, each labelled with its time (3D axes for a spatial motion)."""
+    from absgen.view.plot3d import draw_poses
+
+    fig = _new_figure(max(5.0, 5.0 * len(motions)), 4.5)
+    for i, m in enumerate(motions):
+        nodes = filmstrip_nodes(len(m.t), poses)
+        if m.dimension == 3:
+            draw_poses(fig.add_subplot(1, len(motions), i + 1, projection="3d"), m, nodes)
+        else:
+            _draw_planar_poses(fig.add_subplot(1, len(motions), i + 1), m, nodes)
+    return fig
+
+
+def _draw_planar_poses(ax: Any, motion: StickMotion, nodes: Sequence[int]) -> None:
+    """The planar filmstrip panel: poses overlaid with fading, the ground, time labels."""
+    for j, k in enumerate(nodes):
+        alpha = 0.15 + 0.85 * (j / max(len(nodes) - 1, 1))
+        for b, (start, end) in enumerate(motion.segments[k]):
+            ax.plot([start[0], end[0]], [start[1], end[1]], "-", color=motion.colour, alpha=alpha,
+                    lw=5 if b == motion.trunk else 2.5, solid_capstyle="round", gid=f"pose {j}")
+        origin = motion.segments[k, 0, 0]
+        ax.text(origin[0], origin[1], f"{motion.t[k]:.2f} s", fontsize=6, color="0.25")
+    if motion.ground is not None:
+        ax.axhline(motion.ground, color="0.35", lw=1.5, zorder=1)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("z [m]")
+    ax.set_title(motion.title, fontsize=10)
+
+
+def filmstrip(result: Any, source: Any, path: str | Path | None = None,
+              poses: int = FILMSTRIP_POSES) -> Any:
+    """The filmstrip Figure of ``result`` (``source`` as for ``animate_result``); written as PNG
+    when ``path`` is given."""
+    fig = filmstrip_figure([stick_motion(result, source)], poses)
+    if path is not None:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=100, format="png")
+    return fig
+
+
+class _Panel:
+    """One animated axis: ground, segments, time stamp; the view follows a travelling robot."""
+
+    def __init__(self, ax: Any, motion: StickMotion) -> None:
+        self.ax, self.m = ax, motion
+        pts = motion.segments.reshape(-1, 2)
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        if motion.ground is not None:
+            lo[1], hi[1] = min(lo[1], motion.ground), max(hi[1], motion.ground)
+        pad = 0.15 * float(hi[1] - lo[1]) + 0.1
+        self.z_range = (lo[1] - pad, hi[1] + pad)
+        box = ax.get_position()
+        fig_w, fig_h = ax.figure.get_size_inches()
+        aspect = (box.width * fig_w) / (box.height * fig_h)
+        self.half = max(0.5 * aspect * (self.z_range[1] - self.z_range[0]), 0.5 * (hi[0] - lo[0]) + pad
+                        if hi[0] - lo[0] < 3.0 * (hi[1] - lo[1]) else 0.0)
+        self.follow = (hi[0] - lo[0]) + 2 * pad > 2 * self.half
+        ax.set_xlim(0.5 * (lo[0] + hi[0]) - self.half, 0.5 * (lo[0] + hi[0]) + self.half)
+        ax.set_ylim(*self.z_range)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("z [m]")
+        ax.set_title(motion.title, fontsize=10)
+        if motion.ground is not None:
+            ax.axhline(motion.ground, color="0.35", lw=1.5, zorder=1)
+            marks = np.arange(np.floor(lo[0]) - 2 * self.half, hi[0] + 2 * self.half, 0.25)
+            ax.vlines(marks, motion.ground - 0.04 * (self.z_range[1] - self.z_range[0]),
+                      motion.ground, color="0.6", lw=0.8)
+        else:  # a fixed base: mark the pivot
+            pivot = motion.segments[0, 0, 0]
+            ax.plot([pivot[0]], [pivot[1]], "^", color="0.3", ms=10, zorder=2)
+        self.lines = [ax.plot([], [], "-", solid_capstyle="round", color=motion.colour,
+                              lw=6 if b == motion.trunk else 3, zorder=3)[0]
+                      for b in range(motion.segments.shape[1])]
+        self.joints = ax.plot([], [], "o", color="0.15", ms=4, zorder=4)[0]
+        self.stamp = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top", fontsize=10,
+                             family="monospace")
+
+    def draw(self, k: int) -> None:
+        k = min(k, len(self.m.t) - 1)
+        seg = self.m.segments[k]
+        for line, (start, end) in zip(self.lines, seg):
+            line.set_data([start[0], end[0]], [start[1], end[1]])
+        ends = seg.reshape(-1, 2)
+        self.joints.set_data(ends[:, 0], ends[:, 1])
+        self.stamp.set_text(f"t = {self.m.t[k]:5.2f} s")
+        if self.follow:
+            centre = float(seg[self.m.trunk or 0, 0, 0])
+            self.ax.set_xlim(centre - self.half, centre + self.half)
