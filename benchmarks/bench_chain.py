@@ -55,7 +55,7 @@ from absgen.codegen.generate import kernel_functions  # noqa: E402
 from absgen.model import chain_model  # noqa: E402
 from absgen.model.types import Model  # noqa: E402
 from absgen.nlp.problem import Problem, transcribe  # noqa: E402
-from absgen.runtime.solver import Solver, load  # noqa: E402
+from absgen.runtime import Solver, load  # noqa: E402
 
 FORMULATIONS = ("absolute", "relative")
 TORQUE_LIMIT = 25.0

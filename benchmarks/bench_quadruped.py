@@ -92,7 +92,7 @@ def run_solve(folder: Path, seeds: list[int], options: dict, default: bool, save
     """The default start (unless ``default`` is False) then the random starts ``seeds``: one JSON
     line each with the consistency report and singularity warnings; each result saved into ``save``."""
     from absgen.analysis import consistency
-    from absgen.runtime.solver import load
+    from absgen.runtime import load
 
     solver = load(folder)
     rows = []

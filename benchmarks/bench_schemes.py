@@ -53,7 +53,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as bench_chain.py: less no
 
 from absgen.analysis.audits import AuditSummary
 from absgen.build.pipeline import build
-from absgen.runtime.solver import Result, Solver, load
+from absgen.runtime import Result, Solver, load
 
 ROOT = Path(__file__).resolve().parent.parent
 SCHEMES = ("implicit_euler", "trapezoidal", "hermite_simpson", "radau3")

@@ -20,7 +20,7 @@ from pathlib import Path
 
 from absgen.build.pipeline import build
 from absgen.model import load_model
-from absgen.runtime.solver import load
+from absgen.runtime import load
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "monoped3d.yaml"
 SEED_LIBRARY_S = {"derive": 37.0, "pyomo": 10.0, "solve": 77.0, "iterations": 196}

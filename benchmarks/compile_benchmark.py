@@ -159,7 +159,7 @@ def run_levels(folder: Path, units: list[str], levels: list[str], work: Path) ->
 
 
 def run_solve2d(reference: Path, new: Path, repeats: int) -> dict:
-    from absgen.runtime.solver import load
+    from absgen.runtime import load
 
     times: dict[str, list[float]] = {"reference": [], "new": []}
     results = {}

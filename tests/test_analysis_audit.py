@@ -20,7 +20,7 @@ from rich.progress import Progress
 
 from absgen.analysis import audit_report, command, report, timing
 from absgen.analysis.audits import SWEEP_COLUMNS, AuditSummary
-from absgen.runtime.solver import load
+from absgen.runtime import load
 
 pytestmark = [pytest.mark.compile, pytest.mark.solve]
 

@@ -4,7 +4,7 @@ One package per stage of the pipeline, each importing only from the packages bel
 cycles between modules; no module over 500 lines; the runtime package imports nothing of absgen
 outside itself, so a solver folder carries it whole. Imports are read with ``ast``, every import
 statement counted wherever it stands (inside a function too): an import deferred to call time is
-still an arrow.
+still an arrow, and so is one for annotations only (``if TYPE_CHECKING:``), except in the cycle check.
 """
 
 from __future__ import annotations
@@ -41,13 +41,22 @@ def _module_name(path: Path) -> str:
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
-def _imports(path: Path) -> set[str]:
+def _imports(path: Path, typing_only: bool = True) -> set[str]:
     """Every absgen module or package ``path`` imports (``from X import name`` counts as X, and as
-    X.name where that is a module)."""
+    X.name where that is a module); without ``typing_only``, not those under ``if TYPE_CHECKING:``
+    (annotations only, never imported at run time)."""
     module = _module_name(path)
     package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    tree = ast.parse(path.read_text(), filename=str(path))
+    skipped: set[int] = set()
+    if not typing_only:
+        for node in ast.walk(tree):
+            if isinstance(node, ast.If) and ast.unparse(node.test) in ("TYPE_CHECKING", "typing.TYPE_CHECKING"):
+                skipped.update(id(n) for n in ast.walk(node))
     found: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+    for node in ast.walk(tree):
+        if id(node) in skipped:
+            continue
         if isinstance(node, ast.Import):
             found.update(alias.name for alias in node.names)
         elif isinstance(node, ast.ImportFrom):
@@ -67,6 +76,7 @@ def _all_modules() -> dict[str, Path]:
 
 MODULES = _all_modules()
 GRAPH = {name: _imports(path) - {name} for name, path in MODULES.items()}
+RUN_TIME_GRAPH = {name: _imports(path, typing_only=False) - {name} for name, path in MODULES.items()}
 
 
 def _layer(module: str) -> str | None:
@@ -132,7 +142,7 @@ def _cycles() -> list[list[str]]:
         index[v] = low[v] = len(index)
         stack.append(v)
         on_stack.add(v)
-        for w in GRAPH[v] - _ancestors(v):
+        for w in RUN_TIME_GRAPH[v] - _ancestors(v) - {dep for mod, dep in CONVENIENCES if mod == v}:
             if w not in index:
                 visit(w)
                 low[v] = min(low[v], low[w])
@@ -162,7 +172,8 @@ def _ancestors(module: str) -> set[str]:
 
 def test_no_import_cycles() -> None:
     """A package's ``__init__`` re-exporting its own modules is not a cycle of concepts: arrows
-    into a package's own ``__init__`` from inside it are left out."""
+    into a package's own ``__init__`` from inside it are left out, and so are the conveniences
+    (imported at call time, from the top of the pipeline) and imports for annotations only."""
     assert not _cycles(), f"import cycles: {_cycles()}"
 
 

@@ -27,7 +27,7 @@ from absgen.build.pipeline import build
 from absgen.cli.main import main
 from absgen.physics.dynamics import Dynamics, derive
 from absgen.model import WORLD, Body, Contact, Joint, Model, State, Task, load_model
-from absgen.runtime.solver import Result, load
+from absgen.runtime import Result, load
 
 pytestmark = [pytest.mark.compile, pytest.mark.solve]
 
@@ -379,7 +379,7 @@ def test_c_dynamics_terms_from_a_c_program_equal_python(folders: dict[str, Any],
 
 
 def test_a_generated_folder_audits_without_casadi_or_absgen(folders: dict[str, Any]) -> None:
-    """The folder's own runtime copy and its _absgen_audit.py: a process where importing casadi
+    """The folder's own runtime copy and its audit module: a process where importing casadi
     or absgen fails solves and audits, with the numbers of the in-process audit."""
     path = folders["pendulum2"].path
     script = (
@@ -395,7 +395,7 @@ def test_a_generated_folder_audits_without_casadi_or_absgen(folders: dict[str, A
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, check=False)
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout.splitlines()[-1])
-    assert out["module"] == f"{path.name}._absgen_audit" and out["passed"] is False
+    assert out["module"] == f"{path.name}._absgen_runtime.audit" and out["passed"] is False
     here = folders["pendulum2"].solver.solve().audit()
     assert np.allclose(out["energy"], here.energy_error, rtol=1e-6, atol=1e-9)
     assert "audit FAIL" in out["summary"]
@@ -454,7 +454,7 @@ def test_an_interval_the_integrator_gives_up_on_fails_and_is_named(folders: dict
     """When Dormand–Prince reaches its step limit (it returns no state: on the quadruped sprint's
     absolute optimum, whose tail rolls to its Euler singularity, this once raised a TypeError
     out of ``Result.audit``), the interval is unresolved and fails, like a non-finite state."""
-    runtime = sys.modules[type(folders["pendulum2"].solver).__module__]
+    runtime = sys.modules[type(pendulum_solved).__module__]  # the folder's runtime copy
     monkeypatch.setattr(runtime._audit_module(), "MAX_STEPS", 1)
     report = pendulum_solved.audit()
     assert not report.resolved.any() and not report.passed

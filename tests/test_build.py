@@ -30,7 +30,7 @@ import absgen.build.pipeline
 from absgen.codegen import generate as codegen
 from absgen.build.pipeline import BuildError, BuildReport, build
 from absgen.model import load_model
-from absgen.runtime.solver import load
+from absgen.runtime import load
 from conftest import EXAMPLES, chain
 
 pytestmark = pytest.mark.compile
@@ -336,7 +336,7 @@ def test_loading_a_rebuilt_folder_in_the_same_process_is_refused(tmp_path):
     """The dynamic loader returns the already-mapped library for a path it has seen, so the new
     build's layout would meet the old build's code; absgen refuses instead of corrupting memory."""
     from absgen.model import chain_model
-    from absgen.runtime.solver import load
+    from absgen.runtime import load
 
     model = chain_model(1, torque_limit=10.0)
     first = load(build(model, out=tmp_path, name="again", nodes=10).path)

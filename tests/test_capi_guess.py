@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from absgen.build.pipeline import BuildReport, build
-from absgen.runtime.solver import load
+from absgen.runtime import load
 
 REPO = Path(__file__).resolve().parents[1]
 

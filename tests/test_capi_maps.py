@@ -22,7 +22,7 @@ from absgen.build.pipeline import BuildReport, build
 from absgen.nlp.kernels import joint_map_functions
 from absgen.model import load_model
 from absgen.nlp.problem import transcribe
-from absgen.runtime.solver import Result, Solver, load
+from absgen.runtime import Result, Solver, load
 
 REPO = Path(__file__).resolve().parents[1]
 MONOPED = REPO / "examples" / "monoped2d.yaml"
@@ -205,22 +205,22 @@ def test_plot_of_a_loaded_result_says_which_angles_it_shows(monoped: dict[str, P
 def test_per_node_maps_apply_row_by_row() -> None:
     """The carry-over's per-node maps (constant in the plane, varying in 3D): a varying stack is
     applied row by row, a constant one by one product; the multiplier transforms keep λᵀg."""
-    from absgen.runtime import solver as runtime
+    from absgen.runtime import carry
 
     rng = np.random.default_rng(5)
     M = rng.normal(size=(4, 3, 3)) + 3 * np.eye(3)
     rows = rng.normal(size=(4, 3))
-    np.testing.assert_allclose(runtime._apply_maps(M, rows), [M[k] @ rows[k] for k in range(4)], rtol=1e-14)
+    np.testing.assert_allclose(carry.apply_maps(M, rows), [M[k] @ rows[k] for k in range(4)], rtol=1e-14)
     same = np.broadcast_to(M[0], M.shape)
-    np.testing.assert_array_equal(runtime._apply_maps(same, rows), rows @ M[0].T)
+    np.testing.assert_array_equal(carry.apply_maps(same, rows), rows @ M[0].T)
     # defect rows are coordinate differences: g_dst = M g_src; λ_dst · g_dst = λ_src · g_src
     lam = rng.normal(size=(4, 6))
     g = rng.normal(size=(4, 6))
-    lam_dst = runtime._map_multipliers("defect", lam, M)
-    g_dst = np.hstack([runtime._apply_maps(M, g[:, :3]), runtime._apply_maps(M, g[:, 3:])])
+    lam_dst = carry._map_multipliers("defect", lam, M)
+    g_dst = np.hstack([carry.apply_maps(M, g[:, :3]), carry.apply_maps(M, g[:, 3:])])
     np.testing.assert_allclose(np.sum(lam_dst * g_dst, axis=1), np.sum(lam * g, axis=1), rtol=1e-12)
     # dynamics rows are generalised forces: g_dst = M⁻ᵀ g_src
-    lam_dyn = runtime._map_multipliers("dynamics", lam[:, :3], M)
+    lam_dyn = carry._map_multipliers("dynamics", lam[:, :3], M)
     g_dyn = np.einsum("kji,kj->ki", np.linalg.inv(M), g[:, :3])
     np.testing.assert_allclose(np.sum(lam_dyn * g_dyn, axis=1), np.sum(lam[:, :3] * g[:, :3], axis=1), rtol=1e-12)
 

@@ -10,7 +10,7 @@ from click.testing import CliRunner
 
 from absgen.cli.main import main
 from absgen.model import chain_yaml
-from absgen.runtime.solver import Result
+from absgen.runtime import Result
 
 from conftest import EXAMPLES
 
@@ -240,7 +240,7 @@ def test_missing_matplotlib_message_keeps_the_brackets(monkeypatch) -> None:
 
 # --- progress of long solves ------------------------------------------------------------------
 
-from absgen.runtime.solver import Iteration
+from absgen.runtime import Iteration
 
 
 def iterations(times: list[float]) -> list[Iteration]:
@@ -319,7 +319,7 @@ class ProgressSolver:
 @pytest.mark.solve
 def test_solve_shows_progress_when_piped_and_quiet_silences_it(built, monkeypatch) -> None:
     from absgen.cli import solve as cli_solve
-    from absgen.runtime.solver import load
+    from absgen.runtime import load
 
     folder = built(1, "relative").path
     fake = ProgressSolver(load(folder))

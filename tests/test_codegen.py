@@ -346,8 +346,7 @@ def test_generated_c_of_a_ranged_partly_unactuated_model_compiles_without_warnin
     """Same flags on a model with range_of_motion rows (absolute) or q bounds (relative) and an
     unactuated joint; generated into a folder here, no Python extension built."""
     problem = transcribe(parse_model(RANGED), formulation)
-    for name, data in codegen.generated_files(problem).items():
-        (tmp_path / name).write_bytes(data)
+    codegen.write_files(tmp_path, codegen.generated_files(problem))
     for source in sorted(tmp_path.glob("*.c")):
         _compile(source, tmp_path)
 

@@ -26,7 +26,7 @@ from absgen.codegen import generate as codegen
 from absgen.build.pipeline import BuildReport, build
 from absgen.model import chain_model, load_model
 from absgen.nlp.problem import transcribe
-from absgen.runtime.solver import load
+from absgen.runtime import load
 
 REPO = Path(__file__).resolve().parent.parent
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]
@@ -98,8 +98,7 @@ def test_split_kernels_are_deterministic_self_contained_and_warning_free(
     sources = sorted(n for n in files if n.endswith(".c"))
     assert len([n for n in sources if n.startswith("hop2d_kernels_")]) >= 5, sources
     assert len([n for n in sources if n.startswith("hop2d_kernels_shared_")]) >= 1, sources
-    for name, data in files.items():
-        (tmp_path / name).write_bytes(data)
+    codegen.write_files(tmp_path, files)
     include = Path(ca.__file__).parent / "include" / "coin-or"
     objects = []
     for name in sources:
@@ -191,8 +190,7 @@ def test_cmake_builds_the_split_folder_in_parallel_with_per_file_flags(
     files = codegen.generated_files(transcribe(chain_model(2, nodes=4), "relative", name="p2"))
     folder = tmp_path / "p2"
     folder.mkdir()
-    for name, data in files.items():
-        (folder / name).write_bytes(data)
+    codegen.write_files(folder, files)
     (folder / "ipopt.cmake").write_text(_load_script(folder).ipopt_cmake_text(*_load_script(folder).find_ipopt()))
     bdir = tmp_path / "build"
     subprocess.run(["cmake", "-S", str(folder), "-B", str(bdir), "-DCMAKE_BUILD_TYPE=Release",

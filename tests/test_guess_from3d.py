@@ -19,7 +19,7 @@ import pytest
 
 from absgen.build.pipeline import build
 from absgen.model import parse_model
-from absgen.runtime.solver import Solver, load
+from absgen.runtime import Solver, load
 
 pytestmark = pytest.mark.compile
 

@@ -38,7 +38,7 @@ from absgen.analysis.consistency import consistency, contact_rows, prefixed_rows
 from absgen.physics.dynamics import Dynamics, derive
 from absgen.model import Model, load_model, parse_model
 from absgen.nlp.problem import Problem, transcribe
-from absgen.runtime.solver import Result, Solver, load
+from absgen.runtime import Result, Solver, load
 
 from helpers import ancestry, dm, rel_close
 from pinocchio_models import pinocchio_model

@@ -15,7 +15,7 @@ from absgen.build.pipeline import build
 from absgen.cli.main import main
 from absgen.model import load_model, parse_model
 from absgen.view.plot import body_segments, joint_space_names, plot_result
-from absgen.runtime.solver import Result, load
+from absgen.runtime import Result, load
 
 from conftest import EXAMPLES
 

@@ -355,7 +355,7 @@ CASADI_TIGHT = {"ipopt.tol": 1e-10, "ipopt.print_level": 0, "ipopt.sb": "yes", "
 @pytest.fixture(scope="module")
 def swing_solvers(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     from absgen.build.pipeline import build
-    from absgen.runtime.solver import load
+    from absgen.runtime import load
 
     out = tmp_path_factory.mktemp("swing3d")
     folders = {f: build(swing(f), formulation=f, out=out, name=f"swing3d_{f}").path for f in ("absolute", "relative")}
@@ -417,7 +417,7 @@ def test_generated_monoped_is_nlpsols_nlp(drop: dict[str, dict[str, Any]], tmp_p
     on identical input on this machine, and a warm start at its own optimum wanders too. The
     exact comparison of optima is made on the smooth spatial swing above."""
     from absgen.build.pipeline import build
-    from absgen.runtime.solver import load
+    from absgen.runtime import load
 
     run = drop["absolute"]
     problem = run["problem"]

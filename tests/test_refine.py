@@ -27,7 +27,7 @@ from absgen.cli.main import main
 from absgen.physics.dynamics import derive
 from absgen.model import load_model
 from absgen.nlp.refine import RefineReport, check_settings, refine
-from absgen.runtime.solver import load
+from absgen.runtime import load
 from absgen.nlp.schemes import SCHEMES
 
 # ------------------------------------------------------------------------- the split rule
@@ -419,7 +419,7 @@ def test_cli_refine_prints_a_round_table(pendulum2: dict[str, Any], tmp_path: An
     assert "refinement reached (position <= 0.01" in out
     assert "audit of" in res.stderr and "PASS" in res.stderr
     # the saved result is the last round's, at its own mesh
-    from absgen.runtime.solver import Result
+    from absgen.runtime import Result
 
     saved = Result.load(save)
     assert saved.layout["N"] > 40 and saved.layout.get("mesh") is not None

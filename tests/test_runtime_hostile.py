@@ -26,7 +26,7 @@ import pytest
 from absgen.nlp.layout import layout_of
 from absgen.model import load_model
 from absgen.nlp.problem import PARAM_RANGES, transcribe
-from absgen.runtime.solver import load
+from absgen.runtime import load
 from conftest import EXAMPLES, REPO, chain
 
 
@@ -222,7 +222,7 @@ def test_bool_values_mean_yes_and_no(pendulum):
 
 def test_options_without_a_table_are_still_checked():
     """If the linked Ipopt's option list cannot be read, types follow the Python value."""
-    from absgen.runtime.solver import checked_option
+    from absgen.runtime import checked_option
 
     assert checked_option("sb", True, None) == ("sb", "str", "yes")
     assert checked_option("max_iter", 3, None) == ("max_iter", "int", 3)
@@ -234,7 +234,7 @@ def test_options_without_a_table_are_still_checked():
 
 def test_option_table_is_read_from_the_linked_ipopt(pendulum):
     """Facts from Ipopt's documented option list (coin-or.github.io/Ipopt/OPTIONS.html)."""
-    from absgen.runtime.solver import _ipopt_options
+    from absgen.runtime.options import ipopt_options as _ipopt_options
 
     table = _ipopt_options(pendulum)
     assert table is not None and len(table) > 200

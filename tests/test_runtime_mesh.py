@@ -51,7 +51,7 @@ def folders(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 
 @pytest.fixture(scope="module")
 def solvers(folders: dict[str, Path]) -> dict[str, Any]:
-    from absgen.runtime.solver import load
+    from absgen.runtime import load
     return {key: load(path) for key, path in folders.items()}
 
 
@@ -393,7 +393,7 @@ def test_contacts_and_time_scaling_at_a_non_uniform_mesh(tmp_path: Path) -> None
     (which reads interval i's last point, node i + 1) use h_i and node n's effort the interval
     ending at n; the contact blocks, which never read h, are unchanged."""
     folder = build(EXAMPLES / "hop2d.yaml", out=tmp_path).path
-    from absgen.runtime.solver import load
+    from absgen.runtime import load
     m = 8
     fr = fractions_for(m, seed=8)
     s = load(folder).with_mesh(intervals=m, fractions=fr)

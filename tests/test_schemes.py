@@ -32,7 +32,7 @@ from absgen.build.pipeline import build
 from absgen.build.bundle import casadi_dir
 from absgen.model import ModelError, load_model, parse_model
 from absgen.nlp.problem import Problem, transcribe
-from absgen.runtime.solver import load
+from absgen.runtime import load
 from helpers import rel_close
 
 REPO = Path(__file__).resolve().parent.parent
@@ -286,8 +286,7 @@ STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 def test_generated_c_of_a_strided_scheme_compiles_without_warnings(tmp_path: Path, name: str) -> None:
     """gcc -std=c99 -Wall -Wextra -Werror -pedantic on the driver of a scheme with stride > 1."""
     problem = transcribe(load_model(REPO / "examples" / "hop2d.yaml"), nodes=6, scheme=name, name="hop")
-    for file, data in codegen.generated_files(problem).items():
-        (tmp_path / file).write_bytes(data)
+    codegen.write_files(tmp_path, codegen.generated_files(problem))
     include = casadi_dir() / "include" / "coin-or"
     for stem in ("solver", "kernels"):
         cmd = ["gcc", *STRICT, "-I", str(tmp_path), "-I", str(include), "-c", str(tmp_path / f"hop_{stem}.c"),

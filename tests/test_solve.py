@@ -26,7 +26,7 @@ import pytest
 
 from absgen.build.pipeline import BuildReport
 from absgen.nlp.problem import Problem, transcribe
-from absgen.runtime.solver import Result, Solver, load
+from absgen.runtime import Result, Solver, load
 from conftest import chain
 from helpers import dense, rel_close
 
@@ -530,7 +530,7 @@ def test_result_save_load_round_trip(built, tmp_path):
 
 
 def test_loaded_result_warm_starts_like_the_original(built, tmp_path):
-    """A result read back with ``absgen.runtime.solver.Result.load`` is a guess the solver accepts."""
+    """A result read back with ``absgen.runtime.Result.load`` is a guess the solver accepts."""
     res = cold(built, 2, "absolute")
     res.save(tmp_path / "result.npz")
     back = Result.load(tmp_path / "result.npz")

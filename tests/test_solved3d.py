@@ -46,7 +46,7 @@ from absgen.nlp.kernels import kernel_functions
 from absgen.nlp.layout import layout_of
 from absgen.model import WORLD, Model, load_model
 from absgen.nlp.problem import Problem, transcribe
-from absgen.runtime.solver import Result
+from absgen.runtime import Result
 
 ROOT = Path(__file__).resolve().parent
 EXAMPLES = ROOT.parent / "examples"

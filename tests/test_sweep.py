@@ -15,7 +15,7 @@ from sweep_tasks import refusing_task
 
 import absgen
 from absgen.cli.main import main
-from absgen.runtime.solver import Result, load
+from absgen.runtime import Result, load
 from absgen.sweep.grid import GridError, check_grid, parse_axis, seeds_list
 from absgen.sweep.run import SweepStoreError, SweepTable
 from absgen.sweep.store import SweepStore, read_table

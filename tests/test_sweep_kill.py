@@ -18,7 +18,7 @@ from conftest import REPO
 from test_sweep import GRID, SEEDS, assert_same_as, serial_loop
 
 import absgen
-from absgen.runtime.solver import Result, load
+from absgen.runtime import Result, load
 from absgen.sweep.store import read_table
 
 pytestmark = [pytest.mark.compile, pytest.mark.solve]

@@ -137,8 +137,7 @@ def test_a_task_option_text_with_quotes_and_comment_marks_reaches_c_escaped(tmp_
     model = parse_model(_with_task_options(LEG3D, f"    output_file: '{value}'\n"))
     assert model.task.ipopt_options == (("output_file", value),)
     files = codegen.generated_files(transcribe(model))
-    for name, data in files.items():
-        (tmp_path / name).write_bytes(data)
+    codegen.write_files(tmp_path, files)
     driver = files["leg3d_solver.c"].decode()
     assert "TASK_OPTIONS" in driver
     probe = tmp_path / "probe.c"

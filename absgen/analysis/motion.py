@@ -20,7 +20,7 @@ import numpy as np
 
 from absgen.analysis.audits import AuditSummary
 from absgen.view.plot import joint_space_names, stick_motion
-from absgen.runtime.solver import load
+from absgen.runtime import load
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,7 @@ import numpy as np
 
 from absgen.analysis.audits import AuditSummary
 from absgen.model.types import FORMULATIONS, Model
-from absgen.runtime.solver import DEFAULT_OPTIONS, SPATIAL_OPTIONS, Solver, load
+from absgen.runtime import DEFAULT_OPTIONS, SPATIAL_OPTIONS, Solver, load
 
 SWEEP_FAMILIES = ("chain",)
 """Model families ``--sweep`` accepts: ``chain`` is the n-link pendulum swing-up."""

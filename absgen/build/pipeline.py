@@ -277,8 +277,7 @@ def _build_into(target: Path, files: dict[str, bytes], digest: str, problem: Pro
     """Stage, compile, record and swap in one build; on any failure remove the staging folder."""
     stage = staging_folder(target)
     try:
-        for fname, data in files.items():
-            (stage / fname).write_bytes(data)
+        codegen.write_files(stage, files)
         if bundle:
             from absgen.build.bundle import (
                 bundle_libraries,  # before compiling: the module links the copies

@@ -130,7 +130,7 @@ def write_atomically(path: Path, write: Any, what: str) -> None:
 def load_result_file(path: str, what: str) -> Any:
     """A Result saved by ``absgen solve --save`` / ``Result.save``, or a UsageProblem saying why
     ``path`` (given as option or argument ``what``) is not one."""
-    from absgen.runtime.solver import Result
+    from absgen.runtime import Result
 
     p = Path(path)
     if p.is_dir():
@@ -153,7 +153,7 @@ def load_result_file(path: str, what: str) -> Any:
 def load_solver_folder(folder: str | Path) -> Any:
     """The Solver of a generated folder, or a UsageProblem: for a parent of generated folders
     (listing them), for a folder that is not generated, and for a damaged one."""
-    from absgen.runtime.solver import load
+    from absgen.runtime import load
 
     path = Path(folder)
     if not (path / "layout.json").is_file():

@@ -145,7 +145,7 @@ def _run_options(seeds: int, jobs: int, nodes: int, sweep: str | None, sweep_max
     sweep_nodes: ``--nodes`` as given (None: the chain's own default); task_ipopt: the model
     file's task.ipopt, which every solve starts from; extra_ipopt: --option, over it."""
     from absgen.analysis.timing import ipopt_options
-    from absgen.runtime.solver import Solver
+    from absgen.runtime import Solver
 
     spread = inspect.signature(Solver.random_guess).parameters["spread"].default
     return {
@@ -159,12 +159,12 @@ def _run_options(seeds: int, jobs: int, nodes: int, sweep: str | None, sweep_max
 
 def checked_ipopt_options(items: tuple[str, ...]) -> dict[str, Any]:
     """--option KEY=VALUE items as Ipopt options, each checked against the casadi wheel's Ipopt
-    (the rule every solve's options meet, absgen.runtime.solver.checked_option) so that a misspelt name
+    (the rule every solve's options meet, absgen.runtime.checked_option) so that a misspelt name
     stops the run before any build, not in the first of many solves."""
     from absgen.cli.common import UsageProblem
     from absgen.cli.solve import parse_assignments, parse_option
     from absgen.model.ipopt_options import casadi_ipopt_options
-    from absgen.runtime.solver import checked_option
+    from absgen.runtime import checked_option
 
     options = {k: parse_option(v) for k, v in parse_assignments(items, "--option").items()}
     table = casadi_ipopt_options() if options else None

@@ -1,7 +1,7 @@
 """Live progress of a solve: iteration, objective, infeasibility and elapsed time.
 
 ``SolveProgress`` is the ``progress=`` callback of ``Solver.solve`` (contract: it receives an
-``absgen.runtime.solver.Iteration`` with iteration, objective, inf_pr, inf_du, mu, elapsed). On a
+``absgen.runtime.Iteration`` with iteration, objective, inf_pr, inf_du, mu, elapsed). On a
 terminal it rewrites one rich status line; otherwise (piped, CI logs) it prints a plain line
 at the first iteration and then at most once per ``interval`` seconds of solve time, so a
 17-second solve is not 17 seconds of silence and a log is not flooded.

@@ -8,7 +8,7 @@ Three kinds of output:
    an optimisation level chosen by its size (``optimisation_flags``).
 2. Files rendered by jinja2 from the top-level ``templates/`` folder, one template per output
    file, all from one JSON-ready context (see ``render_context``).
-3. ``layout.json`` (the context's layout part) and a verbatim copy of ``absgen/runtime/solver.py`` so
+3. ``layout.json`` (the context's layout part) and a verbatim copy of the runtime package (``absgen/runtime/``) so
    the folder imports with only numpy and cffi installed.
 
 Same problem, same bytes: no timestamps, paths or counters enter any file.
@@ -38,6 +38,7 @@ from absgen.nlp.kernels import (
 )
 from absgen.nlp.layout import layout_of
 from absgen.nlp.problem import Problem
+from absgen.runtime.folder import RUNTIME_COPY
 
 TEMPLATES: dict[str, str] = {
     "NAME.h.jinja": "{name}.h",
@@ -51,15 +52,9 @@ TEMPLATES: dict[str, str] = {
 }
 """Every rendered file: template name → output name (``{name}`` is the problem's name)."""
 
-RUNTIME_COPY = "_absgen_runtime.py"
-AUDIT_COPY = "_absgen_audit.py"
-"""A verbatim copy of ``absgen/runtime/audit.py`` (numpy only), which the runtime copy's Result.audit imports."""
-MESH_COPY = "_absgen_mesh.py"
-"""A verbatim copy of ``absgen/runtime/mesh.py`` (numpy only): the runtime copy's run-time mesh rules."""
-
-
 _RUNTIME = Path(__file__).parent.parent / "runtime"
-"""absgen's runtime package, whose modules a solver folder carries."""
+"""absgen's runtime package, which a solver folder carries whole as ``RUNTIME_COPY`` (numpy and
+cffi only: Solver, Result, the mesh rules, the audit)."""
 
 
 def templates_dir() -> Path:
@@ -389,6 +384,19 @@ def render_templates(context: dict[str, Any]) -> dict[str, str]:
     }
 
 
+def runtime_copy() -> dict[str, str]:
+    """The runtime package's modules, as the folder's ``_absgen_runtime/`` files, in name order."""
+    return {f"{RUNTIME_COPY}/{path.name}": path.read_text() for path in sorted(_RUNTIME.glob("*.py"))}
+
+
+def write_files(folder: Path, files: dict[str, bytes]) -> None:
+    """Write ``generated_files`` into ``folder`` (which exists), with the runtime copy's subfolder."""
+    for name, data in files.items():
+        path = folder / name
+        path.parent.mkdir(exist_ok=True)
+        path.write_bytes(data)
+
+
 def generated_files(problem: Problem) -> dict[str, bytes]:
     """All files of the generated folder, name → bytes, in a fixed order. Pure."""
     functions = kernel_functions(problem)
@@ -398,9 +406,7 @@ def generated_files(problem: Problem) -> dict[str, bytes]:
         **sources,
         **render_templates(context),
         "layout.json": layout_json(context["layout"]),
-        RUNTIME_COPY: (_RUNTIME / "solver.py").read_text(),
-        AUDIT_COPY: (_RUNTIME / "audit.py").read_text(),
-        MESH_COPY: (_RUNTIME / "mesh.py").read_text(),
+        **runtime_copy(),
     }
     return {name: texts[name].encode() for name in sorted(texts)}
 

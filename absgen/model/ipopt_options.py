@@ -4,7 +4,7 @@ The schema admits names of the right shape and values of the right type; whether
 name, and whether the value is of its type and inside its range, only Ipopt can say. The Ipopt
 asked is the one in the casadi wheel, the one ``absgen build`` links by default: its own option
 documentation, printed by a throwaway one-variable problem, read by the same parser and checked by
-the same rule (``absgen.runtime.solver.checked_option``) as the options given when solving. So a misspelt
+the same rule (``absgen.runtime.checked_option``) as the options given when solving. So a misspelt
 ``mu_stratgy`` is refused with its file, line and a suggestion before anything is built, and every
 value leaves here with the type the option takes (an integer given for a real option becomes a
 float), which is what the C driver's typed setters need.
@@ -31,10 +31,10 @@ _PRINT_DOCUMENTATION = {
 
 @functools.cache
 def casadi_ipopt_options() -> dict[str, dict[str, Any]] | None:
-    """The option table of the casadi wheel's Ipopt (``absgen.runtime.solver.option_table``), read once;
+    """The option table of the casadi wheel's Ipopt (``absgen.runtime.option_table``), read once;
     None if it could not be read (then names are left to the check at solve time)."""
     # the solve-time reader's parser: one reading of Ipopt's text
-    from absgen.runtime.solver import option_table
+    from absgen.runtime import option_table
     try:
         import casadi as ca
     except ImportError:
@@ -58,9 +58,7 @@ def checked_task_options(options: tuple[tuple[str, Any], ...]
     Ipopt does not take, at field ``task.ipopt.<name>``."""
     if not options:
         return (), []
-    from absgen.runtime.solver import (
-        checked_option,  # the rule options given when solving meet
-    )
+    from absgen.runtime.options import checked_option  # the rule options given when solving meet
     table = casadi_ipopt_options()
     checked: list[tuple[str, str | int | float]] = []
     issues: list[Issue] = []

@@ -18,7 +18,7 @@ from absgen._version import __version__
 from absgen.nlp import collocation
 from absgen.model.ipopt_options import iter_kinds
 from absgen.nlp.problem import ConstraintBlock, CostBlock, Problem
-from absgen.runtime.solver import SPATIAL_OPTIONS
+from absgen.runtime import SPATIAL_OPTIONS
 from absgen.nlp.schemes import DEFAULT_SCHEME
 
 LAYOUT_FORMAT = 2

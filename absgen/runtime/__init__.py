@@ -1,9 +1,26 @@
 """The runtime: what a solver folder carries, with numpy and cffi only (docs/architecture.md).
 
 ``load(folder)`` gives a :class:`Solver`; ``Solver.solve`` gives a :class:`Result`. A generated
-folder holds a copy of these modules, so it imports without absgen installed.
+folder holds a copy of this whole package (``_absgen_runtime/``), so it imports without absgen.
+
+- ``solver``: ``Solver`` (one compiled handle: parameters, bounds, options, solve) and ``load``;
+- ``compiled``: the handle's compiled functions (f, g, derivatives, kinematics, joint maps, dynamics);
+- ``guesses``: straight-line, random and per-block starting points;
+- ``result``: ``Result`` and ``Start``, saved and loaded;
+- ``carry``: a solution carried over between formulations (``Solver.guess_from``);
+- ``options``: Ipopt options, the linked Ipopt's option table and the check every option meets;
+- ``folder``: layout.json, build.json's checksums and the compiled sizes, checked before loading;
+- ``blocks``: where each block lies in x and g; ``values``: checks on every value handed to C;
+- ``mesh``: the run-time mesh's placement rules; ``audit``: re-simulation of a result;
+- ``progress``: Ipopt's per-iteration callback as ``Iteration`` records.
 """
 
-from absgen.runtime.solver import DamagedFolderError, Iteration, Result, Solver, Start, load
+from .folder import DamagedFolderError, load_layout, verify_folder
+from .options import DEFAULT_OPTIONS, SPATIAL_OPTIONS, WARM_START_OPTIONS, checked_option, option_table
+from .progress import Iteration
+from .result import Result, Start
+from .solver import Solver, load
 
-__all__ = ["DamagedFolderError", "Iteration", "Result", "Solver", "Start", "load"]
+__all__ = ["DEFAULT_OPTIONS", "SPATIAL_OPTIONS", "WARM_START_OPTIONS", "DamagedFolderError", "Iteration",
+           "Result", "Solver", "Start", "checked_option", "load", "load_layout", "option_table",
+           "verify_folder"]

@@ -24,8 +24,8 @@ audit cannot see: whether contact forces respect complementarity and the frictio
 consistency report, absgen.analysis.consistency, does), ground penetration between nodes, and errors
 that cancel within one interval.
 
-This module needs only numpy: codegen copies it into every generated folder (as
-``_absgen_audit.py``), so a result audits with only numpy and cffi installed.
+This module needs only numpy: codegen copies it into every generated folder (in
+its ``_absgen_runtime/`` package), so a result audits with only numpy and cffi installed.
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ backward Euler's effort at node n and the duration term at an interval's last po
 interval's step, as its time scale s_n does), clamped to m − 1.
 
 This module is pure Python + numpy: it is copied into every generated folder with the runtime
-(as ``_absgen_mesh.py``) and the C driver (NAME_create_mesh) applies the same rules.
+(in its ``_absgen_runtime/`` copy of this package) and the C driver (NAME_create_mesh) applies the same rules.
 """
 
 from __future__ import annotations

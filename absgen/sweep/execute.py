@@ -37,7 +37,7 @@ def _solver(folder: str) -> Any:
     if cache is None:
         cache = _LOCAL.solvers = {}
     if folder not in cache:
-        from absgen.runtime.solver import load
+        from absgen.runtime import load
 
         cache[folder] = load(folder)
     return cache[folder]

@@ -63,7 +63,7 @@ def sweep(folder: str | Path, grid: Mapping[str, Any], seeds: int | Sequence[int
     row's audit columns (``absgen.analysis.audits.SWEEP_COLUMNS``; None when off). Returns the
     table of every task. task_function: what a worker runs (tests replace it).
     """
-    from absgen.runtime.solver import load, load_layout
+    from absgen.runtime import load, load_layout
 
     folder = Path(folder).resolve()
     solver = load(folder)  # checks the folder, and is the reference for every check below
@@ -99,7 +99,7 @@ def _check_points(solver: Any, grid: Grid, options: Mapping[str, Any] | None) ->
         except (KeyError, TypeError, ValueError) as exc:
             raise GridError(f"grid point {point} ({grid.coordinates(point)}): {exc}") from None
     try:
-        from absgen.runtime.solver import DEFAULT_OPTIONS
+        from absgen.runtime import DEFAULT_OPTIONS
 
         solver._checked_options({**DEFAULT_OPTIONS, **merged})  # the runtime's own option check
     except (TypeError, ValueError) as exc:

@@ -55,7 +55,7 @@ class SweepTable:
 
     def load(self, row: dict[str, Any], solver: Any = None) -> Any:
         """The Result of ``row`` (read from its .npz); ``solver`` attaches its problem's solver."""
-        from absgen.runtime.solver import Result
+        from absgen.runtime import Result
 
         return Result.load(self.out / row["solution"], solver=solver)
 

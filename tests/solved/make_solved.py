@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 import absgen
-from absgen.runtime.solver import Result
+from absgen.runtime import Result
 
 HERE = Path(__file__).resolve().parent
 EXAMPLES = HERE.parent.parent / "examples"
