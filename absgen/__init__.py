@@ -2,13 +2,13 @@
 
 Pipeline (one direction, one module per stage)::
 
-    model/ → coordinates → dynamics → collocation, problem → codegen → build → runtime
+    model/ → physics/ → nlp/ → codegen/ → build/ → runtime/   (docs/architecture.md)
 
 ``absgen.load(folder)`` needs only numpy and cffi; the rest (``build``, ``load_model``,
 ``transcribe``, ``derive``) imports casadi on first use. ``absgen.sweep(folder, grid, seeds)``
 (``absgen.sweep.run``: many solves, docs/sweeps.md) is imported on first use, and Dask and
-pyarrow only when a sweep uses them. ``absgen.analysis.consistency`` (the module:
-``absgen.analysis.consistency.consistency(res)``) is imported on first use too.
+pyarrow only when a sweep uses them. ``absgen.consistency`` (the module
+``absgen.analysis.consistency``: ``absgen.consistency.consistency(res)``) is imported on first use too.
 """
 
 from __future__ import annotations

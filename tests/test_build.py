@@ -87,6 +87,12 @@ def run_standalone(folder: Path, cwd: Path) -> dict[str, Any]:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
+def folder_files(folder: Path) -> set[str]:
+    """Every file under ``folder`` (the runtime copy's subfolder too), relative, but the bytecode
+    caches Python writes beside a module it imports."""
+    return {str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file() and "__pycache__" not in p.parts}
+
+
 def snapshot(folder: Path) -> dict[str, tuple[bytes, int]]:
     """Every file and folder under ``folder`` (hidden ones too): relative path → (bytes, mtime)."""
     out: dict[str, tuple[bytes, int]] = {}
@@ -156,7 +162,7 @@ def test_build_from_model_file_path(example):
     layout = json.loads((example.path / "layout.json").read_text())
     assert layout["name"] == "pendulum2" and layout["N"] == model.task.nodes
     record = json.loads((example.path / absgen.build.pipeline.BUILD_RECORD).read_text())
-    files = {p.name for p in example.path.iterdir()}
+    files = folder_files(example.path)
     # besides the generated files: the record, the module and where build_cffi.py found Ipopt
     assert files == set(example.sizes) | {absgen.build.pipeline.BUILD_RECORD, record["module"], "ipopt.cmake"}
     assert all((example.path / n).stat().st_size == size for n, size in example.sizes.items())
@@ -165,7 +171,7 @@ def test_build_from_model_file_path(example):
 
 def test_build_record_hashes_every_file_including_the_module(example):
     record = json.loads((example.path / absgen.build.pipeline.BUILD_RECORD).read_text())
-    on_disk = {p.name for p in example.path.iterdir() if p.is_file()} - {absgen.build.pipeline.BUILD_RECORD}
+    on_disk = folder_files(example.path) - {absgen.build.pipeline.BUILD_RECORD}
     assert set(record["files"]) == on_disk and record["module"] in record["files"]
     for name, digest in record["files"].items():
         assert digest == hashlib.sha256((example.path / name).read_bytes()).hexdigest(), name

@@ -432,7 +432,7 @@ def test_a_solve_that_never_iterates_reports_the_true_violation(floater):
     weight = 1.5 * 9.81
     assert res.constr_viol == pytest.approx(weight, rel=1e-12)
     assert np.abs(res.constraint("dynamics")).max() == pytest.approx(weight, rel=1e-12)
-    assert absgen.analysis.consistency.consistency(res)["max_dynamics_residual"] == pytest.approx(weight, rel=1e-12)
+    assert absgen.consistency.consistency(res)["max_dynamics_residual"] == pytest.approx(weight, rel=1e-12)
     assert math.isnan(res.dual_inf), "Ipopt never computed a dual infeasibility"
     assert "max violation 1.5e+01" in res.summary()
     f, g = floater.evaluate(res.x)
@@ -505,7 +505,7 @@ def test_solve_many_passes_progress_through(pendulum):
 
 def test_consistency_is_reachable_from_the_package():
     """A fresh interpreter: in this one some test may already have imported absgen.analysis.consistency."""
-    code = "import absgen; print(absgen.analysis.consistency.consistency.__module__)"
+    code = "import absgen; print(absgen.consistency.consistency.__module__)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          env={"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin"})
     assert out.stdout.strip() == "absgen.analysis.consistency"
