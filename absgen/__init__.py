@@ -28,7 +28,7 @@ _LAZY: dict[str, tuple[str, str | None]] = {
     "derive": ("absgen.physics.dynamics", "derive"),
     "load_model": ("absgen.model", "load_model"),
     "sweep": ("absgen.sweep.run", "sweep"),
-    "transcribe": ("absgen.nlp.problem", "transcribe"),
+    "transcribe": ("absgen.nlp.transcription", "transcribe"),
 }
 
 

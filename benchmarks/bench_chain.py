@@ -54,7 +54,8 @@ from absgen.build.pipeline import BuildReport, build  # noqa: E402
 from absgen.codegen.generate import kernel_functions  # noqa: E402
 from absgen.model import chain_model  # noqa: E402
 from absgen.model.types import Model  # noqa: E402
-from absgen.nlp.problem import Problem, transcribe  # noqa: E402
+from absgen.nlp.problem import Problem  # noqa: E402
+from absgen.nlp.transcription import transcribe  # noqa: E402
 from absgen.runtime.solver import Solver, load  # noqa: E402
 
 FORMULATIONS = ("absolute", "relative")

@@ -48,7 +48,8 @@ import numpy as np  # noqa: E402
 from absgen.analysis.timing import Quartiles  # noqa: E402
 from absgen.build.pipeline import build  # noqa: E402
 from absgen.model import load_model  # noqa: E402
-from absgen.nlp.problem import Problem, transcribe  # noqa: E402
+from absgen.nlp.problem import Problem  # noqa: E402
+from absgen.nlp.transcription import transcribe  # noqa: E402
 from absgen.runtime.solver import Solver, load  # noqa: E402
 
 FORMULATIONS = bc.FORMULATIONS

@@ -45,7 +45,7 @@ def kernel_files(model_path: Path, formulation: str, nodes: int) -> dict[str, by
     """The generated kernels' files (names containing '_kernels') at ``nodes`` nodes, no compile."""
     from absgen.codegen import generate as codegen
     from absgen.model import load_model
-    from absgen.nlp.problem import transcribe
+    from absgen.nlp.transcription import transcribe
 
     model = load_model(model_path)
     problem = transcribe(model, formulation=formulation, nodes=nodes, name=f"quadruped3d_{formulation}")

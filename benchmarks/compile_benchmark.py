@@ -84,7 +84,7 @@ def run_quad(formulation: str, out: Path) -> dict:
     """Build the quadruped once (forced) and report stages, CPU, sizes and units."""
     from absgen.codegen import generate as codegen
     from absgen.build.pipeline import build
-    from absgen.nlp.problem import transcribe
+    from absgen.nlp.transcription import transcribe
 
     model = quadruped(formulation)
     stages: list[tuple[str, float]] = []

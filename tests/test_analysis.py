@@ -22,13 +22,14 @@ import pytest
 from click.testing import CliRunner
 from rich.progress import Progress
 
-from absgen.analysis import command, counts, figures, report, sparsity, timing
+from absgen.analysis import canvas, comparison, counts, figures, markdown, report, sparsity, summary, timing
+from absgen.cli import compare as command
 from absgen.cli.main import main
 from absgen.codegen.generate import kernel_functions
 from absgen.physics.dynamics import Dynamics, derive
 from absgen.nlp.layout import layout_of
 from absgen.model import chain_model, chain_yaml, load_model
-from absgen.nlp.problem import transcribe
+from absgen.nlp.transcription import transcribe
 from conftest import EXAMPLES, chain
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -170,7 +171,7 @@ def test_planar_terms_without_expressions_are_not_applicable(chain4) -> None:
 # ------------------------------------------------------------------ summary against Problem
 
 
-def _symbolic(model: Any, nodes: int) -> report.Comparison:
+def _symbolic(model: Any, nodes: int) -> comparison.Comparison:
     options = command._run_options(2, 1, nodes, None, 8, None, True)
     with Progress(disable=True) as bar:
         return command.measure_symbolic(model, options, bar)
@@ -180,7 +181,7 @@ def _symbolic(model: Any, nodes: int) -> report.Comparison:
                          ids=["chain4", "pendulum2"])
 def test_summary_sizes_equal_problem_and_layout(model: Any) -> None:
     """n_x, n_g, nnz_jac, nnz_hess and every block of summary.json are the Problem's own."""
-    data = report.summary(_symbolic(model, 12))
+    data = summary.summary(_symbolic(model, 12))
     for form in ("absolute", "relative"):
         problem = transcribe(model, form, 12)
         layout = layout_of(problem, kernel_functions(problem))
@@ -220,14 +221,14 @@ def _fake_timing() -> tuple[dict[str, timing.TimingStats], list[timing.SolveReco
 def test_figures_are_written_as_valid_pngs(tmp_path: Path) -> None:
     c = _symbolic(chain(3), 10)
     stats, records = _fake_timing()
-    row = report.SweepRow(n=3, cv_ops={}, hess_ops={}, n_x={}, nnz_hess={}, coriolis_nnz={},
+    row = comparison.SweepRow(n=3, cv_ops={}, hess_ops={}, n_x={}, nnz_hess={}, coriolis_nnz={},
                           stats=stats)
     paths = [
         figures.operation_counts(c.terms, c.kernels, tmp_path / "ops.png"),
         figures.coriolis_spy(c.hessians, c.variables, tmp_path / "spy.png"),
         figures.problem_sizes(c.sizes, tmp_path / "sizes.png"),
         figures.solve_times(stats, records, tmp_path / "times.png"),
-        figures.sweep_times([row, report.SweepRow(**{**row.__dict__, "n": 4})], tmp_path / "sweep.png"),
+        figures.sweep_times([row, comparison.SweepRow(**{**row.__dict__, "n": 4})], tmp_path / "sweep.png"),
     ]
     for path in paths:
         assert_png(path)
@@ -357,7 +358,7 @@ def _captured_figure(monkeypatch, draw) -> Any:
     """Run a figure function with ``figures.save`` capturing the Figure it would write."""
     captured = {}
 
-    def keep(fig, path, dpi=figures.DPI):
+    def keep(fig, path, dpi=canvas.DPI):
         captured["fig"] = fig
         return path
 
@@ -397,9 +398,9 @@ def test_contact_spy_has_tick_labels_and_spelled_out_formulations(monkeypatch) -
 
 
 def test_report_numbers_are_rounded_to_what_they_mean() -> None:
-    assert [report.sig(v) for v in (155.4, 89.14, 0.9266, 1234.5, 1.0, 0.0)] == \
+    assert [markdown.sig(v) for v in (155.4, 89.14, 0.9266, 1234.5, 1.0, 0.0)] == \
         ["155", "89.1", "0.927", "1234", "1", "0"]
-    assert report.sig(3.14159, 4) == "3.142"
+    assert markdown.sig(3.14159, 4) == "3.142"
 
 
 def test_operation_difference_column_says_fewer_or_more() -> None:

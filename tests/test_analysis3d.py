@@ -21,10 +21,11 @@ import numpy as np
 import pytest
 from test_plot3d import absolute_motion, joint_motion, result_of, spatial_monoped
 
-from absgen.analysis import command, counts, figures, motion, report, sizes, sparsity
+from absgen.analysis import canvas, comparison, counts, figures, motion, report, sizes, sparsity
+from absgen.cli import compare as command
 from absgen.physics.dynamics import derive
 from absgen.view.plot import stick_motion
-from absgen.nlp.problem import transcribe
+from absgen.nlp.transcription import transcribe
 
 pytest.importorskip("matplotlib")
 
@@ -117,11 +118,12 @@ def test_node_variables_grow_by_the_seeds_counts() -> None:
 def _captured_figure(monkeypatch, draw) -> Any:
     captured = {}
 
-    def keep(fig, path, dpi=figures.DPI):
+    def keep(fig, path, dpi=canvas.DPI):
         captured["fig"] = fig
         return path
 
     monkeypatch.setattr(figures, "save", keep)
+    monkeypatch.setattr(canvas, "save", keep)  # motion's figures save through canvas
     draw()
     return captured["fig"]
 
@@ -165,7 +167,7 @@ def test_symbolic_compare_of_a_spatial_model_writes_its_report(tmp_path: Path) -
 
     with Progress(disable=True) as bar:
         c = command.measure_symbolic(spatial_monoped("absolute", 4), options, bar)
-    c.run["versions"] = report.versions(None)
+    c.run["versions"] = comparison.versions(None)
     c.figures = command.draw_figures(c, tmp_path)
     report.write_report(c, tmp_path)
     data = json.loads((tmp_path / "summary.json").read_text())

@@ -18,7 +18,11 @@ import pytest
 from conftest import chain
 from rich.progress import Progress
 
-from absgen.analysis import audit_report, command, report, timing
+from absgen.analysis import audit_report, report, timing
+from absgen.analysis.comparison import Comparison
+from absgen.analysis.markdown import sig
+from absgen.analysis.summary import write_summary
+from absgen.cli import compare as command
 from absgen.analysis.audits import SWEEP_COLUMNS, AuditSummary
 from absgen.runtime.solver import load
 
@@ -71,7 +75,7 @@ def oracle(folders) -> dict[tuple[str, int], dict]:
     return out
 
 
-def comparison(records: list[timing.SolveRecord]) -> report.Comparison:
+def comparison(records: list[timing.SolveRecord]) -> Comparison:
     options = command._run_options(len(SEEDS), 1, 40, None, 8, None, False)
     with Progress(disable=True) as bar:
         c = command.measure_symbolic(chain(2), options, bar)
@@ -92,7 +96,7 @@ def test_the_recorded_audit_is_result_audit_of_the_same_solve(records, oracle) -
 
 def test_summary_json_and_report_write_those_numbers_and_fail(records, oracle, tmp_path: Path) -> None:
     c = comparison(records)
-    report.write_summary(c, tmp_path / "summary.json")
+    write_summary(c, tmp_path / "summary.json")
     data = json.loads((tmp_path / "summary.json").read_text())
     written = data["timing"]["records"]
     assert [(w["formulation"], w["seed"]) for w in written] == [(r.formulation, r.seed) for r in records]
@@ -109,7 +113,7 @@ def test_summary_json_and_report_write_those_numbers_and_fail(records, oracle, t
     assert "### The physics audit of every solve" in text
     for r in records:
         row = (f"| {r.seed} | {r.formulation} | {r.status_name} | {r.iterations} | FAIL | "
-               f"{report.sig(r.audit.position_error)} | {report.sig(r.audit.velocity_error)} | ")
+               f"{sig(r.audit.position_error)} | {sig(r.audit.velocity_error)} | ")
         assert row in text, row
     assert "absolute 0 of 2, relative 0 of 2 pass" in text  # the answer's caveat
     assert audit_report.terminal_line(c).startswith("audit of the converged solves: absolute 0/2 PASS")
@@ -145,7 +149,7 @@ def test_compare_with_a_scheme_measures_and_audits_that_scheme(tmp_path: Path) -
 
     from absgen.cli.main import main
     from absgen.model import chain_yaml, load_model
-    from absgen.nlp.problem import transcribe
+    from absgen.nlp.transcription import transcribe
 
     model = tmp_path / "pendulum2.yaml"
     model.write_text(chain_yaml(2, torque_limit=25.0, nodes=12))

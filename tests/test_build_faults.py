@@ -35,7 +35,7 @@ from absgen.codegen import generate as codegen
 from absgen.build import staging
 from absgen.build.pipeline import BuildError, build
 from absgen.model import load_model
-from absgen.nlp.problem import transcribe
+from absgen.nlp.transcription import transcribe
 from conftest import EXAMPLES
 
 pytestmark = pytest.mark.compile

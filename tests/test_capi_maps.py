@@ -21,7 +21,7 @@ from conftest import chain
 from absgen.build.pipeline import BuildReport, build
 from absgen.nlp.kernels import joint_map_functions
 from absgen.model import load_model
-from absgen.nlp.problem import transcribe
+from absgen.nlp.transcription import transcribe
 from absgen.runtime.solver import Result, Solver, load
 
 REPO = Path(__file__).resolve().parents[1]

@@ -31,7 +31,8 @@ from absgen.codegen import generate as codegen
 from absgen.nlp import kernels
 from absgen.build.pipeline import BuildReport
 from absgen.model import chain_model, parse_model
-from absgen.nlp.problem import Problem, transcribe
+from absgen.nlp.problem import Problem
+from absgen.nlp.transcription import transcribe
 
 GOLDEN = Path(__file__).resolve().parent / "golden" / "pendulum2"
 GOLDEN_FILES = ("pendulum2.h", "pendulum2_solver.c", "CMakeLists.txt", "build_cffi.py",
@@ -161,7 +162,7 @@ HASH_SCRIPT = """\
 import hashlib, json
 from absgen.codegen import generate as codegen
 from absgen.model import chain_model
-from absgen.nlp.problem import transcribe
+from absgen.nlp.transcription import transcribe
 files = codegen.generated_files(transcribe(chain_model(3), "absolute"))
 print(json.dumps({"hash": codegen.content_hash(files),
                   "files": {n: hashlib.sha256(b).hexdigest() for n, b in files.items()}}))

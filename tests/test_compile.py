@@ -25,7 +25,7 @@ import pytest
 from absgen.codegen import generate as codegen
 from absgen.build.pipeline import BuildReport, build
 from absgen.model import chain_model, load_model
-from absgen.nlp.problem import transcribe
+from absgen.nlp.transcription import transcribe
 from absgen.runtime.solver import load
 
 REPO = Path(__file__).resolve().parent.parent

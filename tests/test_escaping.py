@@ -30,7 +30,7 @@ from absgen.codegen import generate as codegen
 from absgen.codegen import escape
 from absgen.build.pipeline import build
 from absgen.model import chain_model, load_model
-from absgen.nlp.problem import transcribe
+from absgen.nlp.transcription import transcribe
 from absgen.runtime.solver import load
 from conftest import EXAMPLES
 

@@ -39,7 +39,8 @@ from absgen.analysis.consistency import consistency, contact_rows, rows
 from absgen.nlp.kernels import joint_map_functions, kernel_functions
 from absgen.nlp.layout import layout_of
 from absgen.model import load_model
-from absgen.nlp.problem import Problem, transcribe
+from absgen.nlp.problem import Problem
+from absgen.nlp.transcription import transcribe
 from absgen.runtime.solver import SPATIAL_OPTIONS, Result, load
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "monoped3d.yaml"

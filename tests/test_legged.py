@@ -37,7 +37,8 @@ from absgen.codegen.generate import generated_files
 from absgen.analysis.consistency import consistency, contact_rows, prefixed_rows, rows
 from absgen.physics.dynamics import Dynamics, derive
 from absgen.model import Model, load_model, parse_model
-from absgen.nlp.problem import Problem, transcribe
+from absgen.nlp.problem import Problem
+from absgen.nlp.transcription import transcribe
 from absgen.runtime.solver import Result, Solver, load
 
 from helpers import ancestry, dm, rel_close

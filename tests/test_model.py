@@ -740,7 +740,7 @@ def _dynamics_jacobian_wrt(model: Model, block: str) -> np.ndarray:
     """d(dynamics residual)/d(block) of one node, at a fixed arbitrary node vector."""
     import casadi as ca
 
-    from absgen.nlp.problem import transcribe
+    from absgen.nlp.transcription import transcribe
 
     problem = transcribe(model, "relative")
     dynamics = next(c for c in problem.constraints if c.name == "dynamics")
@@ -849,7 +849,7 @@ def test_the_size_estimate_bounds_the_generated_c(make: Any, formulation: str) -
     """The estimate errs high, but not absurdly: against the C codegen really writes."""
     from absgen.codegen import generate as codegen
     from absgen.model.limits import estimate_build
-    from absgen.nlp.problem import transcribe
+    from absgen.nlp.transcription import transcribe
 
     model = make()
     files = codegen.generated_files(transcribe(model, formulation))

@@ -21,7 +21,7 @@ from absgen.physics.dynamics import derive
 from absgen.nlp.kernels import kernel_functions
 from absgen.nlp.layout import layout_of
 from absgen.model import WORLD, Body, Contact, Joint, Model, State, Task
-from absgen.nlp.problem import transcribe
+from absgen.nlp.transcription import transcribe
 from absgen.runtime.solver import Result
 
 pytest.importorskip("matplotlib")

@@ -33,7 +33,10 @@ from absgen.physics.coordinates import build_coordinates, q_of_joints
 from absgen.physics.dynamics import Dynamics, derive
 from absgen.model import WORLD, Body, Joint, Model, State, Task, load_model
 from absgen.model.joints import PLANAR_PRISMATIC, X_AXIS, Z_AXIS, joint_type
-from absgen.nlp.problem import Problem, transcribe
+from absgen.nlp.problem import Problem
+
+# --------------------------------------------------------------------------------------------
+from absgen.nlp.transcription import transcribe
 
 # --------------------------------------------------------------------------------------------
 # Counts by hand

@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 
 from absgen.model import WORLD, Model, chain_model, parse_model
-from absgen.nlp.problem import Problem, transcribe
+from absgen.nlp.problem import Problem
+from absgen.nlp.transcription import transcribe
 
 from helpers import ancestry
 

@@ -32,7 +32,8 @@ from helpers import dense, zxy
 from absgen.analysis import consistency
 from absgen.physics.coordinates import q_of_joints
 from absgen.model import WORLD, Body, Contact, Joint, Model, State, Task, chain_model
-from absgen.nlp.problem import Problem, transcribe
+from absgen.nlp.problem import Problem
+from absgen.nlp.transcription import transcribe
 
 INF = math.inf
 G0 = 9.81

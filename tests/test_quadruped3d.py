@@ -28,7 +28,8 @@ from pinocchio_spatial import mass_and_bias, pinocchio_spatial_model
 from absgen.physics.coordinates import q_of_joints
 from absgen.physics.dynamics import derive
 from absgen.model import load_model
-from absgen.nlp.problem import Problem, transcribe
+from absgen.nlp.problem import Problem
+from absgen.nlp.transcription import transcribe
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 PI = math.pi

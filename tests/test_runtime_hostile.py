@@ -25,7 +25,7 @@ import pytest
 
 from absgen.nlp.layout import layout_of
 from absgen.model import load_model
-from absgen.nlp.problem import PARAM_RANGES, transcribe
+from absgen.nlp.transcription import PARAM_RANGES, transcribe
 from absgen.runtime.solver import load
 from conftest import EXAMPLES, REPO, chain
 

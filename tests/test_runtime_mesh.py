@@ -1,8 +1,8 @@
 """The run-time mesh (issue 10 item 2): one build serves any interval count and any mesh.
 
-Oracles: the transcription itself at another node count (absgen.nlp.problem.transcribe, the code
-path of a build with that N), sizes counted by hand from one instance's kernel sizes, a build
-with N fixed in its model file, CasADi's own nlpsol on an NLP assembled here instance by
+Oracles: the transcription itself at another node count (absgen.nlp.transcription.transcribe,
+the code path of a build with that N), sizes counted by hand from one instance's kernel sizes, a
+build with N fixed in its model file, CasADi's own nlpsol on an NLP assembled here instance by
 instance with each interval's step, and the C entry point called directly through cffi.
 """
 
@@ -22,7 +22,8 @@ from absgen.build.pipeline import build
 from absgen.codegen.generate import kernel_functions
 from absgen.nlp.layout import layout_of
 from absgen.model import load_model
-from absgen.nlp.problem import Problem, transcribe
+from absgen.nlp.problem import Problem
+from absgen.nlp.transcription import transcribe
 
 REPO = Path(__file__).resolve().parent.parent
 EXAMPLES = REPO / "examples"

@@ -31,7 +31,8 @@ from absgen.nlp import schemes
 from absgen.build.pipeline import build
 from absgen.build.bundle import casadi_dir
 from absgen.model import ModelError, load_model, parse_model
-from absgen.nlp.problem import Problem, transcribe
+from absgen.nlp.problem import Problem
+from absgen.nlp.transcription import transcribe
 from absgen.runtime.solver import load
 from helpers import rel_close
 

@@ -25,7 +25,8 @@ import numpy as np
 import pytest
 
 from absgen.build.pipeline import BuildReport
-from absgen.nlp.problem import Problem, transcribe
+from absgen.nlp.problem import Problem
+from absgen.nlp.transcription import transcribe
 from absgen.runtime.solver import Result, Solver, load
 from conftest import chain
 from helpers import dense, rel_close

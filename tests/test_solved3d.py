@@ -45,7 +45,8 @@ from absgen.analysis.consistency import consistency
 from absgen.nlp.kernels import kernel_functions
 from absgen.nlp.layout import layout_of
 from absgen.model import WORLD, Model, load_model
-from absgen.nlp.problem import Problem, transcribe
+from absgen.nlp.problem import Problem
+from absgen.nlp.transcription import transcribe
 from absgen.runtime.solver import Result
 
 ROOT = Path(__file__).resolve().parent

@@ -8,10 +8,15 @@ offset this many-fold increase in problem size?" Each module measures one part o
 - ``sizes``: variables, constraints, Jacobian and Hessian non-zeros of the transcribed NLP;
 - ``timing``: seeded random-start solves of both compiled solvers, in parallel processes;
 - ``motion``: one solve per formulation as trajectories and an animated stick figure;
+- ``canvas``: the Agg canvas and PNG writing that ``figures`` and ``motion`` draw on;
 - ``figures``: the matplotlib figures (Agg, no display);
-- ``report``: ``report.md`` and ``summary.json``, ending with the measured answer;
-- ``command``: the click command that ties them together.
+- ``comparison``: the ``Comparison`` that gathers every measurement, and the machine and versions;
+- ``markdown``: Markdown tables and the formatting of their cells;
+- ``audit_report``: the physics audit's parts of report.md and summary.json;
+- ``summary``: ``summary.json`` and the measured answer (the verdict's rule);
+- ``report``: ``report.md``, one function per section, ending with the answer in words.
 
-Only ``figures`` and ``motion`` import matplotlib, and only when the command runs, so the rest of
+The click command that ties them together is ``absgen.cli.compare``. Only ``canvas``,
+``figures`` and ``motion`` import matplotlib, and only when the command runs, so the rest of
 absgen never needs it.
 """

@@ -4,8 +4,8 @@ Every seeded solve (``timing.SolveRecord.audit``) and the motion solve of each f
 (``motion.Motion.audit``) carry an ``AuditSummary``; this module renders them: a subsection of
 section 4 (one line per formulation, then one row per solve with its worst position, velocity and
 energy errors, failing intervals and PASS/FAIL), the audit columns of section 6, the caveat of
-section 8 and the JSON form of a record. Imported by ``report`` when it renders (report imports
-this module lazily: this one imports report's table helpers).
+section 8 and the JSON form of a record. It reads the ``Comparison`` (``comparison``) and writes
+with the table helpers (``markdown``); ``report`` and ``summary`` import it.
 """
 
 from __future__ import annotations
@@ -15,7 +15,8 @@ from dataclasses import asdict
 from typing import Any
 
 from absgen.analysis.audits import AuditSummary
-from absgen.analysis.report import ORDER, Comparison, md_table, sig
+from absgen.analysis.comparison import ORDER, Comparison
+from absgen.analysis.markdown import md_table, sig
 from absgen.analysis.timing import SolveRecord, TimingStats
 from absgen.runtime.audit import ENERGY_TOLERANCE, POSITION_TOLERANCE
 

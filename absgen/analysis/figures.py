@@ -14,7 +14,8 @@
 - ``solve_times``: seed fig. 3.5 style — circle = median, bar = interquartile range, faint dots =
   individual solves, per formulation; ``sweep_times`` the same per n of a sweep.
 
-Every function writes one PNG and returns its path; ``DPI`` keeps files small.
+Every function writes one PNG (``canvas.save``) and returns its path; ``canvas.DPI`` keeps files
+small.
 """
 
 from __future__ import annotations
@@ -24,35 +25,20 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 
+from absgen.analysis.canvas import new_figure, save
+from absgen.analysis.comparison import SweepRow
 from absgen.analysis.counts import OpCount
-from absgen.analysis.report import SweepRow
 from absgen.analysis.sizes import ProblemSize
 from absgen.analysis.sparsity import ContactPattern, HessianPattern, Pattern
 from absgen.analysis.timing import SolveRecord, TimingStats
 
-DPI = 100
 COLORS = {"absolute": "C0", "relative": "C1"}
 ORDER = ("absolute", "relative")
 SPY_COLORS = ListedColormap(["white", "0.8", "black"])
 """Spy plot values: 0 zero, 1 structural but identically zero, 2 numerically non-zero."""
-
-
-def new_figure(width: float, height: float, layout: str | None = "constrained") -> Figure:
-    """A Figure on its own Agg canvas (inches), so nothing depends on the pyplot backend."""
-    fig = Figure(figsize=(width, height), layout=layout)
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def save(fig: Figure, path: Path, dpi: int = DPI) -> Path:
-    """Write ``fig`` as PNG to ``path`` (parents created)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi, format="png")
-    return path
 
 
 def _grouped_bars(ax: Any, labels: Sequence[str], values: Mapping[str, Sequence[float | None]],

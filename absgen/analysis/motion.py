@@ -113,7 +113,7 @@ def plot_trajectories(motions: Mapping[str, Motion], path: Path, dpi: int = 100)
     """Joint angles, the floating base's position (if any: x, z in the plane, x, y, z in space)
     and torques against time, both formulations on one axis each (solid: absolute, dashed:
     relative), one colour per coordinate."""
-    from absgen.analysis.figures import new_figure, save
+    from absgen.analysis.canvas import new_figure, save
 
     floating = any(m.trunk is not None for m in motions.values())
     fig = new_figure(8.0, 7.5 if floating else 5.5)
@@ -164,7 +164,7 @@ def stick_panels(motions: Mapping[str, Motion]) -> list[Any]:
 def write_filmstrip(motions: Mapping[str, Motion], path: Path, dpi: int = 100) -> Path:
     """The static filmstrip of both solutions side by side (``absgen.view.plot.filmstrip_figure``:
     poses overlaid, the earliest faintest)."""
-    from absgen.analysis.figures import save
+    from absgen.analysis.canvas import save
     from absgen.view.plot import filmstrip_figure
 
     return save(filmstrip_figure(stick_panels(motions)), path, dpi)

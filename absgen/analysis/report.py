@@ -1,356 +1,30 @@
-"""``report.md`` and ``summary.json`` of one comparison, ending with the measured answer.
+"""``report.md`` of one comparison: each figure with a caption, the tables behind it, the machine,
+versions and options, and last the answer to the seed chapter's question for this model as
+measured here.
 
-``Comparison`` gathers every measurement; ``summary(comparison)`` is the machine-readable form
-(every number, NaN written as null) and ``markdown(comparison)`` the human one: each figure with
-a caption, the tables behind it, the machine, versions and options, and last the answer to the
-seed chapter's question for this model as measured here. ``answer`` holds the verdict's rule.
+``markdown(comparison)`` is the whole report, one ``section_*`` function per section;
+``write_report`` writes it beside ``summary.json`` (``summary``), whose ``answer`` the last
+section puts into words. The tables' cells are formatted by ``markdown``, the physics audit's
+parts by ``audit_report``.
 """
 
 from __future__ import annotations
 
-import json
-import math
-import os
-import platform
-import re
-from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from absgen.analysis.audit_report import (
+    AUDIT_HEADERS,
+    audit_caveat,
+    audit_cells,
+    section_audit,
+)
+from absgen.analysis.comparison import ORDER, QUESTION, TIE_BAND, Comparison
 from absgen.analysis.counts import OpCount, reduction
-from absgen.analysis.motion import Motion
+from absgen.analysis.markdown import count, fmt, less, md_table, percent, sig
 from absgen.analysis.sizes import ProblemSize, ratios
-from absgen.analysis.sparsity import ContactPattern, HessianPattern, Pattern
-from absgen.analysis.timing import SolveRecord, TimingStats
-from absgen.model.types import Model
-
-ORDER = ("absolute", "relative")
-QUESTION = ("Will the simplified and more sparse expression of the dynamics offset this "
-            "many-fold increase in problem size?")
-TIE_BAND = 0.10
-"""Median solve-time ratios within 1 ± TIE_BAND count as no clear winner."""
-
-
-@dataclass(frozen=True)
-class SweepRow:
-    """One member n of a sweep: Cv operations, NLP sizes, Hessian-kernel operations, timing."""
-
-    n: int
-    cv_ops: dict[str, int]
-    hess_ops: dict[str, int]
-    n_x: dict[str, int]
-    nnz_hess: dict[str, int]
-    coriolis_nnz: dict[str, int]
-    stats: dict[str, TimingStats]
-
-
-@dataclass
-class Comparison:
-    """Every measurement of one ``absgen compare`` run (formulation → value where it applies)."""
-
-    model: Model
-    terms: dict[str, list[OpCount]]
-    kernels: dict[str, list[OpCount]]
-    hessians: dict[str, list[HessianPattern]]
-    contact_patterns: dict[str, list[ContactPattern]]
-    variables: dict[str, list[str]]
-    """Formulation → the labels of z = (q, q̇) (their sizes differ in 3D)."""
-    contact_note: str
-    sizes: dict[str, ProblemSize]
-    run: dict[str, Any]
-    timing: dict[str, TimingStats] | None = None
-    records: list[SolveRecord] = field(default_factory=list)
-    sweep: list[SweepRow] | None = None
-    motions: dict[str, Motion] | None = None
-    figures: dict[str, str] = field(default_factory=dict)
-    coordinates: dict[str, list[str]] = field(default_factory=dict)
-    """Formulation → the names of q (q1 … qn in the figures)."""
-
-
-# ---------------------------------------------------------------------------- run information
-
-
-def machine() -> dict[str, Any]:
-    """Platform, CPU model, CPU counts and load average (other work perturbs timings) now."""
-    return {
-        "platform": platform.platform(),
-        "machine": platform.machine(),
-        "cpu": _cpu_model(),
-        "cpu_count": os.cpu_count(),
-        "cpus_available": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
-        "load_average_1_5_15min": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
-    }
-
-
-def _cpu_model() -> str:
-    """The CPU's model name from /proc/cpuinfo (Linux), else ``platform.processor()``."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
-def versions(build_folder: Path | None) -> dict[str, str]:
-    """Versions of python, casadi, the Ipopt the solvers link, absgen, numpy and matplotlib."""
-    import casadi
-    import matplotlib
-    import numpy
-
-    from absgen._version import __version__
-
-    return {"python": platform.python_version(), "casadi": casadi.__version__,
-            "ipopt": ipopt_version(build_folder), "absgen": __version__,
-            "numpy": numpy.__version__, "matplotlib": matplotlib.__version__}
-
-
-def ipopt_version(build_folder: Path | None) -> str:
-    """IPOPT_VERSION from the IpoptConfig.h of the Ipopt a built folder links (its own
-    ``find_ipopt``), or of the casadi wheel's Ipopt when nothing was built; "unknown" if unread."""
-    try:
-        include = _ipopt_include(build_folder)
-        text = (include / "IpoptConfig.h").read_text()
-        match = re.search(r'#define\s+IPOPT_VERSION\s+"([^"]+)"', text)
-        return match.group(1) if match else "unknown"
-    except Exception:  # a missing or unusual Ipopt install must not fail the report
-        return "unknown"
-
-
-def _ipopt_include(build_folder: Path | None) -> Path:
-    """Include folder of the Ipopt used by ``build_folder`` (or casadi's bundled one)."""
-    if build_folder is None:
-        import casadi
-
-        return Path(casadi.__file__).parent / "include" / "coin-or"
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("_absgen_find_ipopt", build_folder / "build_cffi.py")
-    assert spec is not None and spec.loader is not None
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
-    return Path(script.find_ipopt()[0])
-
-
-# ---------------------------------------------------------------------------- the answer
-
-
-def _find(counts: list[OpCount], key: str) -> int | None:
-    return next(c.operations for c in counts if c.key == key)
-
-
-def coriolis_total(patterns: list[HessianPattern]) -> int:
-    """Numerically non-zero entries of all links' Coriolis Hessians together."""
-    return sum(p.nnz_numeric for p in patterns)
-
-
-def answer(c: Comparison) -> dict[str, Any]:
-    """The headline numbers and the verdict (rule: see ``verdict``)."""
-    size_ratio = ratios(c.sizes["absolute"], c.sizes["relative"])
-    rel_hess = coriolis_total(c.hessians["relative"])
-    out: dict[str, Any] = {
-        "cv_fewer_operations_percent": reduction(_find(c.terms["absolute"], "Cv"),
-                                                 _find(c.terms["relative"], "Cv")),
-        "kernel_hessian_fewer_operations_percent": reduction(
-            _find(c.kernels["absolute"], "dynamics.hess"), _find(c.kernels["relative"], "dynamics.hess")),
-        "coriolis_hessians_sparser_percent":
-            100.0 * (rel_hess - coriolis_total(c.hessians["absolute"])) / rel_hess if rel_hess else None,
-        "n_x_ratio": size_ratio["variables"], "n_g_ratio": size_ratio["constraints"],
-        "nnz_jac_ratio": size_ratio["nnz_jac"], "nnz_hess_ratio": size_ratio["nnz_hess"],
-        "median_solve_time_ratio": None, "median_time_per_iteration_ratio": None,
-        "median_iterations_ratio": None, "iqr_overlap": None, "paired": None,
-        "verdict": "not measured",
-    }
-    if c.timing:
-        out.update(_timing_answer(c.timing["absolute"], c.timing["relative"]))
-        out["paired"] = paired(c.records)
-    return out
-
-
-def paired(records: Sequence[SolveRecord]) -> dict[str, int]:
-    """Seed-by-seed comparison (same seed = same physical start in both formulations): of the
-    seeds where both converged, how many absolute solved faster and in fewer iterations."""
-    by_seed: dict[int, dict[str, SolveRecord]] = {}
-    for r in records:
-        by_seed.setdefault(r.seed, {})[r.formulation] = r
-    both = [d for d in by_seed.values() if all(f in d and d[f].success for f in ORDER)]
-    return {"both_converged": len(both),
-            "absolute_faster": sum(d["absolute"].solve_time < d["relative"].solve_time for d in both),
-            "absolute_fewer_iterations": sum(
-                d["absolute"].iterations < d["relative"].iterations for d in both)}
-
-
-def verdict(ratio: float | None, overlap: bool) -> str:
-    """The verdict from the median solve-time ratio (absolute / relative) and IQR overlap.
-
-    Absolute wins (loses) only if its median is more than TIE_BAND faster (slower) AND the
-    interquartile ranges do not overlap; otherwise the difference is not resolved by this many
-    random starts and there is no clear winner (the direction of the medians is still named).
-    """
-    if ratio is None:
-        return "undecided (no converged solves in one formulation)"
-    if abs(ratio - 1) <= TIE_BAND:
-        return f"no clear winner here (medians within ±{100 * TIE_BAND:.0f} %)"
-    direction = "faster" if ratio < 1 else "slower"
-    if overlap:
-        return (f"no clear winner here (absolute's median is {direction}, but the solve-time "
-                "IQRs overlap)")
-    return "absolute wins here" if ratio < 1 else "absolute loses here"
-
-
-def _timing_answer(a: TimingStats, r: TimingStats) -> dict[str, Any]:
-    """Ratios of medians, whether the solve-time IQRs overlap, and the verdict."""
-    ratio = _ratio(a.solve_time.median, r.solve_time.median)
-    overlap = not (a.solve_time.q3 < r.solve_time.q1 or r.solve_time.q3 < a.solve_time.q1)
-    return {"median_solve_time_ratio": ratio,
-            "median_time_per_iteration_ratio": _ratio(a.time_per_iteration.median,
-                                                      r.time_per_iteration.median),
-            "median_iterations_ratio": _ratio(a.iterations.median, r.iterations.median),
-            "iqr_overlap": overlap, "verdict": verdict(ratio, overlap)}
-
-
-def _ratio(a: float, b: float) -> float | None:
-    if math.isnan(a) or math.isnan(b) or b == 0:
-        return None
-    return a / b
-
-
-# ---------------------------------------------------------------------------- summary.json
-
-
-def summary(c: Comparison) -> dict[str, Any]:
-    """Every number of the comparison as JSON-ready data."""
-    return {
-        "question": QUESTION,
-        "model": _model_info(c.model),
-        **c.run,
-        "operation_counts": {
-            "method": "CasADi SX Function with {'cse': True}; n_instructions() minus "
-                      "OP_INPUT, OP_OUTPUT and OP_CONST instructions",
-            **{f: [asdict(x) for x in c.terms[f]] for f in ORDER},
-            "kernels": {f: [asdict(x) for x in c.kernels[f]] for f in ORDER},
-        },
-        "coriolis_hessians": {"variables": c.variables,
-                              **{f: [_pattern_dict(p) for p in c.hessians[f]] for f in ORDER}},
-        "contacts": {"note": c.contact_note,
-                     **{f: [_contact_dict(p) for p in c.contact_patterns[f]] for f in ORDER}},
-        "sizes": {**{f: _size_dict(c.sizes[f]) for f in ORDER},
-                  "ratio_absolute_over_relative": ratios(c.sizes["absolute"], c.sizes["relative"])},
-        "timing": None if c.timing is None else {
-            **{f: c.timing[f].as_dict() for f in ORDER}, "records": _records(c)},
-        "sweep": None if c.sweep is None else [_sweep_dict(row) for row in c.sweep],
-        "motion": None if c.motions is None else {f: m.as_dict() for f, m in c.motions.items()},
-        "figures": c.figures,
-        "answer": answer(c),
-    }
-
-
-def _records(c: Comparison) -> list[dict[str, Any]]:
-    """Every solve record, its audit with verdict (``audit_report.record_dict``)."""
-    from absgen.analysis.audit_report import record_dict
-
-    return [record_dict(r) for r in c.records]
-
-
-def _model_info(model: Model) -> dict[str, Any]:
-    return {"name": model.name, "source": model.source, "dimension": model.dimension,
-            "bodies": len(model.bodies), "joints": model.n_joints,
-            "actuated": len(model.actuated_joints), "nodes": model.task.nodes}
-
-
-def _pattern_dict(p: HessianPattern) -> dict[str, Any]:
-    return {"link": p.link + 1, "nnz_numeric": p.nnz_numeric, "nnz_structural": p.nnz_structural,
-            "dependencies": p.n_dependencies, "mean_row_nnz": p.mean_row_nnz,
-            "numeric": p.numeric.astype(int).tolist(), "structural": p.structural.astype(int).tolist(),
-            "depends_on": p.depends_on.astype(int).tolist()}
-
-
-def _matrix_dict(p: Pattern) -> dict[str, Any]:
-    return {"nnz_numeric": p.nnz_numeric, "nnz_structural": p.nnz_structural,
-            "numeric": p.numeric.astype(int).tolist(), "structural": p.structural.astype(int).tolist()}
-
-
-def _contact_dict(p: ContactPattern) -> dict[str, Any]:
-    return {"contact": p.name, "jacobian": _matrix_dict(p.jacobian),
-            "height_hessian": _matrix_dict(p.height_hessian)}
-
-
-def _size_dict(s: ProblemSize) -> dict[str, Any]:
-    return {"N": s.N, "nz": s.nz, **s.totals(), "per_node": s.per_node(),
-            "blocks": [asdict(b) for b in s.blocks]}
-
-
-def _sweep_dict(row: SweepRow) -> dict[str, Any]:
-    return {**asdict(row), "stats": {f: row.stats[f].as_dict() for f in ORDER}}
-
-
-def _json_safe(value: Any) -> Any:
-    """NaN and infinities → None, recursively, so the file is strict JSON."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {str(k): _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    return value
-
-
-def write_summary(c: Comparison, path: Path) -> Path:
-    """Write ``summary(c)`` as indented strict JSON."""
-    path.write_text(json.dumps(_json_safe(summary(c)), indent=1, allow_nan=False) + "\n")
-    return path
-
-
-# ---------------------------------------------------------------------------- report.md
-
-
-def md_table(headers: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
-    """A GitHub-flavoured Markdown table; the first column left-aligned, the others right."""
-    align = ["---"] + ["---:"] * (len(headers) - 1)
-    lines = [headers, align, *[[_fmt(v) for v in row] for row in rows]]
-    return "\n".join("| " + " | ".join(str(v) for v in line) + " |" for line in lines)
-
-
-def _fmt(value: Any) -> str:
-    """Numbers for people: ints as is, floats to 3 significant digits, None as n/a."""
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return "n/a"
-    if isinstance(value, bool):
-        return "yes" if value else "no"
-    if isinstance(value, float):
-        return sig(value)
-    return str(value)
-
-
-def sig(value: float | None, digits: int = 3) -> str:
-    """``value`` rounded to ``digits`` significant digits, never in e-notation: 155.4 → "155",
-    0.9266 → "0.927", 1234.5 → "1234", 1.0 → "1" (a timing's fourth digit is noise, an integer part is not
-    dropped)."""
-    if value is None or not math.isfinite(value):
-        return "n/a"
-    if float(value).is_integer():
-        return str(int(value))
-    decimals = max(digits - 1 - math.floor(math.log10(abs(value))), 0)
-    return f"{value:.{decimals}f}"
-
-
-def _count(value: float) -> str:
-    """A median of counts: whole, or .5 between two."""
-    return "n/a" if math.isnan(value) else (f"{value:.0f}" if float(value).is_integer() else f"{value:.1f}")
-
-
-def _percent(value: float) -> str:
-    """A share in percent to one decimal."""
-    return "n/a" if value is None or math.isnan(value) else f"{value:.1f}"
-
-
-def _less(value: float | None, less: str, more: str) -> str:
-    """A percentage in words: ``12.5 % fewer`` for 12.5, ``3.0 % more`` for −3."""
-    if value is None:
-        return f"n/a {less}"
-    return f"{abs(value):.1f} % {less if value >= 0 else more}"
+from absgen.analysis.summary import answer, timing_answer, write_summary
+from absgen.analysis.timing import TimingStats
 
 
 def _figure(c: Comparison, key: str, caption: str) -> str:
@@ -368,7 +42,7 @@ def _reduction_cell(a: OpCount, r: OpCount) -> str:
         return "equal: constant, no operations"
     if a.operations == r.operations:
         return "equal"
-    return _less(reduction(a.operations, r.operations), "fewer", "more")
+    return less(reduction(a.operations, r.operations), "fewer", "more")
 
 
 def section_counts(c: Comparison) -> str:
@@ -489,8 +163,8 @@ def _stats_rows(stats: dict[str, TimingStats]) -> list[list[Any]]:
     def iqr(q: Any, scale: float = 1.0, fmt: Any = sig) -> str:
         return f"{fmt(scale * q.median)} [{fmt(scale * q.q1)}, {fmt(scale * q.q3)}]"
 
-    return [[f, f"{s.successes}/{s.solves}", iqr(s.solve_time, 1e3), iqr(s.iterations, fmt=_count),
-             iqr(s.time_per_iteration, 1e3), iqr(s.eval_fraction, 100, _percent),
+    return [[f, f"{s.successes}/{s.solves}", iqr(s.solve_time, 1e3), iqr(s.iterations, fmt=count),
+             iqr(s.time_per_iteration, 1e3), iqr(s.eval_fraction, 100, percent),
              iqr(s.objective, fmt=lambda v: sig(v, 4)), sig(s.best_objective, 4)]
             for f, s in stats.items()]
 
@@ -501,8 +175,6 @@ STATS_HEADERS = ["formulation", "converged", "solve time ms, median [IQR]", "ite
 
 def section_timing(c: Comparison) -> str:
     """Solve-time statistics of the random starts, or why there are none."""
-    from absgen.analysis.audit_report import section_audit
-
     head = "## 4. Solve time from random starts (seed fig. 3.5)\n"
     if c.timing is None:
         return head + "\nNot measured: the run used `--skip-solve`.\n"
@@ -533,9 +205,9 @@ def section_sweep(c: Comparison) -> str:
             s = row.stats[f]
             rows.append([row.n, f, row.n_x[f], row.cv_ops[f], row.coriolis_nnz[f], row.hess_ops[f],
                          row.nnz_hess[f], f"{s.successes}/{s.solves}",
-                         sig(1e3 * s.solve_time.median), _count(s.iterations.median),
+                         sig(1e3 * s.solve_time.median), count(s.iterations.median),
                          sig(1e3 * s.time_per_iteration.median),
-                         _percent(100 * s.eval_fraction.median)])
+                         percent(100 * s.eval_fraction.median)])
     return "\n".join([
         "## 5. Sweep over the n-link chain", "",
         "n-link pendulum swing-up (`absgen.model.chain_model(n, torque_limit=25)`), same seeds "
@@ -553,8 +225,6 @@ def section_sweep(c: Comparison) -> str:
 
 def section_motion(c: Comparison) -> str:
     """The straight-line-guess solve of each formulation: table, trajectories and animation."""
-    from absgen.analysis.audit_report import AUDIT_HEADERS, audit_cells
-
     if not c.motions:
         return ""
     rows = [[f, m.status_name, m.iterations, sig(m.objective, 4), sig(1e3 * m.solve_time),
@@ -595,30 +265,28 @@ def answer_sentence(c: Comparison) -> str:
     """The one-line answer: headline numbers → verdict."""
     a = answer(c)
     timing = ("median solve time ratio (absolute / relative) "
-              f"{_fmt(a['median_solve_time_ratio'])}, per iteration "
-              f"{_fmt(a['median_time_per_iteration_ratio'])}, iterations "
-              f"{_fmt(a['median_iterations_ratio'])}" if c.timing else "solve time not measured")
-    return (f"absolute: {_less(a['cv_fewer_operations_percent'], 'fewer', 'more')} operations "
-            f"in C q̇ ({_less(a['kernel_hessian_fewer_operations_percent'], 'fewer', 'more')} in "
+              f"{fmt(a['median_solve_time_ratio'])}, per iteration "
+              f"{fmt(a['median_time_per_iteration_ratio'])}, iterations "
+              f"{fmt(a['median_iterations_ratio'])}" if c.timing else "solve time not measured")
+    return (f"absolute: {less(a['cv_fewer_operations_percent'], 'fewer', 'more')} operations "
+            f"in C q̇ ({less(a['kernel_hessian_fewer_operations_percent'], 'fewer', 'more')} in "
             "the compiled dynamics Hessian kernel), "
-            f"{_less(a['coriolis_hessians_sparser_percent'], 'sparser', 'denser')} Coriolis "
-            f"Hessians (numeric non-zeros, all rows of C q̇), n_x ratio {_fmt(a['n_x_ratio'])} (n_g {_fmt(a['n_g_ratio'])}, Jacobian "
-            f"nnz {_fmt(a['nnz_jac_ratio'])}, Hessian nnz {_fmt(a['nnz_hess_ratio'])}), {timing} "
+            f"{less(a['coriolis_hessians_sparser_percent'], 'sparser', 'denser')} Coriolis "
+            f"Hessians (numeric non-zeros, all rows of C q̇), n_x ratio {fmt(a['n_x_ratio'])} (n_g {fmt(a['n_g_ratio'])}, Jacobian "
+            f"nnz {fmt(a['nnz_jac_ratio'])}, Hessian nnz {fmt(a['nnz_hess_ratio'])}), {timing} "
             f"→ **{a['verdict']}**.")
 
 
 def caveats(c: Comparison) -> list[str]:
     """What this measurement can and cannot show, derived from its own numbers."""
-    from absgen.analysis.audit_report import audit_caveat
-
     a = answer(c)
     notes = []
     audit_note = audit_caveat(c)
     if c.timing:
         share = {f: c.timing[f].eval_fraction.median for f in ORDER}
         notes.append("Function evaluations take a median "
-                     f"{_percent(100 * share['absolute'])} % (absolute) and "
-                     f"{_percent(100 * share['relative'])} % (relative) of the solve time; fewer "
+                     f"{percent(100 * share['absolute'])} % (absolute) and "
+                     f"{percent(100 * share['relative'])} % (relative) of the solve time; fewer "
                      "operations can speed up only that share, the rest is Ipopt's own work, "
                      "which follows the iteration count and the sparsity of the KKT system.")
     if c.timing:
@@ -642,12 +310,12 @@ def caveats(c: Comparison) -> list[str]:
                      f"structurally {da.hess} vs {dr.hess}; its Jacobian has {da.jac} vs {dr.jac}.")
     if c.model.dimension == 3:
         notes.append("In 3D the absolute formulation pays for its simpler dynamics with more "
-                     f"variables (n_x ratio {_fmt(a['n_x_ratio'])}) and constraints (n_g ratio "
-                     f"{_fmt(a['n_g_ratio'])}): three world angles per body, held together by "
+                     f"variables (n_x ratio {fmt(a['n_x_ratio'])}) and constraints (n_g ratio "
+                     f"{fmt(a['n_g_ratio'])}): three world angles per body, held together by "
                      "joint constraint rows and their constraint torques (seed §3.2.2).")
     if c.model.dimension == 2:
         notes.append("In 2D the absolute formulation adds no variables for revolute joints (n_x "
-                     f"ratio {_fmt(a['n_x_ratio'])}; a prismatic joint adds an angle held by one "
+                     f"ratio {fmt(a['n_x_ratio'])}; a prismatic joint adds an angle held by one "
                      "constraint row) and only range-of-motion constraints where joints have "
                      "ranges. The \"many-fold increase in problem size\" is a 3D effect (two extra "
                      "angles, rates, accelerations and constraint torques per rotary joint, seed "
@@ -665,7 +333,7 @@ def _sweep_answer(c: Comparison) -> str:
     rows = []
     for row in c.sweep:
         a, r = row.stats["absolute"], row.stats["relative"]
-        t = _timing_answer(a, r)
+        t = timing_answer(a, r)
         rows.append([row.n, t["median_solve_time_ratio"], t["median_time_per_iteration_ratio"],
                      t["median_iterations_ratio"], f"{a.successes}/{a.solves} vs "
                      f"{r.successes}/{r.solves}", t["verdict"]])

@@ -37,7 +37,8 @@ from absgen.build.errors import BuildError
 from absgen.model import Model, load_model
 from absgen.model.limits import check_size
 from absgen.model.names import check_name
-from absgen.nlp.problem import Problem, transcribe
+from absgen.nlp.problem import Problem
+from absgen.nlp.transcription import transcribe
 from absgen.build.staging import new_staging_folder as staging_folder
 from absgen.build.staging import replace_folder
 

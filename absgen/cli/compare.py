@@ -208,6 +208,7 @@ def run_comparison(model: Model, folder: Path, options: dict[str, Any]) -> Any:
     """All measurements, figures and the report of one run, written into ``folder``; returns
     the Comparison."""
     from absgen.analysis import report
+    from absgen.analysis.comparison import machine, versions
     from absgen.cli.common import err
 
     with _progress(err) as bar:
@@ -218,8 +219,8 @@ def run_comparison(model: Model, folder: Path, options: dict[str, Any]) -> Any:
         if options["sweep"]:
             comparison.sweep = measure_sweep(folder / "build" / "sweep", options, bar)
         task = bar.add_task("figures and report", total=None)
-        comparison.run["versions"] = report.versions(build_folder)
-        comparison.run["machine"]["load_average_at_end"] = report.machine()["load_average_1_5_15min"]
+        comparison.run["versions"] = versions(build_folder)
+        comparison.run["machine"]["load_average_at_end"] = machine()["load_average_1_5_15min"]
         comparison.figures = draw_figures(comparison, folder)
         report.write_report(comparison, folder)
         bar.update(task, total=1, completed=1)
@@ -243,8 +244,9 @@ def _progress(console: Any) -> Any:
 
 def measure_symbolic(model: Model, options: dict[str, Any], bar: Any) -> Any:
     """Operation counts, Coriolis Hessians and NLP sizes of both formulations (no compiling)."""
-    from absgen.analysis import counts, report, sizes, sparsity
-    from absgen.nlp.problem import transcribe
+    from absgen.analysis import counts, sizes, sparsity
+    from absgen.analysis.comparison import Comparison, machine
+    from absgen.nlp.transcription import transcribe
 
     task = bar.add_task("symbolic measurements", total=len(FORMULATIONS))
     found: dict[str, dict[str, Any]] = {
@@ -260,9 +262,9 @@ def measure_symbolic(model: Model, options: dict[str, Any], bar: Any) -> Any:
         found["coordinates"][form] = list(problem.dynamics.coords.names)
         found["variables"][form] = sparsity.variable_names(problem.dynamics)
         bar.advance(task)
-    return report.Comparison(
+    return Comparison(
         model=model, contact_note=sparsity.contact_note(problem.dynamics),
-        run={"machine": report.machine(), "versions": {}, "options": options}, **found)
+        run={"machine": machine(), "versions": {}, "options": options}, **found)
 
 
 def measure_solves(c: Any, build_dir: Path, options: dict[str, Any], bar: Any) -> Path:
@@ -303,10 +305,12 @@ def measure_sweep(build_dir: Path, options: dict[str, Any], bar: Any) -> list[An
 
 def sweep_row(point: Any, nodes: int | None) -> Any:
     """Operation counts, sizes and Coriolis non-zeros of one sweep member, with its timing."""
-    from absgen.analysis import counts, report, sparsity
+    from absgen.analysis import counts, sparsity
+    from absgen.analysis.comparison import SweepRow
+    from absgen.analysis.summary import coriolis_total
     from absgen.nlp.kernels import kernel_functions
     from absgen.nlp.layout import layout_of
-    from absgen.nlp.problem import transcribe
+    from absgen.nlp.transcription import transcribe
 
     row: dict[str, dict[str, int]] = {k: {} for k in ("cv_ops", "hess_ops", "n_x", "nnz_hess",
                                                       "coriolis_nnz")}
@@ -317,8 +321,8 @@ def sweep_row(point: Any, nodes: int | None) -> Any:
         row["hess_ops"][form] = counts.count_function(functions["dynamics"]["hess"])[0]
         row["n_x"][form] = problem.n_x
         row["nnz_hess"][form] = layout_of(problem, functions)["nnz_hess_distinct"]
-        row["coriolis_nnz"][form] = report.coriolis_total(sparsity.coriolis_hessians(dyn))
-    return report.SweepRow(n=point.n, stats=point.stats, **row)
+        row["coriolis_nnz"][form] = coriolis_total(sparsity.coriolis_hessians(dyn))
+    return SweepRow(n=point.n, stats=point.stats, **row)
 
 
 def draw_figures(c: Any, folder: Path) -> dict[str, str]:

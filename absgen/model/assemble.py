@@ -14,13 +14,13 @@ from typing import Any
 
 
 from . import geometry
-from .checks import FREE, REST, topological_order
 from .joints import (
     DEFAULT_JOINT_TYPE,
     SPATIAL_ANGLE_NAMES,
     axis_suffixes,
     joint_type,
 )
+from .raw import FREE, REST, topological_order
 from .types import (
     IDENTITY,
     STANDARD_GRAVITY,

@@ -36,10 +36,11 @@ import jsonschema
 from ruamel.yaml.comments import CommentedMap, CommentedSeq
 
 from .assemble import build_model
-from .checks import _count, _is_number, _show, semantic_issues
+from .checks import semantic_issues
 from .errors import FieldPath, Issue, ModelError, ModelProblem
 from .ipopt_options import checked_task_options
 from .limits import size_issues
+from .raw import _count, _is_number, _show
 from .reading import plain, read_model_file, read_yaml
 from .spatial_checks import geometry_issues
 from .types import Model

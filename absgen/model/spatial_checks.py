@@ -21,7 +21,10 @@ from collections.abc import Iterator, Mapping
 from typing import Any
 
 from . import geometry
-from .checks import (
+from .checks import _too_many_entries
+from .errors import Issue
+from .joints import SPATIAL_ANGLE_NAMES, JointType
+from .raw import (
     _allowed,
     _body_names,
     _coordinates,
@@ -30,13 +33,10 @@ from .checks import (
     _joint_specs,
     _kind,
     _show,
-    _too_many_entries,
     suffixes_of,
 )
-from .checks import _is_number as _any_number
-from .checks import _numbers as _any_numbers
-from .errors import Issue
-from .joints import SPATIAL_ANGLE_NAMES, JointType
+from .raw import _is_number as _any_number
+from .raw import _numbers as _any_numbers
 
 PI_TEXT = "-pi to pi (-3.141592653589793 to 3.141592653589793)"
 INERTIA_FIX = ("give inertia: [Ixx, Iyy, Izz] (kg m^2, about the centre of mass), or radius: (m) for a "

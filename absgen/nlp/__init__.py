@@ -2,7 +2,8 @@
 
 - ``schemes``: the collocation schemes (implicit Euler, trapezoidal, Hermite–Simpson, Radau IIA-3);
 - ``collocation``: one interval's defect rows of a scheme;
-- ``problem``: ``transcribe(model)`` — variables, constraint blocks, objective and bounds per node;
+- ``problem``: the ``Problem`` and its blocks (node, parameter, constraint, cost);
+- ``transcription``: ``transcribe(model)`` — variables, constraint blocks, objective and bounds per node;
 - ``kernels``: the per-node CasADi functions (residuals, Jacobians, Hessians) the C driver loops over;
 - ``layout``: layout.json, the names, shapes and placement rules of every block;
 - ``refine``, ``refine_mesh``: mesh refinement of a solved Result (solve, audit, split, re-solve).

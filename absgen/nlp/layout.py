@@ -3,8 +3,8 @@
 This dictionary is the one contract between Python and C: codegen renders the templates from it
 and writes it to ``layout.json``; the runtime slices results by name from it. Unbounded limits
 are written as ``null`` (JSON has no infinity). Every constraint block names its rows
-(``row_names``, one per row of one instance, set where problem.py builds the block), so readers
-find a row by name, never by position.
+(``row_names``, one per row of one instance, set where transcription.py builds the block), so
+readers find a row by name, never by position.
 """
 
 from __future__ import annotations
