@@ -21,7 +21,7 @@ from absgen.physics.dynamics import Dynamics, derive
 from absgen.model import WORLD, Model, chain_model, parse_model
 
 from helpers import ancestry, dm
-from pinocchio_models import pinocchio_model
+from pinocchio_planar import pinocchio_model
 
 # Three links that differ in everything: masses, lengths, COM offsets (also off the link axis),
 # inertias, attachment points on the parent (not at its tip) and on the child (not at its

@@ -41,7 +41,7 @@ from absgen.nlp.problem import Problem, transcribe
 from absgen.runtime import Result, Solver, load
 
 from helpers import ancestry, dm, rel_close
-from pinocchio_models import pinocchio_model
+from pinocchio_planar import pinocchio_model
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 

@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from conftest import EXAMPLES
-from pinocchio_models import pinocchio_model
+from pinocchio_planar import pinocchio_model
 
 from absgen.physics.coordinates import build_coordinates, q_of_joints
 from absgen.physics.dynamics import Dynamics, derive
