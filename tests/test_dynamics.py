@@ -21,7 +21,7 @@ from absgen.physics.dynamics import Dynamics, derive
 from absgen.model import WORLD, Model, chain_model, parse_model
 
 from helpers import ancestry, dm
-from pinocchio_planar import pinocchio_model
+from pinocchio_models import pinocchio_in_absgen_order
 
 # Three links that differ in everything: masses, lengths, COM offsets (also off the link axis),
 # inertias, attachment points on the parent (not at its tip) and on the child (not at its
@@ -138,7 +138,7 @@ def torques(nu: int) -> Callable[[float], np.ndarray]:
 def test_relative_mass_matrix_and_bias_match_pinocchio(name: str) -> None:
     model = MODELS[name]()
     fs = derive(model, "relative").functions()
-    pm, _ = pinocchio_model(model)
+    pm, _ = pinocchio_in_absgen_order(model)
     data = pm.createData()
     rng = np.random.default_rng(1)
     for _ in range(20):
@@ -159,7 +159,7 @@ def test_relative_mass_matrix_and_bias_match_pinocchio(name: str) -> None:
 @pytest.mark.parametrize("name", sorted(MODELS))
 def test_body_points_match_pinocchio_kinematics(name: str) -> None:
     model = MODELS[name]()
-    pm, _ = pinocchio_model(model)
+    pm, _ = pinocchio_in_absgen_order(model)
     data = pm.createData()
     L = ancestry(model)
     rel = derive(model, "relative").body_points()
@@ -222,7 +222,7 @@ def test_both_formulations_and_pinocchio_trace_the_same_motion(name: str) -> Non
     traj_rel = rk4(absgen_accel(rel), q0_rel, v0_rel, u)
     traj_abs = rk4(absgen_accel(ab), L @ q0_rel, L @ v0_rel, u)
 
-    pm, _ = pinocchio_model(model)
+    pm, _ = pinocchio_in_absgen_order(model)
     data = pm.createData()
     traj_pin = rk4(lambda q, v, tau: pin.aba(pm, data, q, v, tau).copy(), q0_rel, v0_rel, u)
 

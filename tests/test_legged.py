@@ -41,7 +41,7 @@ from absgen.nlp.problem import Problem, transcribe
 from absgen.runtime import Result, Solver, load
 
 from helpers import ancestry, dm, rel_close
-from pinocchio_planar import pinocchio_model
+from pinocchio_models import pinocchio_in_absgen_order
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -205,7 +205,7 @@ def test_floating_base_dynamics_match_pinocchio(name: str) -> None:
     dyn = derive(model, "relative")
     fs = dynamics_functions(dyn)
     residual = ca.Function("r", [dyn.q, dyn.v, dyn.a, dyn.u, dyn.lam], [dyn.residual()])
-    pm, frames = pinocchio_model(model)
+    pm, frames = pinocchio_in_absgen_order(model)
     data = pm.createData()
     nq, nu, nl = model.n_coordinates, dyn.nu, 2 * len(model.contacts)
     S = actuation(model)
@@ -251,7 +251,7 @@ def test_absolute_floating_base_is_the_same_system(name: str) -> None:
     L = ancestry(model)
     Li = np.linalg.inv(L)
     fs = dynamics_functions(derive(model, "absolute"))
-    pm, frames = pinocchio_model(model)
+    pm, frames = pinocchio_in_absgen_order(model)
     data = pm.createData()
     nq = model.n_coordinates
     S = actuation(model)
@@ -364,7 +364,7 @@ class Kinematics:
 
 
 def pinocchio_kinematics(model: Model, q_rel: np.ndarray, v_rel: np.ndarray) -> Kinematics:
-    pm, frames = pinocchio_model(model)
+    pm, frames = pinocchio_in_absgen_order(model)
     data = pm.createData()
     names = [pm.names[i] for i in range(pm.njoints)]
     contact, velocity, origins = [], [], []

@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from conftest import EXAMPLES
-from pinocchio_planar import pinocchio_model
+from pinocchio_models import pinocchio_in_absgen_order
 
 from absgen.physics.coordinates import build_coordinates, q_of_joints
 from absgen.physics.dynamics import Dynamics, derive
@@ -170,7 +170,7 @@ def test_relative_mass_matrix_and_bias_equal_pinocchio(seed: int, n_bodies: int,
     """M (CRBA) and C q̇ + G (RNEA at q̈ = 0) at random states, to 1e-9."""
     model = random_tree(seed, n_bodies, root)
     functions = derive(model, "relative").functions()
-    pm, _ = pinocchio_model(model)
+    pm, _ = pinocchio_in_absgen_order(model)
     data = pm.createData()
     rng = np.random.default_rng(100 + seed)
     for _ in range(3):
@@ -241,7 +241,7 @@ def test_absolute_coordinates_at_mapped_relative_states(seed: int, n_bodies: int
     coords = dyn_abs.coords
     f = ca.Function("f", [coords.q, dyn_abs.v], [coords.constraints, dyn_abs.Jc @ dyn_abs.v, coords.joint_angle,
                                                   coords.joint_rates @ dyn_abs.v])
-    pm, _ = pinocchio_model(model)
+    pm, _ = pinocchio_in_absgen_order(model)
     data = pm.createData()
     rng = np.random.default_rng(200 + seed)
     for _ in range(3):
@@ -352,7 +352,7 @@ def test_absolute_relative_and_pinocchio_trace_the_same_bodies(seed: int, n_bodi
     q_rel, v_rel = rng.uniform(-0.5, 0.5, dyn_rel.nq), rng.uniform(-1, 1, dyn_rel.nq)
     u = rng.uniform(-2, 2, dyn_rel.nu)
     q_abs, v_abs = absolute_state(model, q_rel, v_rel)
-    pm, _ = pinocchio_model(model)
+    pm, _ = pinocchio_in_absgen_order(model)
     data = pm.createData()
     tau, n = joint_forces(model, u), dyn_rel.nq
 
@@ -555,7 +555,7 @@ def test_pinocchio_replays_the_swing_up(swing_ups, formulation: str) -> None:
     equilibrium, so 1e-5) ends with the pole's tip straight above the hinge, at rest."""
     problem, solution, _ = swing_ups[formulation]
     model = cartpole()
-    pm, _ = pinocchio_model(model)
+    pm, _ = pinocchio_in_absgen_order(model)
     data = pm.createData()
     q, v = joints_of(problem, solution)
     u = solution[:, problem.node_block("u").slice]

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from pinocchio_spatial import mass_and_bias, pinocchio_spatial_model
+from pinocchio_models import mass_and_bias, pinocchio_model
 
 from absgen.physics.coordinates import q_of_joints
 from absgen.physics.dynamics import derive
@@ -267,7 +267,7 @@ def test_relative_dynamics_equal_pinocchio_at_random_states() -> None:
     model = load_model(EXAMPLES / "quadruped3d.yaml")
     model = dataclasses.replace(model, formulation="relative")
     dyn = derive(model, "relative")
-    pm, index = pinocchio_spatial_model(model)
+    pm, _, index = pinocchio_model(model)
     functions = dyn.functions()
     rng = np.random.default_rng(2026)
     for _ in range(3):

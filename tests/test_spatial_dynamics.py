@@ -17,7 +17,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 import pytest
-from pinocchio_spatial import mass_and_bias, pinocchio_spatial_model
+from pinocchio_models import mass_and_bias, pinocchio_model
 
 from absgen.physics import rotations
 from absgen.physics.coordinates import build_coordinates, q_of_joints
@@ -195,7 +195,7 @@ def test_relative_mass_matrix_and_bias_equal_pinocchio(seed: int, n_bodies: int,
     """M (CRBA) and C q̇ + G (RNEA at q̈ = 0) of random spatial trees at random states, to 1e-9."""
     model = random_tree(seed, n_bodies, floating)
     dyn = derive(model, "relative")
-    pm, index = pinocchio_spatial_model(model)
+    pm, _, index = pinocchio_model(model)
     mass, bias = _numeric(dyn, "mass_matrix"), _numeric(dyn, "bias")
     rng = np.random.default_rng(100 + seed)
     for _ in range(3):
