@@ -240,6 +240,31 @@ def test_both_formulations_and_pinocchio_trace_the_same_motion(name: str) -> Non
     np.testing.assert_allclose(traj_abs[:, n:], traj_rel[:, n:] @ L.T, rtol=0, atol=1e-8)
 
 
+FORWARD_ERROR = 1e-10
+"""Largest |q̈ − ABA's q̈| / max(1, |ABA's q̈|) allowed on the 16-link chain below (cond(M) up to
+2e5): the numeric QR behind 'forward' gives 2e-12, the symbolic SX solve it replaced 3e-9."""
+
+
+def test_forward_of_an_ill_conditioned_chain_matches_pinocchio_aba() -> None:
+    """'forward' of a 16-link chain (relative coordinates, cond(M) ~ 1e5) against Pinocchio's ABA
+    at random states: an unpivoted symbolic solve loses accuracy with cond(M), a stable one does
+    not."""
+    model = chain_model(16)
+    dyn = derive(model, "relative")
+    fs = dyn.functions()
+    pm, _ = pinocchio_in_absgen_order(model)
+    data = pm.createData()
+    rng = np.random.default_rng(16)
+    conditions = []
+    for _ in range(20):
+        q, v, u = rng.uniform(-1.2, 1.2, dyn.nq), rng.uniform(-2, 2, dyn.nq), rng.uniform(-5, 5, dyn.nu)
+        expected = pin.aba(pm, data, q, v, dm(fs["actuation"](q)) @ u)
+        conditions.append(np.linalg.cond(dm(fs["mass_matrix"](q))))
+        scale = max(1.0, np.abs(expected).max())
+        np.testing.assert_allclose(dm(fs["forward"](q, v, u)).ravel(), expected, rtol=0, atol=FORWARD_ERROR * scale)
+    assert max(conditions) > 1e5  # the chain really is ill-conditioned
+
+
 ENERGY_DRIFT = 1e-6
 """Largest |E(t) − E(0)| / |E(0)| allowed over 1 s of unforced RK4 at step 1e-3."""
 

@@ -319,8 +319,8 @@ def test_feasible_relative_point_maps_to_a_feasible_absolute_point() -> None:
     q[0], v[0] = rng.normal(size=nq), rng.normal(size=nq)
     a[0] = np.array(fs["forward"](q[0], v[0], u[0]).full()).ravel()
     # implicit step: v_k = v_{k-1} + h a(q_{k-1} + h v_k, v_k, u_k)
-    vk = ca.SX.sym("vk", nq)
-    v_prev, q_prev, uk = ca.SX.sym("vp", nq), ca.SX.sym("qp", nq), ca.SX.sym("uk", nq)
+    vk = ca.MX.sym("vk", nq)  # MX: 'forward' solves numerically, so it takes numbers or MX
+    v_prev, q_prev, uk = ca.MX.sym("vp", nq), ca.MX.sym("qp", nq), ca.MX.sym("uk", nq)
     residual = vk - v_prev - h * fs["forward"](q_prev + h * vk, vk, uk)
     step = ca.rootfinder("step", "newton", {"x": vk, "p": ca.vertcat(v_prev, q_prev, uk), "g": residual},
                          {"abstol": 1e-14})

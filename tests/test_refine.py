@@ -247,9 +247,10 @@ def cvodes_stepper(dyn: Any, layout: dict[str, Any]) -> Any:
                                           "control_interpolation": "zero_order_hold_end", "control_points": [1]}
     tau, stride, points = entry["tau"], entry["stride"], entry["control_points"]
     nq, nu = dyn.nq, dyn.nu
-    x, U, duration = ca.SX.sym("x", 2 * nq + 1), ca.SX.sym("U", nu, stride + 1), ca.SX.sym("T")
+    # MX: 'forward' solves numerically, so it takes numbers or MX
+    x, U, duration = ca.MX.sym("x", 2 * nq + 1), ca.MX.sym("U", nu, stride + 1), ca.MX.sym("T")
     s = x[-1]                                            # fraction of the interval
-    span = ca.SX.sym("span")                             # the fractions integrated over: tau_{j+1} − tau_j
+    span = ca.MX.sym("span")                             # the fractions integrated over: tau_{j+1} − tau_j
     if entry["control_interpolation"] == "zero_order_hold_end":
         u = U[:, stride]
     else:

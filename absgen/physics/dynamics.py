@@ -26,6 +26,10 @@ import casadi as ca
 from absgen.physics.coordinates import BodyFrame, Coordinates, build_coordinates
 from absgen.model.types import Body, Model
 
+FORWARD_SOLVER = "qr"
+"""CasADi's linear solver plugin behind ``Dynamics.functions()['forward']``: a numeric sparse
+QR, backward stable on M (SPD) and on the indefinite KKT matrix alike."""
+
 
 @dataclass(frozen=True)
 class Dynamics:
@@ -86,27 +90,44 @@ class Dynamics:
         """Named CasADi Functions for inspection and tests (inputs and outputs are named).
 
         forward: q̈ of the unconstrained equations, or with joint constraints (nc > 0) of the
-        index-reduced system M q̈ − J_cᵀ T_c = B u − C q̇ − G, J_c q̈ = −J̇_c q̇ (φ̈ = 0)."""
+        index-reduced system M q̈ − J_cᵀ T_c = B u − C q̇ − G, J_c q̈ = −J̇_c q̇ (φ̈ = 0), by a
+        numeric solve (``_forward``): an MX Function, so call it with numbers or MX, not SX."""
         q, v, u = self.q, self.v, self.u
-        forward = ca.solve(self.M, self.B @ u - self.Cv - self.G) if not self.nc else self._constrained_forward()
         return {
             "mass_matrix": ca.Function("mass_matrix", [q], [self.M], ["q"], ["M"]),
             "bias": ca.Function("bias", [q, v], [self.Cv + self.G], ["q", "v"], ["h"]),
             "coriolis": ca.Function("coriolis", [q, v], [self.Cv], ["q", "v"], ["Cv"]),
             "gravity": ca.Function("gravity", [q], [self.G], ["q"], ["G"]),
             "actuation": ca.Function("actuation", [q], [self.B], ["q"], ["B"]),
-            "forward": ca.Function("forward", [q, v, u], [forward], ["q", "v", "u"], ["a"]),
+            "forward": self._forward(),
             "energy": ca.Function(
                 "energy", [q, v], [self.kinetic, self.potential], ["q", "v"], ["T", "V"]
             ),
         }
 
-    def _constrained_forward(self) -> ca.SX:
-        """q̈ from the KKT system [[M, J_cᵀ], [J_c, 0]] [q̈; −T_c] = [B u − C q̇ − G; −J̇_c q̇]."""
+    def _forward(self) -> ca.Function:
+        """forward(q, v, u) → a: q̈ from M q̈ = B u − C q̇ − G, or from the KKT system
+        [[M, J_cᵀ], [J_c, 0]] [q̈; −T_c] = [B u − C q̇ − G; −J̇_c q̇] when nc > 0.
+
+        The matrix and right-hand side stay SX; the solve is CasADi's numeric sparse QR
+        (``FORWARD_SOLVER``) at each call. A symbolic ``ca.solve`` on SX eliminates without
+        pivoting, and its error grows with cond(M): 3e-9 against Pinocchio's ABA on a 16-link
+        chain (cond(M) = 2e5), where the numeric QR gives 2e-12 (tests/test_dynamics.py)."""
+        matrix, rhs = self._forward_system()
+        system = ca.Function("forward_system", [self.q, self.v, self.u], [matrix, rhs])
+        q, v, u = (ca.MX.sym(name, x.sparsity()) for name, x in (("q", self.q), ("v", self.v), ("u", self.u)))
+        K, b = system(q, v, u)
+        a = ca.solve(K, b, FORWARD_SOLVER)[:self.nq]
+        return ca.Function("forward", [q, v, u], [a], ["q", "v", "u"], ["a"])
+
+    def _forward_system(self) -> tuple[ca.SX, ca.SX]:
+        """(M, B u − C q̇ − G), or with nc > 0 the KKT matrix and right-hand side of ``_forward``."""
+        f = self.B @ self.u - self.Cv - self.G
+        if not self.nc:
+            return self.M, f
         nc, Jc = self.nc, self.Jc
         K = ca.vertcat(ca.horzcat(self.M, Jc.T), ca.horzcat(Jc, ca.SX(nc, nc)))
-        rhs = ca.vertcat(self.B @ self.u - self.Cv - self.G, -ca.jtimes(Jc @ self.v, self.q, self.v))
-        return ca.solve(K, rhs)[:self.nq]
+        return K, ca.vertcat(f, -ca.jtimes(Jc @ self.v, self.q, self.v))
 
     def body_points(self) -> ca.Function:
         """World (x, z) of every body's origin and tip, as a function of q: (2 × 2·nbodies);
