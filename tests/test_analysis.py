@@ -22,7 +22,8 @@ import pytest
 from click.testing import CliRunner
 from rich.progress import Progress
 
-from absgen.analysis import command, counts, figures, report, sparsity, timing
+from absgen.analysis import counts, figures, report, sparsity, timing
+from absgen.cli import compare as command
 from absgen.cli.main import main
 from absgen.codegen.generate import kernel_functions
 from absgen.physics.dynamics import Dynamics, derive

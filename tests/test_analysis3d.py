@@ -21,7 +21,8 @@ import numpy as np
 import pytest
 from test_plot3d import absolute_motion, joint_motion, result_of, spatial_monoped
 
-from absgen.analysis import command, counts, figures, motion, report, sizes, sparsity
+from absgen.analysis import counts, figures, motion, report, sizes, sparsity
+from absgen.cli import compare as command
 from absgen.physics.dynamics import derive
 from absgen.view.plot import stick_motion
 from absgen.nlp.problem import transcribe

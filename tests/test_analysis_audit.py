@@ -18,7 +18,8 @@ import pytest
 from conftest import chain
 from rich.progress import Progress
 
-from absgen.analysis import audit_report, command, report, timing
+from absgen.analysis import audit_report, report, timing
+from absgen.cli import compare as command
 from absgen.analysis.audits import SWEEP_COLUMNS, AuditSummary
 from absgen.runtime import load
 

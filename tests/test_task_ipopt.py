@@ -93,7 +93,8 @@ def test_a_spatial_cold_start_gets_the_adaptive_barrier_in_c_unless_its_task_say
 def test_compare_times_solves_with_the_tasks_options_over_the_spatial_default() -> None:
     """absgen compare hands every timing solve its options explicitly; the task's own must be
     among them (a sprint's monotone barrier over the spatial adaptive default), under --option."""
-    from absgen.analysis import command, timing
+    from absgen.analysis import timing
+    from absgen.cli import compare as command
 
     options = command._run_options(2, 1, 4, None, 8, None, True, 3, {"mu_strategy": "monotone", "max_iter": 50})
     assert options["ipopt"]["mu_strategy"] == "monotone" and options["ipopt"]["max_iter"] == 50
@@ -106,7 +107,7 @@ def test_compare_option_is_checked_before_anything_and_reaches_every_solve(tmp_p
     a good one is in the run's recorded options, over the model's own."""
     from click.testing import CliRunner
 
-    from absgen.analysis import command
+    from absgen.cli import compare as command
     from absgen.cli.main import main
 
     for bad, expected in (("max_wall_tme=300", "did you mean max_wall_time"), ("max_iter=-3", "max_iter"),
