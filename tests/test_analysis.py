@@ -195,6 +195,30 @@ def test_summary_sizes_equal_problem_and_layout(model: Any) -> None:
     assert data["answer"]["n_x_ratio"] == a["variables"] / r["variables"]
 
 
+def test_symbolic_measurements_build_each_formulations_kernels_once(monkeypatch) -> None:
+    """The kernel counts and the problem sizes share one ``kernel_functions`` per formulation
+    (the costly symbolic step of ``absgen compare`` before any build), and still agree with a
+    fresh build of their own."""
+    from absgen.analysis import sizes
+    from absgen.nlp import kernels
+
+    built: list[str] = []
+
+    def counted(problem: Any) -> Any:
+        built.append(problem.formulation)
+        return kernel_functions(problem)
+
+    for module in (kernels, counts, sizes):
+        monkeypatch.setattr(module, "kernel_functions", counted)
+    model = chain(3)
+    comparison = _symbolic(model, 6)
+    assert sorted(built) == ["absolute", "relative"]
+    for form in ("absolute", "relative"):
+        problem = transcribe(model, form, 6)
+        assert comparison.kernels[form] == counts.kernel_counts(problem)
+        assert comparison.sizes[form] == sizes.problem_size(problem)
+
+
 # ------------------------------------------------------------------ figures
 
 

@@ -116,9 +116,14 @@ def _empty_note(key: str, dyn: Dynamics) -> str:
     return "n/a: the expression is empty for this model"
 
 
-def kernel_counts(problem: Problem) -> list[OpCount]:
-    """Operations of the compiled dynamics kernel: value, Jacobian and Lagrangian Hessian."""
-    functions = kernel_functions(problem)["dynamics"]
+def kernel_counts(problem: Problem,
+                  functions: dict[str, dict[str, ca.Function]] | None = None) -> list[OpCount]:
+    """Operations of the compiled dynamics kernel: value, Jacobian and Lagrangian Hessian.
+
+    functions: ``kernel_functions(problem)`` when the caller has built them already (``absgen
+    compare`` shares one build with ``sizes.problem_size``: it is the costly step); else built here.
+    """
+    functions = (functions if functions is not None else kernel_functions(problem))["dynamics"]
     out = []
     for role, text in KERNEL_ROLES:
         ops, by_op = count_function(functions[role])

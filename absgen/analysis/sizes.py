@@ -67,9 +67,14 @@ class ProblemSize:
                 "nnz_hess": self.nnz_hess}
 
 
-def problem_size(problem: Problem, points: int = 3, seed: int = 0) -> ProblemSize:
-    """Measure ``problem``: totals from its layout, and every block's non-zeros."""
-    functions = kernel_functions(problem)
+def problem_size(problem: Problem, points: int = 3, seed: int = 0,
+                 functions: dict[str, dict[str, ca.Function]] | None = None) -> ProblemSize:
+    """Measure ``problem``: totals from its layout, and every block's non-zeros.
+
+    functions: ``kernel_functions(problem)`` when the caller has built them already (as for
+    ``counts.kernel_counts``); else built here.
+    """
+    functions = functions if functions is not None else kernel_functions(problem)
     layout = layout_of(problem, functions)
     rng = np.random.default_rng(seed)
     blocks = [_block_size(c.name, "constraint", c.count, c.rows, functions[c.name], points, rng)

@@ -242,8 +242,12 @@ def _progress(console: Any) -> Any:
 
 
 def measure_symbolic(model: Model, options: dict[str, Any], bar: Any) -> Any:
-    """Operation counts, Coriolis Hessians and NLP sizes of both formulations (no compiling)."""
+    """Operation counts, Coriolis Hessians and NLP sizes of both formulations (no compiling).
+
+    Each formulation's kernels (``kernel_functions``, the symbolic Jacobians and Hessians of every
+    block) are built once and shared by the kernel counts and the problem sizes."""
     from absgen.analysis import counts, report, sizes, sparsity
+    from absgen.nlp.kernels import kernel_functions
     from absgen.nlp.problem import transcribe
 
     task = bar.add_task("symbolic measurements", total=len(FORMULATIONS))
@@ -252,11 +256,12 @@ def measure_symbolic(model: Model, options: dict[str, Any], bar: Any) -> Any:
                         "variables")}
     for form in FORMULATIONS:
         problem = transcribe(model, form, options["nodes"])
+        functions = kernel_functions(problem)
         found["terms"][form] = counts.term_counts(problem.dynamics)
-        found["kernels"][form] = counts.kernel_counts(problem)
+        found["kernels"][form] = counts.kernel_counts(problem, functions)
         found["hessians"][form] = sparsity.coriolis_hessians(problem.dynamics)
         found["contact_patterns"][form] = sparsity.contact_patterns(problem.dynamics)
-        found["sizes"][form] = sizes.problem_size(problem)
+        found["sizes"][form] = sizes.problem_size(problem, functions=functions)
         found["coordinates"][form] = list(problem.dynamics.coords.names)
         found["variables"][form] = sparsity.variable_names(problem.dynamics)
         bar.advance(task)
