@@ -92,7 +92,7 @@ class Dynamics:
         forward: q̈ of the unconstrained equations, or with joint constraints (nc > 0) of the
         index-reduced system M q̈ − J_cᵀ T_c = B u − C q̇ − G, J_c q̈ = −J̇_c q̇ (φ̈ = 0), by a
         numeric solve (``_forward``): an MX Function, so call it with numbers or MX, not SX."""
-        q, v, u = self.q, self.v, self.u
+        q, v = self.q, self.v
         return {
             "mass_matrix": ca.Function("mass_matrix", [q], [self.M], ["q"], ["M"]),
             "bias": ca.Function("bias", [q, v], [self.Cv + self.G], ["q", "v"], ["h"]),
