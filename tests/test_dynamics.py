@@ -21,7 +21,7 @@ from absgen.physics.dynamics import Dynamics, derive
 from absgen.model import WORLD, Model, chain_model, parse_model
 
 from helpers import ancestry, dm
-from pinocchio_models import pinocchio_model
+from pinocchio_models import pinocchio_in_absgen_order
 
 # Three links that differ in everything: masses, lengths, COM offsets (also off the link axis),
 # inertias, attachment points on the parent (not at its tip) and on the child (not at its
@@ -138,7 +138,7 @@ def torques(nu: int) -> Callable[[float], np.ndarray]:
 def test_relative_mass_matrix_and_bias_match_pinocchio(name: str) -> None:
     model = MODELS[name]()
     fs = derive(model, "relative").functions()
-    pm, _ = pinocchio_model(model)
+    pm, _ = pinocchio_in_absgen_order(model)
     data = pm.createData()
     rng = np.random.default_rng(1)
     for _ in range(20):
@@ -159,7 +159,7 @@ def test_relative_mass_matrix_and_bias_match_pinocchio(name: str) -> None:
 @pytest.mark.parametrize("name", sorted(MODELS))
 def test_body_points_match_pinocchio_kinematics(name: str) -> None:
     model = MODELS[name]()
-    pm, _ = pinocchio_model(model)
+    pm, _ = pinocchio_in_absgen_order(model)
     data = pm.createData()
     L = ancestry(model)
     rel = derive(model, "relative").body_points()
@@ -222,7 +222,7 @@ def test_both_formulations_and_pinocchio_trace_the_same_motion(name: str) -> Non
     traj_rel = rk4(absgen_accel(rel), q0_rel, v0_rel, u)
     traj_abs = rk4(absgen_accel(ab), L @ q0_rel, L @ v0_rel, u)
 
-    pm, _ = pinocchio_model(model)
+    pm, _ = pinocchio_in_absgen_order(model)
     data = pm.createData()
     traj_pin = rk4(lambda q, v, tau: pin.aba(pm, data, q, v, tau).copy(), q0_rel, v0_rel, u)
 
@@ -238,6 +238,31 @@ def test_both_formulations_and_pinocchio_trace_the_same_motion(name: str) -> Non
     # and the absolute state is the cumulative sum of the relative one all along
     np.testing.assert_allclose(traj_abs[:, :n], traj_rel[:, :n] @ L.T, rtol=0, atol=1e-8)
     np.testing.assert_allclose(traj_abs[:, n:], traj_rel[:, n:] @ L.T, rtol=0, atol=1e-8)
+
+
+FORWARD_ERROR = 1e-10
+"""Largest |q̈ − ABA's q̈| / max(1, |ABA's q̈|) allowed on the 16-link chain below (cond(M) up to
+2e5): the numeric QR behind 'forward' gives 2e-12, the symbolic SX solve it replaced 3e-9."""
+
+
+def test_forward_of_an_ill_conditioned_chain_matches_pinocchio_aba() -> None:
+    """'forward' of a 16-link chain (relative coordinates, cond(M) ~ 1e5) against Pinocchio's ABA
+    at random states: an unpivoted symbolic solve loses accuracy with cond(M), a stable one does
+    not."""
+    model = chain_model(16)
+    dyn = derive(model, "relative")
+    fs = dyn.functions()
+    pm, _ = pinocchio_in_absgen_order(model)
+    data = pm.createData()
+    rng = np.random.default_rng(16)
+    conditions = []
+    for _ in range(20):
+        q, v, u = rng.uniform(-1.2, 1.2, dyn.nq), rng.uniform(-2, 2, dyn.nq), rng.uniform(-5, 5, dyn.nu)
+        expected = pin.aba(pm, data, q, v, dm(fs["actuation"](q)) @ u)
+        conditions.append(np.linalg.cond(dm(fs["mass_matrix"](q))))
+        scale = max(1.0, np.abs(expected).max())
+        np.testing.assert_allclose(dm(fs["forward"](q, v, u)).ravel(), expected, rtol=0, atol=FORWARD_ERROR * scale)
+    assert max(conditions) > 1e5  # the chain really is ill-conditioned
 
 
 ENERGY_DRIFT = 1e-6

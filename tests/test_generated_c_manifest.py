@@ -17,7 +17,7 @@ import pytest
 
 from absgen.codegen.generate import generated_files
 from absgen.model import load_model
-from absgen.nlp.problem import transcribe
+from absgen.nlp.transcription import transcribe
 
 REPO = Path(__file__).resolve().parent.parent
 MANIFEST = REPO / "tests" / "golden" / "generated_c.json"
