@@ -3,7 +3,7 @@
 For every constraint block its values, Jacobian and Hessian of λᵀg; for every cost block its value,
 gradient and Hessian; plus the body kinematics used for plots and the maps between joint
 coordinates and q (``joint_map_functions``). One CasADi Function per block and role, never per
-node. codegen.py turns these into C; analysis/ counts their operations and nonzeros. This module
+node. absgen.codegen turns these into C; analysis/ counts their operations and nonzeros. This module
 does the maths and writes no files.
 """
 
