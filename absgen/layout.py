@@ -15,9 +15,9 @@ from typing import Any
 import casadi as ca
 
 from absgen import __version__, collocation
-from absgen.model.ipopt_options import iter_kinds
+from absgen.model.ipopt_options import casadi_ipopt_options, iter_kinds
 from absgen.problem import ConstraintBlock, CostBlock, Problem
-from absgen.runtime import SPATIAL_OPTIONS
+from absgen.runtime import SPATIAL_OPTIONS, checked_model_option
 from absgen.schemes import DEFAULT_SCHEME
 
 LAYOUT_FORMAT = 2
@@ -146,12 +146,37 @@ def ipopt_entry(problem: Problem) -> dict[str, Any]:
     driver apply, the cold-start ones (the runtime's SPATIAL_OPTIONS, spatial models only; why:
     its docstring) under the task's
     (``Task.ipopt_options``, every solve), both under the caller's. An option the task sets is
-    not repeated as a cold-start one. {} when there are none, so planar layouts keep their bytes."""
-    task = [{"name": n, "type": k, "value": v} for n, k, v in iter_kinds(problem.model.task.ipopt_options)]
+    not repeated as a cold-start one. {} when there are none, so planar layouts keep their bytes.
+
+    The task's options are checked again here against the allow-list of options a model file may
+    carry (``absgen.runtime.checked_model_option``), because this entry is also the C driver's
+    preset table (TASK_OPTIONS): a Model built directly in Python, not read by the loader, must
+    not compile ``output_file`` or ``hsllib`` into a solver's defaults. The driver itself does not
+    repeat the check: its table is rendered only from this entry, and a driver edited by hand is
+    code, trusted as code is."""
+    task = [{"name": n, "type": k, "value": v} for n, k, v in iter_kinds(allowed_task_options(problem))]
     given = {o["name"] for o in task}
     cold = [{"name": n, "type": k, "value": v} for n, k, v in iter_kinds(tuple(SPATIAL_OPTIONS.items()))
             if problem.model.dimension == 3 and n not in given]
     return {"ipopt": {"cold_start": cold, "task": task}} if cold or task else {}
+
+
+def allowed_task_options(problem: Problem) -> tuple[tuple[str, str | int | float], ...]:
+    """The task's Ipopt options, each of its option's type, or a ValueError naming the first one a
+    model file may not set (``task.ipopt.<name>: <reason>``; the loader reports them all, with lines)."""
+    options = problem.model.task.ipopt_options
+    if not options:
+        return ()
+    table = casadi_ipopt_options()
+    checked: list[tuple[str, str | int | float]] = []
+    for name, value in options:
+        try:
+            key, _, typed = checked_model_option(name, value, table)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{problem.model.name}: task.ipopt.{name}: "
+                             f"{str(exc).removeprefix(f'option {name!r}: ')}") from None
+        checked.append((key, typed))
+    return tuple(checked)
 
 
 MAX_INTERVALS = 1_000_000

@@ -22,9 +22,11 @@ import json
 import math
 import os
 import re
+import sys
 import tempfile
 import threading
 from collections.abc import Callable, Iterable, Mapping
+from types import MappingProxyType
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -1385,16 +1387,37 @@ def checked_option(key: Any, value: Any, table: Mapping[str, Mapping[str, Any]] 
         raise TypeError(f"option {key!r}: expected a str, int, float or bool, got {_describe(value)}")
     if kind == "string":
         raise TypeError(f"option {key!r}: expected a string ({_allowed_text(entry)}), got {_describe(value)}")
-    number = float(value)
-    if not math.isfinite(number):
-        raise ValueError(f"option {key!r}: expected a finite number, got {number}")
-    if kind == "integer" or (kind is None and isinstance(value, (int, np.integer))):
+    as_integer = kind == "integer" or (kind is None and isinstance(value, (int, np.integer)))
+    number = _option_number(key, value, as_integer)
+    if as_integer:
         if number != math.floor(number) or abs(number) > _INT_MAX:
-            raise ValueError(f"option {key!r}: expected an integer (32-bit), got {value!r}")
+            raise ValueError(f"option {key!r}: expected an integer (32-bit), got {_short(value)}")
         _check_option_range(key, number, entry)
         return key, "int", int(number)
     _check_option_range(key, number, entry)
     return key, "num", number
+
+
+def _option_number(key: str, value: Any, as_integer: bool) -> float:
+    """A numeric option value as a finite float, its size checked before the conversion: a
+    Python int of any size (10**400 from a model file or --option) is a ValueError naming the
+    option, never an OverflowError."""
+    if isinstance(value, (int, np.integer)) and abs(int(value)) > (_INT_MAX if as_integer else sys.float_info.max):
+        kind = "an integer (32-bit)" if as_integer else "a finite number"
+        raise ValueError(f"option {key!r}: expected {kind}, got {_short(value)}")
+    number = float(value)
+    if not math.isfinite(number):
+        raise ValueError(f"option {key!r}: expected a finite number, got {number}")
+    return number
+
+
+def _short(value: Any) -> str:
+    """repr of an option value, a huge integer by its size (its repr could run to thousands of
+    digits, or fail past Python's 4300-digit limit)."""
+    if isinstance(value, (int, np.integer)) and abs(int(value)) >= 10**20:
+        bits = int(value).bit_length()
+        return f"an integer of {bits} bits (about {'-' if value < 0 else ''}2**{bits - 1})"
+    return repr(value)
 
 
 def _checked_string(key: str, value: str, entry: Mapping[str, Any] | None) -> str:
@@ -1424,6 +1447,155 @@ def _check_option_range(key: str, number: float, entry: Mapping[str, Any] | None
             None if lo is None else f"{lo:g} {'<' if entry['strict_lower'] else '<='}", key,
             None if hi is None else f"{'<' if entry['strict_upper'] else '<='} {hi:g}"]))
         raise ValueError(f"option {key!r}: expected {text}, got {number:g}")
+
+
+# ------------------------------------------------------- Ipopt options a model file may carry
+
+
+MODEL_FILE_OPTIONS: Mapping[str, tuple[str | int, ...] | None] = MappingProxyType({
+    # termination: tolerances and the barrier target
+    **dict.fromkeys(("tol", "dual_inf_tol", "constr_viol_tol", "compl_inf_tol", "acceptable_tol",
+                     "acceptable_iter", "acceptable_dual_inf_tol", "acceptable_constr_viol_tol",
+                     "acceptable_compl_inf_tol", "acceptable_obj_change_tol", "diverging_iterates_tol",
+                     "mu_target")),
+    # iteration and time limits
+    **dict.fromkeys(("max_iter", "max_cpu_time", "max_wall_time", "max_resto_iter", "max_soc",
+                     "max_soft_resto_iters", "max_filter_resets", "accept_after_max_steps",
+                     "watchdog_shortened_iter_trigger", "watchdog_trial_iter_max")),
+    # the barrier parameter's update
+    **dict.fromkeys(("mu_strategy", "mu_oracle", "fixed_mu_oracle", "mu_init", "mu_max", "mu_max_fact",
+                     "mu_min", "mu_linear_decrease_factor", "mu_superlinear_decrease_power",
+                     "mu_allow_fast_monotone_decrease", "barrier_tol_factor", "tau_min", "sigma_max",
+                     "sigma_min", "mehrotra_algorithm", "adaptive_mu_globalization",
+                     "adaptive_mu_kkterror_red_iters", "adaptive_mu_kkterror_red_fact",
+                     "adaptive_mu_kkt_norm_type", "adaptive_mu_monotone_init_factor",
+                     "adaptive_mu_restore_previous_iterate", "adaptive_mu_safeguard_factor",
+                     "filter_margin_fact", "filter_max_margin", "quality_function_norm_type",
+                     "quality_function_centrality", "quality_function_balancing_term",
+                     "quality_function_max_section_steps", "quality_function_section_sigma_tol",
+                     "quality_function_section_qf_tol")),
+    # the starting point, cold and warm
+    **dict.fromkeys(("bound_push", "bound_frac", "slack_bound_push", "slack_bound_frac",
+                     "constr_mult_init_max", "bound_mult_init_val", "bound_mult_init_method",
+                     "least_square_init_primal", "least_square_init_duals", "warm_start_init_point",
+                     "warm_start_bound_push", "warm_start_bound_frac", "warm_start_slack_bound_push",
+                     "warm_start_slack_bound_frac", "warm_start_mult_bound_push", "warm_start_mult_init_max",
+                     "warm_start_target_mu")),
+    # bounds, line search and restoration phase
+    **dict.fromkeys(("bound_relax_factor", "honor_original_bounds", "fixed_variable_treatment",
+                     "line_search_method", "alpha_for_y", "alpha_for_y_tol", "alpha_min_frac",
+                     "alpha_red_factor", "accept_every_trial_step", "corrector_type",
+                     "corrector_compl_avrg_red_fact", "skip_corr_if_neg_curv", "skip_corr_in_monotone_mode",
+                     "kappa_soc", "kappa_sigma", "kappa_d", "obj_max_inc", "recalc_y", "recalc_y_feas_tol",
+                     "s_max", "slack_move", "theta_max_fact", "theta_min_fact", "eta_phi", "delta", "s_phi",
+                     "s_theta", "gamma_phi", "gamma_theta", "nu_init", "nu_inc", "rho", "tiny_step_tol",
+                     "tiny_step_y_tol", "filter_reset_trigger", "soc_method", "constraint_violation_norm_type",
+                     "bound_mult_reset_threshold", "constr_mult_reset_threshold", "expect_infeasible_problem",
+                     "expect_infeasible_problem_ctol", "expect_infeasible_problem_ytol", "start_with_resto",
+                     "required_infeasibility_reduction", "soft_resto_pderror_reduction_factor",
+                     "resto_penalty_parameter", "resto_proximity_weight", "resto_failure_feasibility_threshold",
+                     "evaluate_orig_obj_at_resto_trial")),
+    # the Hessian: exact or quasi-Newton, and its regularisation
+    **dict.fromkeys(("hessian_approximation", "hessian_approximation_space", "limited_memory_aug_solver",
+                     "limited_memory_init_val", "limited_memory_init_val_max", "limited_memory_init_val_min",
+                     "limited_memory_initialization", "limited_memory_max_history", "limited_memory_max_skipping",
+                     "limited_memory_special_for_resto", "limited_memory_update_type",
+                     "max_hessian_perturbation", "min_hessian_perturbation", "first_hessian_perturbation",
+                     "perturb_inc_fact_first", "perturb_inc_fact", "perturb_dec_fact", "perturb_always_cd",
+                     "jacobian_regularization_value", "jacobian_regularization_exponent",
+                     "neg_curv_test_tol", "neg_curv_test_reg")),
+    # the linear solver: one of the two compiled into the casadi wheel's Ipopt, and its tuning
+    "linear_solver": ("mumps", "spral"),
+    "linear_system_scaling": ("none", "slack-based"),  # mc19 is HSL's: it loads libhsl
+    "dependency_detector": ("none", "mumps"),
+    **dict.fromkeys(("linear_scaling_on_demand", "max_refinement_steps", "min_refinement_steps",
+                     "residual_ratio_max", "residual_ratio_singular", "residual_improvement_factor",
+                     "fast_step_computation", "dependency_detection_with_rhs", "mumps_pivtol",
+                     "mumps_pivtolmax", "mumps_permuting_scaling", "mumps_pivot_order", "mumps_scaling",
+                     "mumps_dep_tol", "spral_cpu_block_size", "spral_ignore_numa", "spral_max_load_inbalance",
+                     "spral_nemin", "spral_order", "spral_pivot_method", "spral_scaling", "spral_scaling_1",
+                     "spral_scaling_2", "spral_scaling_3", "spral_small", "spral_small_subtree_threshold",
+                     "spral_switch_1", "spral_switch_2", "spral_switch_3", "spral_u", "spral_umax")),
+    # scaling of the NLP (equilibration-based and user-scaling need HSL's MC19 or a callback)
+    "nlp_scaling_method": ("none", "gradient-based"),
+    **dict.fromkeys(("obj_scaling_factor", "nlp_scaling_max_gradient", "nlp_scaling_obj_target_gradient",
+                     "nlp_scaling_constr_target_gradient", "nlp_scaling_min_value")),
+    # what the terminal shows (levels above 5 are Ipopt's debugging output)
+    "print_level": tuple(range(6)),
+    **dict.fromkeys(("print_frequency_iter", "print_frequency_time", "print_info_string", "inf_pr_output",
+                     "print_user_options", "print_timing_statistics", "timing_statistics", "sb")),
+})
+"""The allow-list of Ipopt options a model file's ``task.ipopt`` (and so a solver folder's preset
+options, layout.json "ipopt" and the C driver's TASK_OPTIONS) may set: name → None (any value the
+linked Ipopt takes) or the only values allowed. A model file is data that people mail each other;
+these are the algorithmic options (tolerances, limits, barrier, starting point, line search,
+Hessian, MUMPS or SPRAL, scaling, terminal print level), none of which names a file, loads a
+library, turns on a debugging mode or changes how the driver and Ipopt talk. Every other option of
+the linked Ipopt (``output_file``, ``hsllib``, ``option_file_name``, ``derivative_test``, ...) is
+refused there, with the reason ``model_option_refusal`` gives, and stays available to the person
+at the keyboard: ``absgen solve --option``, ``Solver.solve(options=...)``, ``NAME_set_option``.
+The list was drawn up from Ipopt 3.14's option table (``_ipopt_options``); an option added by a
+later Ipopt is refused until it is added here on purpose. MUMPS and SPRAL are the linear solvers
+compiled into the casadi wheel's Ipopt; ma27/ma57/ma77/ma86/ma97, pardiso and custom load an
+external library (``hsllib``, ``pardisolib`` or a default name on the library path)."""
+
+_REFUSAL_REASONS: tuple[tuple[tuple[str, ...], str], ...] = (
+    (("output_file", "file_print_level", "file_append", "option_file_name", "ma77_"),
+     "it writes or reads a file"),
+    (("hsllib", "pardisolib"), "it loads a shared library, which runs that library's code"),
+    (("derivative_test", "print_options_", "print_advanced_options", "check_derivatives_for_naninf",
+      "findiff_perturbation", "gradient_approximation", "jacobian_approximation",
+      "point_perturbation_radius"),
+     "it turns on a debugging mode (checks or finite differences that make a solve far slower)"),
+    (("grad_f_constant", "hessian_constant", "jac_c_constant", "jac_d_constant", "nlp_lower_bound_inf",
+      "nlp_upper_bound_inf", "num_linear_variables", "skip_finalize_solution_call", "replace_bounds",
+      "warm_start_entire_iterate", "warm_start_same_structure"),
+     "it changes what the generated driver tells Ipopt about the problem, which absgen decides"),
+    (("ma27_", "ma57_", "ma86_", "ma97_", "pardiso_", "wsmp_"),
+     "it tunes a linear solver the casadi wheel's Ipopt loads from an external library"),
+)
+"""Why an option is not on MODEL_FILE_OPTIONS, by name prefix (for the message only: the gate is
+the allow-list, and a name matched by none of these is refused all the same)."""
+
+_AT_THE_KEYBOARD = ("set it at solve time instead (absgen solve --option, "
+                    "Solver.solve(options=...) or NAME_set_option)")
+
+
+def model_option_refusal(key: str, value: Any = None) -> str | None:
+    """Why a model file (or a solver folder's layout.json) may not set Ipopt option ``key`` to
+    ``value`` (already of the option's type; None: only the name is asked about); None if it may.
+    One sentence, ending with where the option can be set instead."""
+    if key not in MODEL_FILE_OPTIONS:
+        reason = next((why for prefixes, why in _REFUSAL_REASONS if key.startswith(prefixes)),
+                      "it is not on the list of algorithmic options a model file may set "
+                      "(absgen.runtime.MODEL_FILE_OPTIONS)")
+        return f"a model file may not set this option: {reason}; {_AT_THE_KEYBOARD}"
+    allowed = MODEL_FILE_OPTIONS[key]
+    if allowed is None or value is None:
+        return None
+    typed = value.lower() if isinstance(value, str) else value
+    if typed in allowed:
+        return None
+    extra = (" (the linear solvers built into the casadi wheel's Ipopt; the others load an external "
+             "library)" if key == "linear_solver" else " (higher levels are Ipopt's debugging output)"
+             if key == "print_level" else " (the others need an external library or a callback)")
+    return (f"a model file may set it only to {', '.join(map(str, allowed))}{extra}, got {value!r}; "
+            f"{_AT_THE_KEYBOARD}")
+
+
+def checked_model_option(key: Any, value: Any, table: Mapping[str, Mapping[str, Any]] | None
+                         ) -> tuple[str, str, Any]:
+    """checked_option for an option a model file or a solver folder's presets carry: besides the
+    linked Ipopt's own rules, only MODEL_FILE_OPTIONS. A name the linked Ipopt does not know is
+    reported as checked_option does (with its suggestion); a known one off the list, or a value
+    the list does not allow, is a ValueError ``option 'key': <model_option_refusal>``."""
+    if isinstance(key, str) and (table is None or key in table) and (why := model_option_refusal(key)):
+        raise ValueError(f"option {key!r}: {why}")
+    key, kind, typed = checked_option(key, value, table)
+    why = model_option_refusal(key, typed)
+    if why:
+        raise ValueError(f"option {key!r}: {why}")
+    return key, kind, typed
 
 
 # ------------------------------------------------------------------- layout and folder checks
@@ -1522,6 +1694,41 @@ def _check_compiled_layout(lib: Any, layout: Mapping[str, Any], prefix: str) -> 
                                      f"{compiled!r}; the layout does not belong to this module, "
                                      "rebuild the folder")
     _check_layout_consistency(layout, where)
+    check_layout_options(layout, where)
+
+
+def check_layout_options(layout: Mapping[str, Any], where: str) -> None:
+    """A layout's preset Ipopt options ("ipopt" → "cold_start" and "task": the ones every solve
+    starts from) must be ones a model file may set (MODEL_FILE_OPTIONS), each a {"name", "type",
+    "value"} whose value is of its type: a layout.json edited to carry ``output_file`` or
+    ``hsllib`` is refused when the folder loads, whatever build.json's checksums say (they can be
+    recomputed by whoever edited the file). Ranges are checked again against the linked Ipopt's
+    own table when a solve starts (Solver._checked_options)."""
+    presets = layout.get("ipopt", {})
+    if not isinstance(presets, Mapping) or set(presets) - {"cold_start", "task"}:
+        raise DamagedFolderError(f"{where}: \"ipopt\" must map cold_start and task to option lists; rebuild the folder")
+    for role in ("cold_start", "task"):
+        entries = presets.get(role, [])
+        if not isinstance(entries, list):
+            raise DamagedFolderError(f"{where}: ipopt.{role} must be a list of options; rebuild the folder")
+        for entry in entries:
+            _check_preset(entry, f"{where}: ipopt.{role}")
+
+
+def _check_preset(entry: Any, where: str) -> None:
+    """One preset option of a layout: {"name", "type" ("str" | "int" | "num"), "value"}, allowed
+    in a model file, its value of its type; a DamagedFolderError naming it otherwise."""
+    if not isinstance(entry, Mapping) or set(entry) != {"name", "type", "value"}:
+        raise DamagedFolderError(f"{where}: expected {{\"name\", \"type\", \"value\"}} entries, got "
+                                 f"{_describe(entry)}; rebuild the folder")
+    name = entry["name"]
+    try:
+        _, kind, _ = checked_model_option(name, entry["value"], None)
+    except (TypeError, ValueError) as exc:
+        raise DamagedFolderError(f"{where}: {exc}; rebuild the folder from its model file") from None
+    if entry["type"] != kind and not (entry["type"] == "num" and kind == "int"):
+        raise DamagedFolderError(f"{where}: option {name!r} is recorded as type {entry['type']!r} but its "
+                                 f"value is {_describe(entry['value'])}; rebuild the folder")
 
 
 def _check_layout_consistency(layout: Mapping[str, Any], where: str) -> None:

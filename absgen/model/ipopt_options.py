@@ -4,7 +4,9 @@ The schema admits names of the right shape and values of the right type; whether
 name, and whether the value is of its type and inside its range, only Ipopt can say. The Ipopt
 asked is the one in the casadi wheel, the one ``absgen build`` links by default: its own option
 documentation, printed by a throwaway one-variable problem, read by the same parser and checked by
-the same rule (``absgen.runtime.checked_option``) as the options given when solving. So a misspelt
+the same rule (``absgen.runtime.checked_option``) as the options given when solving, and besides
+by the allow-list of options a model file may carry (``absgen.runtime.MODEL_FILE_OPTIONS``: a model
+file is data, so no option of it names a file, loads a library or turns on a debugging mode). So a misspelt
 ``mu_stratgy`` is refused with its file, line and a suggestion before anything is built, and every
 value leaves here with the type the option takes (an integer given for a real option becomes a
 float), which is what the C driver's typed setters need.
@@ -55,18 +57,19 @@ def casadi_ipopt_options() -> dict[str, dict[str, Any]] | None:
 def checked_task_options(options: tuple[tuple[str, Any], ...]
                          ) -> tuple[tuple[tuple[str, str | int | float], ...], list[Issue]]:
     """(the options with each value of its option's type, issues): one issue per option the
-    Ipopt does not take, at field ``task.ipopt.<name>``."""
+    Ipopt does not take, or a model file may not set (``absgen.runtime.MODEL_FILE_OPTIONS``:
+    no file, library or debugging option), at field ``task.ipopt.<name>``."""
     if not options:
         return (), []
     from absgen.runtime import (
-        checked_option,  # the rule options given when solving meet
+        checked_model_option,  # the rule options given when solving meet, and the allow-list
     )
     table = casadi_ipopt_options()
     checked: list[tuple[str, str | int | float]] = []
     issues: list[Issue] = []
     for name, value in options:
         try:
-            _, _, typed = checked_option(name, value, table)
+            _, _, typed = checked_model_option(name, value, table)
         except (TypeError, ValueError) as exc:
             issues.append((("task", "ipopt", name), _without_prefix(str(exc), name)))
             continue

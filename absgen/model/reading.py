@@ -18,6 +18,7 @@ The limits are counted while ruamel composes the document, before any Python obj
 from __future__ import annotations
 
 import os
+import re
 import stat
 from collections.abc import Mapping
 from pathlib import Path
@@ -26,7 +27,7 @@ from typing import Any
 from ruamel.yaml import YAML
 from ruamel.yaml.composer import Composer
 from ruamel.yaml.error import YAMLError
-from ruamel.yaml.events import AliasEvent, MappingStartEvent, SequenceStartEvent
+from ruamel.yaml.events import AliasEvent, MappingStartEvent, ScalarEvent, SequenceStartEvent
 
 from .errors import ModelError, ModelProblem
 
@@ -38,6 +39,11 @@ MAX_NESTING = 32
 """Deepest nesting of mappings and lists (a model needs 5: task.initial.q[0])."""
 MAX_ALIASES = 200
 """Most ``*alias`` uses in one file."""
+MAX_DIGITS = 1000
+"""Most digits of an integer written in a model file (a model needs a handful). Python refuses to
+read one of more than 4300 decimal digits (a ValueError deep inside the YAML reader); a longer one
+is refused here, with its line, before it is read."""
+_INTEGER = re.compile(r"[-+]?[0-9_]+")
 
 
 class _LimitExceeded(Exception):
@@ -119,6 +125,8 @@ class _BoundedComposer(Composer):  # type: ignore[misc]
             self._use_alias(event.anchor, line)
             return super().compose_node(parent, index)
         self._count(1, self._level + 1, line)
+        if isinstance(event, ScalarEvent):
+            _check_digits(event, line)
         anchor = event.anchor
         if anchor is None or not isinstance(event, (MappingStartEvent, SequenceStartEvent)):
             if anchor is not None:
@@ -162,6 +170,14 @@ class _BoundedComposer(Composer):  # type: ignore[misc]
         if depth > MAX_NESTING:
             raise _LimitExceeded(line, f"nested too deeply: more than {MAX_NESTING} levels of "
                                  "mappings and lists (a model needs 5)")
+
+
+def _check_digits(event: ScalarEvent, line: int | None) -> None:
+    """Refuse a plain integer of more than MAX_DIGITS digits (which the reader cannot convert)."""
+    value = event.value
+    if event.style is None and len(value) > MAX_DIGITS and _INTEGER.fullmatch(value):
+        raise _LimitExceeded(line, f"an integer of {len(value)} digits: a model file's integers have "
+                             f"at most {MAX_DIGITS} (write a smaller number)")
 
 
 def _yaml_problem(exc: YAMLError, source: str) -> ModelProblem:
