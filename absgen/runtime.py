@@ -1721,14 +1721,21 @@ def _check_preset(entry: Any, where: str) -> None:
     if not isinstance(entry, Mapping) or set(entry) != {"name", "type", "value"}:
         raise DamagedFolderError(f"{where}: expected {{\"name\", \"type\", \"value\"}} entries, got "
                                  f"{_describe(entry)}; rebuild the folder")
-    name = entry["name"]
+    name, kind = entry["name"], entry["type"]
+    if kind not in _PRESET_KINDS:
+        raise DamagedFolderError(f"{where}: option {name!r} has type {kind!r}, not one of "
+                                 f"{', '.join(_PRESET_KINDS)}; rebuild the folder")
+    # the recorded type stands in for the linked Ipopt's table, which needs a handle to read
+    recorded = {name: {"type": _PRESET_KINDS[kind], "lower": None, "upper": None, "values": None,
+                       "strict_lower": False, "strict_upper": False}} if isinstance(name, str) else None
     try:
-        _, kind, _ = checked_model_option(name, entry["value"], None)
+        checked_model_option(name, entry["value"], recorded)
     except (TypeError, ValueError) as exc:
         raise DamagedFolderError(f"{where}: {exc}; rebuild the folder from its model file") from None
-    if entry["type"] != kind and not (entry["type"] == "num" and kind == "int"):
-        raise DamagedFolderError(f"{where}: option {name!r} is recorded as type {entry['type']!r} but its "
-                                 f"value is {_describe(entry['value'])}; rebuild the folder")
+
+
+_PRESET_KINDS = {"str": "string", "int": "integer", "num": "real"}
+"""A layout preset's "type" → the Ipopt option type it records."""
 
 
 def _check_layout_consistency(layout: Mapping[str, Any], where: str) -> None:

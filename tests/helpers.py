@@ -96,3 +96,24 @@ task:
   initial: {q: [0, 0, 1, 0, 0, 0, 0, 0]}
   final: {q: free, v: free}
 """
+
+
+def valid_option_value(name: str, entry: dict) -> str | int | float:
+    """A value of Ipopt option ``name`` that its entry of the linked Ipopt's option table
+    (``absgen.runtime.option_table``) admits, for corpora generated from that table: the first
+    value the model-file allow-list allows when it restricts the option, else the first listed
+    text, ``"x"`` for free text, or a number strictly inside the option's range."""
+    from absgen.runtime import MODEL_FILE_OPTIONS
+
+    restricted = MODEL_FILE_OPTIONS.get(name)
+    if restricted:
+        return restricted[0]
+    if entry["type"] == "string":
+        return entry["values"][0] if entry.get("values") else "x"
+    lo, hi = entry["lower"], entry["upper"]
+    if entry["type"] == "integer":
+        first = 1 if lo is None else math.floor(lo) + 1 if entry["strict_lower"] else math.ceil(lo)
+        return first if hi is None or first <= hi else math.floor(hi)
+    if lo is not None and hi is not None:
+        return (lo + hi) / 2
+    return 1.0 if lo is None and hi is None else lo + 1.0 if hi is None else hi - 1.0
