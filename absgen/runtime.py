@@ -1391,7 +1391,7 @@ def checked_option(key: Any, value: Any, table: Mapping[str, Mapping[str, Any]] 
     number = _option_number(key, value, as_integer)
     if as_integer:
         if number != math.floor(number) or abs(number) > _INT_MAX:
-            raise ValueError(f"option {key!r}: expected an integer (32-bit), got {_short(value)}")
+            raise ValueError(f"option {key!r}: expected an integer (32-bit), got {_option_value_text(value)}")
         _check_option_range(key, number, entry)
         return key, "int", int(number)
     _check_option_range(key, number, entry)
@@ -1404,14 +1404,14 @@ def _option_number(key: str, value: Any, as_integer: bool) -> float:
     option, never an OverflowError."""
     if isinstance(value, (int, np.integer)) and abs(int(value)) > (_INT_MAX if as_integer else sys.float_info.max):
         kind = "an integer (32-bit)" if as_integer else "a finite number"
-        raise ValueError(f"option {key!r}: expected {kind}, got {_short(value)}")
+        raise ValueError(f"option {key!r}: expected {kind}, got {_option_value_text(value)}")
     number = float(value)
     if not math.isfinite(number):
         raise ValueError(f"option {key!r}: expected a finite number, got {number}")
     return number
 
 
-def _short(value: Any) -> str:
+def _option_value_text(value: Any) -> str:
     """repr of an option value, a huge integer by its size (its repr could run to thousands of
     digits, or fail past Python's 4300-digit limit)."""
     if isinstance(value, (int, np.integer)) and abs(int(value)) >= 10**20:

@@ -5,7 +5,9 @@ Three groups:
 1. files that attack the reader itself (alias bombs, deep nesting, huge files, FIFOs, devices,
    non-UTF-8), each once through ``load_model`` and once through ``absgen check``;
 2. a corpus made by mutating the example files (drop a field, wrong type, NaN/inf/1e308/-1/huge
-   integers, hostile strings, duplicated keys, bad names, ...);
+   integers, hostile strings, duplicated keys, bad names, ...), and for examples with task.ipopt
+   cases generated from the linked Ipopt's option table (every option a model file may not set:
+   output_file, hsllib, derivative_test, ...; values such as linear_solver: ma27);
 3. documents generated from the JSON Schema with hypothesis-jsonschema: ones that break it, and
    valid-by-schema ones the semantic checks and the builder must handle.
 
@@ -116,6 +118,10 @@ READER_ATTACKS: dict[str, tuple[str, str]] = {
                                   f"larger than {MAX_FILE_BYTES} bytes"),
     "just_over_the_size_limit": (PENDULUM2 + "#" * (MAX_FILE_BYTES - len(PENDULUM2)) + "\n",
                                  "larger than"),
+    "integer_of_5000_digits": (PENDULUM2.replace("\ntask:\n", "\ntask:\n  ipopt:\n    max_iter: 1" + "0" * 4999 + "\n", 1),
+                               ":47: an integer of 5000 digits: a model file's integers have at most 1000"),
+    "negative_integer_of_half_a_million_digits": (PENDULUM2 + "extra: -" + "9" * (10**6 // 2) + "\n",
+                                                  "an integer of 500000 digits"),
 }
 
 
@@ -368,7 +374,51 @@ def _corpus() -> list[tuple[str, str, str]]:
     return cases
 
 
-CORPUS = _corpus()
+IPOPT_CASES_PER_FILE = 24
+"""Cases drawn from each example's generated task.ipopt mutations (the full sweep over the option
+table, in one process, is tests/test_model_ipopt_allowlist.py)."""
+
+
+def _ipopt_mutations(path: Path) -> Iterator[tuple[str, Callable[[], str], str]]:
+    """Cases generated from the linked Ipopt's option table for an example with task.ipopt: every
+    option a model file may not set (with a value Ipopt takes), every value a value-restricted
+    allowed option may not take, and a 400-digit integer for every allowed numeric option."""
+    from helpers import valid_option_value
+
+    from absgen.model.ipopt_options import casadi_ipopt_options
+    from absgen.runtime import MODEL_FILE_OPTIONS
+
+    data, table = _example_data(path), casadi_ipopt_options()
+    if "ipopt" not in data["task"] or table is None:
+        return
+    stem = path.stem
+
+    def case(kind: str, name: str, value: Any, expected: str) -> tuple[str, Callable[[], str], str]:
+        return (f"{stem}:task.ipopt.{name}:{kind}", lambda: _dump(_set(data, ("task", "ipopt", name), value)),
+                f"task.ipopt.{name}: {expected}")
+
+    for name, entry in sorted(table.items()):
+        allowed = MODEL_FILE_OPTIONS.get(name, ())
+        if name not in MODEL_FILE_OPTIONS:
+            yield case("refused_option", name, valid_option_value(name, entry), "a model file may not set this option")
+        elif allowed and entry["type"] == "string":
+            for value in entry["values"]:
+                if value not in allowed:
+                    yield case(f"refused_value_{value}", name, value, "a model file may set it only to")
+        elif entry["type"] in ("integer", "real"):
+            yield case("huge_int", name, HUGE_INT, "expected a")
+
+
+def _ipopt_corpus() -> list[tuple[str, str, str]]:
+    cases = []
+    for path in EXAMPLE_FILES:
+        every = list(_ipopt_mutations(path))
+        drawn = random.Random(f"absgen-ipopt-{path.stem}").sample(every, min(IPOPT_CASES_PER_FILE, len(every)))
+        cases += [(case_id, make(), expected) for case_id, make, expected in drawn]
+    return cases
+
+
+CORPUS = _corpus() + _ipopt_corpus()
 
 
 @pytest.mark.parametrize("path", EXAMPLE_FILES, ids=lambda p: p.stem)
@@ -382,6 +432,8 @@ def test_the_corpus_is_large_and_varied() -> None:
     assert len(CORPUS) >= 200
     kinds = {re.sub(r"^(str|rename)\d+$", r"\1", case_id.rsplit(":", 1)[1]) for case_id, _, _ in CORPUS}
     assert {"nan", "1e308", "huge_int", "text", "drop", "unknown_field", "rename", "duplicate_key", "str"} <= kinds
+    assert any(kind in ("refused_option", "huge_int") or kind.startswith("refused_value")
+               for case_id, _, _ in CORPUS if ":task.ipopt." in case_id for kind in [case_id.rsplit(":", 1)[1]])
 
 
 @pytest.mark.parametrize("case_id, text, expected", CORPUS, ids=[c[0] for c in CORPUS])

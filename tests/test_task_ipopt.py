@@ -121,10 +121,11 @@ def test_compare_option_is_checked_before_anything_and_reaches_every_solve(tmp_p
 
 
 @pytest.mark.compile
-def test_a_task_option_text_with_quotes_and_comment_marks_reaches_c_escaped(tmp_path: Path) -> None:
-    """A free-text option value (output_file) with quotes, a backslash, a comment end and a
-    trigraph reaches the driver as a C string literal that compiles strictly and holds the bytes
-    given: a tiny C program prints the table's literal back."""
+def test_a_preset_table_of_every_value_type_compiles_strictly_and_holds_the_values(tmp_path: Path) -> None:
+    """Text, integer and real presets reach the driver as one C table that compiles with
+    -Werror -pedantic; a tiny C program prints the table back. (A free-text value such as
+    output_file's can no longer come from a model file, tests/test_model_ipopt_allowlist.py; the
+    text values left are Ipopt's own words, still written through the c_str filter.)"""
     import shutil
     import subprocess
 
@@ -132,14 +133,12 @@ def test_a_task_option_text_with_quotes_and_comment_marks_reaches_c_escaped(tmp_
 
     if shutil.which("gcc") is None:
         pytest.skip("needs gcc")
-    value = 'run "a" \\\\ */ ??= {x}.txt'
-    model = parse_model(_with_task_options(LEG3D, f"    output_file: '{value}'\n"))
-    assert model.task.ipopt_options == (("output_file", value),)
+    model = parse_model(_with_task_options(LEG3D, "    mu_strategy: monotone\n    max_iter: 77\n    tol: 2.5e-7\n"))
+    assert model.task.ipopt_options == (("mu_strategy", "monotone"), ("max_iter", 77), ("tol", 2.5e-7))
     files = codegen.generated_files(transcribe(model))
     for name, data in files.items():
         (tmp_path / name).write_bytes(data)
     driver = files["leg3d_solver.c"].decode()
-    assert "TASK_OPTIONS" in driver
     probe = tmp_path / "probe.c"
     include = Path(ca.__file__).parent / "include" / "coin-or"
     exe = tmp_path / "probe"
@@ -147,13 +146,14 @@ def test_a_task_option_text_with_quotes_and_comment_marks_reaches_c_escaped(tmp_
                                "-I", str(tmp_path), "-I", str(include), str(tmp_path / "leg3d_solver.c")],
                               capture_output=True, text=True)
     assert compiled.returncode == 0, compiled.stderr
-    # only the table is needed to read the literal back: compile the probe without linking Ipopt
+    # only the table is needed to read it back: compile the probe without linking Ipopt
     table = driver[driver.index("typedef struct {\n    char* key;"):]
     table = table[:table.index("} preset_option;") + len("} preset_option;")] + "\n" + \
         driver[driver.index("static const preset_option TASK_OPTIONS"):].split("};", 1)[0] + "};\n"
     probe.write_text("#include <stdio.h>\n#include <stddef.h>\nenum option_type { OPTION_STR, OPTION_NUM, OPTION_INT };\n"
-                     + table + "int main(void) { fputs(TASK_OPTIONS[0].str, stdout); return 0; }\n")
+                     + table + "int main(void) { printf(\"%s %s %d %s %.9g\", TASK_OPTIONS[0].key, TASK_OPTIONS[0].str, "
+                     "TASK_OPTIONS[1].integer, TASK_OPTIONS[2].key, TASK_OPTIONS[2].num); return 0; }\n")
     built = subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", str(probe), "-o", str(exe)],
                            capture_output=True, text=True)
     assert built.returncode == 0, built.stderr
-    assert subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout == value
+    assert subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout == "mu_strategy monotone 77 tol 2.5e-07"

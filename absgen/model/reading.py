@@ -176,8 +176,10 @@ def _check_digits(event: ScalarEvent, line: int | None) -> None:
     """Refuse a plain integer of more than MAX_DIGITS digits (which the reader cannot convert)."""
     value = event.value
     if event.style is None and len(value) > MAX_DIGITS and _INTEGER.fullmatch(value):
-        raise _LimitExceeded(line, f"an integer of {len(value)} digits: a model file's integers have "
-                             f"at most {MAX_DIGITS} (write a smaller number)")
+        digits = len(value.lstrip("+-").replace("_", ""))
+        if digits > MAX_DIGITS:
+            raise _LimitExceeded(line, f"an integer of {digits} digits: a model file's integers have "
+                                 f"at most {MAX_DIGITS} (write a smaller number)")
 
 
 def _yaml_problem(exc: YAMLError, source: str) -> ModelProblem:
