@@ -289,7 +289,7 @@ def _build_into(target: Path, files: dict[str, bytes], digest: str, problem: Pro
         module = compile_module(stage)
         staging.checkpoint("compiled")
         record = {"hash": digest, "absgen_version": __version__, "module": module.name,
-                  "formulation": problem.formulation, "collocation": problem.scheme.name,
+                  "module_size": module.stat().st_size, "formulation": problem.formulation, "collocation": problem.scheme.name,
                   "bundled": bundle, "files": file_hashes(stage)}
         (stage / BUILD_RECORD).write_text(json.dumps(record, indent=2) + "\n")
         staging.checkpoint("recorded")

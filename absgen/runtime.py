@@ -1469,6 +1469,74 @@ def verify_folder(folder: str | Path) -> None:
     if damaged:
         raise DamagedFolderError(f"{folder}: {', '.join(damaged)} differ{'s' if len(damaged) == 1 else ''} "
                                  f"from what {BUILD_RECORD} recorded at build time; {rebuild}")
+    module = folder / str(record["module"])
+    problem = elf_problem(module, record.get("module_size"))
+    if problem is not None:
+        raise DamagedFolderError(f"{module}: not a complete shared library ({problem}); loading it "
+                                 f"would crash the process; {rebuild}")
+
+
+_ELF_MAGIC = b"\x7fELF"
+
+
+def elf_problem(path: str | Path, recorded_size: Any = None) -> str | None:
+    """Why ``path`` is not a complete ELF shared object (None: it looks whole), checked before
+    dlopen, because the dynamic loader maps the file and a truncated one dies with SIGBUS
+    instead of an exception: the magic, a class and byte order this interpreter can load, and
+    the program-header and section-header tables inside the file (a truncated file loses its
+    section headers, which the linker writes last), plus the size build.json recorded, if any.
+    A file that is not ELF at all (macOS, Windows) is left to the platform's loader."""
+    import struct
+    import sys
+
+    try:
+        size = os.stat(path).st_size
+        with open(path, "rb") as f:
+            head = f.read(64)
+    except OSError as exc:
+        return f"unreadable: {exc.strerror}"
+    if isinstance(recorded_size, int) and not isinstance(recorded_size, bool) and size != recorded_size:
+        return f"{size} bytes, but {recorded_size} recorded at build time"
+    if not head.startswith(_ELF_MAGIC):
+        return None if sys.platform in ("darwin", "win32") else "no ELF header"
+    wide, order = {1: False, 2: True}.get(head[4]), {1: "<", 2: ">"}.get(head[5])
+    if wide is None or order is None or len(head) < (64 if wide else 52):
+        return "a damaged ELF header"
+    if wide != (sys.maxsize > 2**32) or order != ("<" if sys.byteorder == "little" else ">"):
+        return "an ELF object for another machine (word size or byte order)"
+    if wide:
+        ph, sh = struct.unpack_from(order + "QQ", head, 32)
+        phsize, phnum, shsize, shnum = struct.unpack_from(order + "HHHH", head, 54)
+    else:
+        ph, sh = struct.unpack_from(order + "II", head, 28)
+        phsize, phnum, shsize, shnum = struct.unpack_from(order + "HHHH", head, 42)
+    if phnum and phsize < (56 if wide else 32):
+        return "a damaged ELF header (program-header entries too small)"
+    for table, offset, entry, count in (("program headers", ph, phsize, phnum),
+                                        ("section headers", sh, shsize, shnum)):
+        if offset + entry * count > size:
+            return f"its {table} end at byte {offset + entry * count}, past its end ({size} bytes)"
+    return _segment_problem(path, size, ph, phsize, phnum, wide, order)
+
+
+def _segment_problem(path: str | Path, size: int, offset: int, entry: int, count: int, wide: bool,
+                     order: str) -> str | None:
+    """Why a segment of the ELF file at ``path`` lies (partly) past its ``size`` bytes: the
+    loader maps each segment, and touching a mapped page beyond the end of the file is SIGBUS."""
+    import struct
+
+    with open(path, "rb") as f:
+        f.seek(offset)
+        table = f.read(entry * count)
+    for k in range(count):
+        start = k * entry
+        if wide:
+            p_offset, _, _, p_filesz = struct.unpack_from(order + "QQQQ", table, start + 8)
+        else:
+            p_offset, _, _, p_filesz = struct.unpack_from(order + "IIII", table, start + 4)
+        if p_offset + p_filesz > size:
+            return f"segment {k} ends at byte {p_offset + p_filesz}, past its end ({size} bytes)"
+    return None
 
 
 def _file_problem(folder: Path, name: str, digest: Any) -> str | None:

@@ -365,6 +365,35 @@ def test_truncated_module_is_refused_before_loading(copy_of):
         assert f"{module} (changed)" in out and "rebuild" in out, out
 
 
+@pytest.mark.parametrize("keep", [1 / 3, 0.99])
+def test_truncated_module_with_a_matching_checksum_is_refused_not_a_crash(copy_of, keep):
+    """An attacker (or a tool) that re-hashes build.json to match a truncated .so: the ELF
+    check refuses it before dlopen, whose mapping would otherwise die with SIGBUS."""
+    folder = copy_of()
+    record = json.loads((folder / "build.json").read_text())
+    module = record["module"]
+    data = (folder / module).read_bytes()
+    (folder / module).write_bytes(data[: int(len(data) * keep)])
+    _rehash(folder, module)
+    record = json.loads((folder / "build.json").read_text())
+    record.pop("module_size", None)  # as from an absgen that did not record it
+    (folder / "build.json").write_text(json.dumps(record))
+    for how in ("load", "import"):
+        code, out = _load_in_subprocess(folder, how)
+        assert code == 3, f"expected a Python exception, got return code {code}: {out}"
+        assert "DamagedFolderError" in out and "not a complete shared library" in out, out
+
+
+def test_module_of_another_size_than_recorded_is_refused(copy_of):
+    folder = copy_of()
+    module = json.loads((folder / "build.json").read_text())["module"]
+    with open(folder / module, "ab") as f:
+        f.write(b"\0" * 16)
+    _rehash(folder, module)
+    code, out = _load_in_subprocess(folder)
+    assert code == 3 and "DamagedFolderError" in out and "recorded at build time" in out, out
+
+
 def test_missing_build_record_or_file_is_refused(copy_of):
     folder = copy_of()
     (folder / "p2abs.txt").write_text("an extra file does not matter")
