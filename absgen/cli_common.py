@@ -8,7 +8,6 @@ both import from here; nothing here imports a command.
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 import sys
 from collections.abc import Iterator
@@ -130,7 +129,7 @@ def write_atomically(path: Path, write: Any, what: str) -> None:
 def load_result_file(path: str, what: str) -> Any:
     """A Result saved by ``absgen solve --save`` / ``Result.save``, or a UsageProblem saying why
     ``path`` (given as option or argument ``what``) is not one."""
-    from absgen.runtime import Result
+    from absgen.runtime import Result, ResultFileError
 
     p = Path(path)
     if p.is_dir():
@@ -142,12 +141,8 @@ def load_result_file(path: str, what: str) -> Any:
         raise UsageProblem(f"{what} {path}: no such file") from None
     except OSError as exc:
         raise UsageProblem(f"{what} {path}: cannot read: {exc.strerror or exc}") from None
-    except (KeyError, TypeError, json.JSONDecodeError) as exc:
-        raise UsageProblem(f"{what} {path}: an .npz file, but not a result written by `absgen "
-                           f"solve --save` (missing or bad entry: {exc})") from None
-    except Exception:  # numpy and zipfile raise ValueError, BadZipFile, UnpicklingError, ...
-        raise UsageProblem(f"{what} {path}: not a result written by `absgen solve --save` "
-                           "(not an .npz file)") from None
+    except ResultFileError as exc:  # names the file and the bad field
+        raise UsageProblem(f"{what} {exc}") from None
 
 
 def load_solver_folder(folder: str | Path) -> Any:

@@ -61,9 +61,17 @@ def check_fractions(fractions: Any, intervals: int) -> np.ndarray:
         raise TypeError(f"fractions: expected a sequence of {intervals} positive numbers summing "
                         f"to 1, got {type(fractions).__name__}")
     try:
-        f = np.array(fractions, dtype=float)
-    except (TypeError, ValueError) as exc:
+        given = np.asarray(fractions)
+    except (TypeError, ValueError) as exc:  # ragged nesting
         raise TypeError(f"fractions: expected {intervals} real numbers ({exc})") from None
+    if given.dtype.kind == "O" and given.size and not all(
+            isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+            for v in given.ravel()):
+        raise TypeError(f"fractions: expected {intervals} real numbers, got an entry that is not one")
+    if given.dtype.kind not in "iufO":
+        what = "complex numbers" if given.dtype.kind == "c" else f"dtype {given.dtype}"
+        raise TypeError(f"fractions: expected {intervals} real numbers, got {what}")
+    f = given.astype(float)
     if f.ndim != 1 or f.size != intervals:
         raise ValueError(f"fractions: expected {intervals} numbers (one per interval), got shape "
                          f"{f.shape}")

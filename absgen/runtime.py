@@ -336,13 +336,296 @@ class Result:
     @classmethod
     def load(cls, path: str | Path, solver: Solver | None = None) -> Result:
         """Read a result written by ``save``; ``solver`` (its problem's, optional) gives it the
-        joint-space maps that ``joint_angles`` and ``Solver.guess_from`` need."""
-        with np.load(path) as data:
-            meta = json.loads(str(data["meta"]))
-            arrays = {k: np.array(data[k]) for k in ("x", "g", "lam_g", "lam_x", "params")}
-            layout = json.loads(str(data["layout"]))
-        result = cls(layout=layout, **arrays, **meta)
+        joint-space maps that ``joint_angles`` and ``Solver.guess_from`` need.
+
+        A result file is data from anywhere, read as carefully as a model file: only a regular
+        file of at most MAX_RESULT_BYTES, never unpickled, every array checked for dtype, shape
+        and finiteness against the layout it carries, and that layout for the types and sizes the
+        runtime slices by. ResultFileError (a ValueError) names the file and the bad field;
+        FileNotFoundError for a missing file."""
+        entries = _read_result_entries(path)
+        try:
+            layout = _checked_result_layout(_json_entry(entries, "layout"))
+            meta = _checked_meta(_json_entry(entries, "meta"))
+            arrays = _checked_arrays(entries, layout)
+            result = cls(layout=layout, **arrays, **meta)
+            _check_derived(result)
+        except ResultFileError as exc:
+            raise ResultFileError(f"{path}: {exc}") from None
         return result.attach(solver) if solver is not None else result
+
+
+MAX_RESULT_BYTES = 1 << 30
+"""Largest result file ``Result.load`` reads, bytes, and the most its arrays may unpack to (1 GiB:
+a million intervals of a quadruped is about 0.5 GiB)."""
+
+_RESULT_ARRAYS = {"x": "n_x", "g": "n_g", "lam_g": "n_g", "lam_x": "n_x", "params": "n_p"}
+"""Each saved array and the layout size it must have."""
+
+
+class ResultFileError(ValueError):
+    """A file that is not a result written by ``Result.save``: the message names the file and the
+    field (array, metadata or layout entry) that is missing or wrong."""
+
+
+def read_regular_file(path: str | Path, limit: int, what: str) -> bytes:
+    """The bytes of ``path`` if it is a regular file of at most ``limit`` bytes, else
+    ResultFileError naming ``what``: opened non-blocking and checked with fstat on that
+    descriptor (no window between check and read), so a FIFO or a device never blocks."""
+    import stat
+
+    flags = os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NOCTTY", 0)
+    fd = os.open(path, flags)  # FileNotFoundError and PermissionError pass to the caller
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            kind = "a folder" if stat.S_ISDIR(info.st_mode) else \
+                "a FIFO (named pipe)" if stat.S_ISFIFO(info.st_mode) else "a device or socket"
+            raise ResultFileError(f"{path}: cannot read {what}: it is {kind}, not a regular file")
+        if info.st_size > limit:
+            raise ResultFileError(f"{path}: cannot read {what}: {info.st_size} bytes, more than "
+                                  f"the {limit} allowed")
+        chunks, left = [], limit + 1
+        while left > 0 and (chunk := os.read(fd, min(left, 1 << 20))):
+            chunks.append(chunk)
+            left -= len(chunk)
+    finally:
+        os.close(fd)
+    data = b"".join(chunks)
+    if len(data) > limit:
+        raise ResultFileError(f"{path}: cannot read {what}: more than {limit} bytes")
+    return data
+
+
+def _read_result_entries(path: str | Path) -> dict[str, np.ndarray]:
+    """The arrays of the .npz result file at ``path``, never unpickled, unpacking to at most
+    MAX_RESULT_BYTES (a small compressed file could otherwise expand to fill the memory)."""
+    import io
+    import zipfile
+
+    data = read_regular_file(path, MAX_RESULT_BYTES, "a result")
+    not_result = f"{path}: not a result written by `absgen solve --save` / Result.save"
+    try:
+        with zipfile.ZipFile(io.BytesIO(data)) as archive:
+            unpacked = sum(info.file_size for info in archive.infolist())
+        if unpacked > MAX_RESULT_BYTES:
+            raise ResultFileError(f"{not_result} (its arrays unpack to {unpacked} bytes, more than "
+                                  f"the {MAX_RESULT_BYTES} allowed)")
+        with np.load(io.BytesIO(data), allow_pickle=False) as npz:
+            return {name: npz[name] for name in npz.files}
+    except ResultFileError:
+        raise
+    except ValueError as exc:  # an object array: numpy refuses to unpickle it
+        raise ResultFileError(f"{not_result} (an entry numpy cannot read without unpickling: {exc})") from None
+    except Exception as exc:  # zipfile and numpy raise BadZipFile, OSError, EOFError, ...
+        raise ResultFileError(f"{not_result} (not an .npz file: {type(exc).__name__})") from None
+
+
+def _json_entry(entries: Mapping[str, np.ndarray], name: str) -> dict[str, Any]:
+    """Entry ``name`` (a 0-d text array holding a JSON object) as a dict."""
+    if name not in entries:
+        raise ResultFileError(f"{name}: missing; not a result written by `absgen solve --save`")
+    value = entries[name]
+    if value.dtype.kind != "U" or value.ndim != 0:
+        raise ResultFileError(f"{name}: expected a JSON text, got an array of dtype {value.dtype} "
+                              f"and shape {value.shape}")
+    try:
+        parsed = json.loads(str(value))
+    except ValueError as exc:
+        raise ResultFileError(f"{name}: not valid JSON ({exc})") from None
+    if not isinstance(parsed, dict):
+        raise ResultFileError(f"{name}: expected a JSON object, got {type(parsed).__name__}")
+    return parsed
+
+
+def _is_int(value: Any, least: int = 0) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and value >= least
+
+
+def _is_real(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _is_names(value: Any, count: int | None = None) -> bool:
+    return isinstance(value, list) and all(isinstance(n, str) for n in value) and \
+        (count is None or len(value) == count)
+
+
+def _checked_result_layout(layout: dict[str, Any]) -> dict[str, Any]:
+    """``layout`` if it has the types and sizes everything that reads a result slices by, else
+    ResultFileError naming the first bad entry."""
+    counts = {"N": 2, "nz": 1, "nq": 1, "nu": 0, "nc": 0, "nj": 1, "n_x": 1, "n_g": 0, "n_p": 1}
+    for key, least in counts.items():
+        if not _is_int(layout.get(key), least):
+            raise ResultFileError(f"layout {key}: expected an integer >= {least}, got "
+                                  f"{_describe(layout.get(key))}")
+    for key in ("name", "model"):
+        if not isinstance(layout.get(key), str):
+            raise ResultFileError(f"layout {key}: expected a text, got {_describe(layout.get(key))}")
+    if layout.get("formulation") not in ("absolute", "relative"):
+        raise ResultFileError(f"layout formulation: expected 'absolute' or 'relative', got "
+                              f"{_describe(layout.get('formulation'))}")
+    _check_blocks(layout, "node", ("offset", "size"), layout["nz"])
+    _check_blocks(layout, "params", ("offset", "size"), layout["n_p"])
+    _check_blocks(layout, "constraints", ("offset", "rows", "count"), layout["n_g"])
+    for key, count in (("coordinates", layout["nq"]), ("joint_coordinates", layout["nj"]),
+                       ("joints", None), ("bodies", None), ("contacts", None)):
+        if key in layout and not _is_names(layout[key], count):
+            size = "" if count is None else f" {count}"
+            raise ResultFileError(f"layout {key}: expected a list of{size} names")
+    if layout.get("contacts") and not (_is_real(layout.get("force_scale")) and
+                                       math.isfinite(layout["force_scale"]) and layout["force_scale"] > 0):
+        raise ResultFileError("layout force_scale: expected a finite number > 0 (the contact forces' scale)")
+    if not any(b["name"] == "h" for b in layout["params"]):
+        raise ResultFileError("layout params: no time step 'h'")
+    _check_result_dimension(layout)
+    _check_result_mesh(layout)
+    try:
+        _check_layout_consistency(layout, "layout")
+    except (DamagedFolderError, KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
+        text = str(exc).replace("; rebuild the folder", "")
+        raise ResultFileError(text if isinstance(exc, DamagedFolderError)
+                              else f"layout: a missing or malformed entry ({exc!r})") from None
+    return layout
+
+
+def _check_blocks(layout: Mapping[str, Any], key: str, sizes: tuple[str, ...], total: int) -> None:
+    """Layout ``key`` must be a list of blocks, each a name and the non-negative ``sizes``, and
+    each inside the ``total`` entries the blocks slice (offset + size, or rows x count)."""
+    blocks = layout.get(key)
+    if not isinstance(blocks, list):
+        raise ResultFileError(f"layout {key}: expected a list of blocks, got {_describe(blocks)}")
+    for i, block in enumerate(blocks):
+        if not isinstance(block, dict) or not isinstance(block.get("name"), str):
+            raise ResultFileError(f"layout {key}[{i}]: expected a block with a name")
+        for size in sizes:
+            if not _is_int(block.get(size)):
+                raise ResultFileError(f"layout {key}[{i}] ({block['name']}) {size}: expected an "
+                                      f"integer >= 0, got {_describe(block.get(size))}")
+        end = block["offset"] + math.prod(block[k] for k in sizes[1:])
+        if end > total:
+            raise ResultFileError(f"layout {key}[{i}] ({block['name']}): ends at {end}, past the "
+                                  f"{total} entries it slices")
+        if "names" in block and not _is_names(block["names"], block.get("size")):
+            raise ResultFileError(f"layout {key}[{i}] ({block['name']}) names: expected "
+                                  f"{block.get('size')} names")
+
+
+def _check_result_dimension(layout: Mapping[str, Any]) -> None:
+    """``dimension`` must be 2 or 3 and agree with what the layout's contents say: a spatial
+    build records ``guess_in_joint_space`` (absgen.layout), and spatial coordinate names or a
+    two-direction friction basis mean 3D (``stick.layout_dimension``'s reading)."""
+    dimension = layout.get("dimension", 2)
+    if dimension not in (2, 3) or isinstance(dimension, bool):
+        raise ResultFileError(f"layout dimension: expected 2 or 3, got {_describe(dimension)}")
+    if "dimension" not in layout:
+        return
+    spatial_guess = layout.get("guess_in_joint_space") is True
+    names = [*layout.get("coordinates", ()), *layout.get("joint_coordinates", ())]
+    spatial_names = any(n.endswith((".yaw", ".roll", ".y")) for n in names)
+    basis = layout.get("friction_basis")
+    directions = basis.get("directions") if isinstance(basis, dict) else None
+    spatial_basis = bool(directions) and isinstance(directions[0], list) and len(directions[0]) == 2
+    if dimension == 3 and not spatial_guess or dimension == 2 and (spatial_guess or spatial_names
+                                                                   or spatial_basis):
+        raise ResultFileError(f"layout dimension: says {dimension}D, but the layout's other entries "
+                              f"are those of a {5 - dimension}D model")
+
+
+def _check_result_mesh(layout: Mapping[str, Any]) -> None:
+    """The collocation entry and the mesh fractions, which ``Result.t`` reads, must fit N."""
+    entry = layout.get("collocation")
+    stride = 1
+    if entry is not None:
+        if not isinstance(entry, dict) or not _is_int(entry.get("stride"), 1) or \
+                not _is_int(entry.get("intervals"), 1):
+            raise ResultFileError("layout collocation: expected stride and intervals (integers >= 1)")
+        stride, tau = entry["stride"], entry.get("tau")
+        if not (isinstance(tau, list) and len(tau) == stride + 1 and all(_is_real(v) and math.isfinite(v)
+                                                                          for v in tau)):
+            raise ResultFileError(f"layout collocation tau: expected {stride + 1} finite numbers")
+        if layout["N"] != entry["intervals"] * stride + 1:
+            raise ResultFileError(f"layout collocation intervals: {entry['intervals']} intervals of "
+                                  f"{stride} points do not give N = {layout['N']}")
+    if layout.get("mesh") is not None:
+        try:
+            _mesh.check_fractions(layout["mesh"], (layout["N"] - 1) // stride)
+        except (TypeError, ValueError) as exc:
+            raise ResultFileError(f"layout mesh: {exc}") from None
+
+
+_META_REALS = ("objective", "constr_viol", "dual_inf", "solve_time", "eval_time")
+
+
+def _checked_meta(meta: dict[str, Any]) -> dict[str, Any]:
+    """The solve's statistics as Result's fields, each of its type (ResultFileError otherwise)."""
+    allowed = {*_SCALARS, "evaluations", "seed"}
+    unknown = sorted(set(meta) - allowed)
+    if unknown:
+        raise ResultFileError(f"meta {unknown[0]}: not a field of a result")
+    missing = sorted(set(_SCALARS) - set(meta))
+    if missing:
+        raise ResultFileError(f"meta {missing[0]}: missing")
+    checks = {"status": lambda v: isinstance(v, int) and not isinstance(v, bool),
+              "status_name": lambda v: isinstance(v, str),
+              "iterations": _is_int,
+              "solve_time": lambda v: _is_real(v) and math.isfinite(v) and v >= 0,
+              "eval_time": lambda v: _is_real(v) and math.isfinite(v) and v >= 0,
+              "evaluations": lambda v: isinstance(v, dict) and all(
+                  isinstance(k, str) and _is_int(n) for k, n in v.items()),
+              "seed": lambda v: v is None or (isinstance(v, int) and not isinstance(v, bool))}
+    for key in ("objective", "constr_viol", "dual_inf"):  # NaN where Ipopt did not compute it
+        checks[key] = _is_real
+    for key, ok in checks.items():
+        if key in meta and not ok(meta[key]):
+            raise ResultFileError(f"meta {key}: not a valid value ({_describe(meta[key])})")
+    return {key: float(value) if key in _META_REALS else value for key, value in meta.items()}
+
+
+def _checked_arrays(entries: Mapping[str, np.ndarray], layout: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    """x, g, lam_g, lam_x and params: real, finite, one-dimensional, of the layout's sizes."""
+    arrays = {}
+    for name, size_key in _RESULT_ARRAYS.items():
+        if name not in entries:
+            raise ResultFileError(f"{name}: missing; not a result written by `absgen solve --save`")
+        value = entries[name]
+        if value.dtype.kind not in "iuf":
+            raise ResultFileError(f"{name}: expected real numbers, got dtype {value.dtype}")
+        if value.shape != (layout[size_key],):
+            raise ResultFileError(f"{name}: expected {layout[size_key]} values (layout {size_key}), "
+                                  f"got shape {value.shape}")
+        arr = value.astype(float)
+        bad = np.flatnonzero(~np.isfinite(arr))
+        if bad.size:
+            raise ResultFileError(f"{name}: expected finite numbers, got {arr[bad[0]]} at "
+                                  f"{_where(name, bad, None)}")
+        arrays[name] = arr
+    for block in layout["params"]:
+        values = arrays["params"][block["offset"]:block["offset"] + block["size"]]
+        try:
+            _check_range(block["name"], values, block)
+        except (TypeError, ValueError) as exc:
+            raise ResultFileError(str(exc)) from None
+    return arrays
+
+
+def _check_derived(result: Result) -> None:
+    """What plots and guesses compute from a result, computed once: a layout that passed the
+    checks above but still cannot be read (a rule the checks do not know) is refused here."""
+    try:
+        t = result.t
+        for block in result.layout["node"]:
+            result[block["name"]]
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+        raise ResultFileError(f"layout: cannot be read ({error_name(exc)})") from None
+    if t.shape != (result.layout["N"],) or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise ResultFileError("layout: its times (from h, the mesh and the collocation points) are "
+                              "not increasing")
+
+
+def error_name(exc: Exception) -> str:
+    """``TypeName: message`` of ``exc``."""
+    return f"{type(exc).__name__}: {exc}"
 
 
 def _audit_module() -> Any:
@@ -464,6 +747,7 @@ class Solver:
         m = self.intervals if intervals is None else _mesh.check_intervals(intervals, self._build_layout)
         if fractions is None and m == _mesh.build_intervals(self._build_layout):
             return Solver(self._ffi, self._lib, self._build_layout, self._prefix)
+        check_solve_memory(_mesh.layout_at_mesh(self._build_layout, m, fractions))  # checks fractions too
         return Solver(self._ffi, self._lib, self._build_layout, self._prefix, m, fractions)
 
     @property
@@ -1427,6 +1711,69 @@ def _check_option_range(key: str, number: float, entry: Mapping[str, Any] | None
 
 
 # ------------------------------------------------------------------- layout and folder checks
+
+
+SOLVE_BYTES_PER_NONZERO = 200
+"""Memory one solve takes per Jacobian and Hessian nonzero (the runtime's and the C driver's
+buffers, Ipopt's copies, the linear solver's factor): 218 to 240 bytes measured (peak RSS) on
+the 2-link pendulum at 2000 to 32000 intervals, rounded down so that only a mesh that cannot fit
+is refused."""
+
+
+class MeshTooLargeError(ValueError):
+    """A mesh whose solve needs more memory than this machine (or this process) can give."""
+
+
+def solve_memory_estimate(layout: Mapping[str, Any]) -> int:
+    """Bytes a solve of ``layout`` (an effective layout, absgen.mesh) needs, about: the nonzeros
+    of the constraint Jacobian and the Lagrangian Hessian dominate (layout nnz_jac, nnz_hess),
+    plus a few vectors of the variables and constraints."""
+    nonzeros = int(layout["nnz_jac"]) + int(layout["nnz_hess"])
+    return SOLVE_BYTES_PER_NONZERO * nonzeros + 8 * 16 * (int(layout["n_x"]) + int(layout["n_g"]))
+
+
+def memory_limit() -> tuple[int, str] | None:
+    """(bytes, what they are) of the memory this process can still get: the smaller of the
+    machine's available memory (Linux MemAvailable, else its physical memory) and the room left
+    under the process's address-space limit (ulimit -v); None where neither can be read."""
+    limits: list[tuple[int, str]] = []
+    try:
+        with open("/proc/meminfo") as f:
+            info = dict(line.split(":", 1) for line in f if ":" in line)
+        limits.append((int(info["MemAvailable"].split()[0]) * 1024, "the machine's available memory"))
+    except (OSError, KeyError, ValueError):
+        try:
+            limits.append((os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"), "the machine's memory"))
+        except (AttributeError, OSError, ValueError):
+            pass
+    try:
+        import resource
+
+        soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+        if soft != resource.RLIM_INFINITY:
+            with open("/proc/self/statm") as f:
+                used = int(f.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+            limits.append((max(soft - used, 0), "the room left under this process's address-space "
+                                                "limit (ulimit -v)"))
+    except (ImportError, OSError, ValueError, AttributeError):
+        pass
+    return min(limits) if limits else None
+
+
+def _gib(n: int) -> str:
+    return f"{n / 2**30:.1f} GiB"
+
+
+def check_solve_memory(layout: Mapping[str, Any]) -> None:
+    """MeshTooLargeError, with the estimate and the limit, for a mesh whose solve cannot fit in
+    memory: refused before anything is allocated instead of a MemoryError or a swap-bound run."""
+    limit = memory_limit()
+    need = solve_memory_estimate(layout)
+    if limit is not None and need > limit[0]:
+        raise MeshTooLargeError(
+            f"intervals: {layout['intervals']} intervals need about {_gib(need)} to solve "
+            f"({layout['n_x']} variables, {layout['nnz_jac']} Jacobian and {layout['nnz_hess']} "
+            f"Hessian nonzeros), more than {limit[1]}, {_gib(limit[0])}; choose fewer intervals")
 
 
 def load_layout(path: str | Path) -> dict[str, Any]:

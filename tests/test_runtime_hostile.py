@@ -551,3 +551,170 @@ def test_build_record_without_the_module_checksum_is_refused(copy_of):
     (folder / module).write_bytes(data[: len(data) // 2])
     code, out = _load_in_subprocess(folder)
     assert code == 3 and f"records no checksum for {module}" in out, out
+
+
+# ---------------------------------------------------- result files are data (issue 17, item 2)
+
+
+@pytest.fixture(scope="module")
+def saved(pendulum, tmp_path_factory):
+    """The entries of a genuine saved result of the 2-link pendulum (a dict of arrays)."""
+    path = tmp_path_factory.mktemp("result") / "r.npz"
+    pendulum.solve(options={"max_iter": 5}).save(path)
+    with np.load(path) as data:
+        return {k: np.array(data[k]) for k in data.files}
+
+
+def _forged(saved, tmp_path, layout=None, meta=None, **arrays) -> Path:
+    """A copy of ``saved`` with entries replaced: ``layout`` / ``meta`` edit the JSON entries
+    (a callable gets the dict and returns the new value), ``arrays`` replace arrays."""
+    entries = dict(saved)
+    for name, edit in (("layout", layout), ("meta", meta)):
+        if edit is not None:
+            entries[name] = np.array(json.dumps(edit(json.loads(str(entries[name])))))
+    entries.update(arrays)
+    path = tmp_path / "forged.npz"
+    with open(path, "wb") as f:
+        np.savez(f, **entries)
+    return path
+
+
+def _set(key, value):
+    return lambda d: {**d, key: value}
+
+
+FORGERIES = {
+    "layout-list": ({"layout": lambda d: [d]}, r"layout: expected a JSON object, got list"),
+    "N-string": ({"layout": _set("N", "40")}, r"layout N: expected an integer"),
+    "nz-float": ({"layout": _set("nz", 8.0)}, r"layout nz: expected an integer"),
+    "params-layout-empty": ({"layout": _set("params", [])}, r"layout"),
+    "params-empty": ({"params": np.zeros(0)}, r"params: expected 10 values"),
+    "x-strings": ({"x": np.array(["1.0"] * 320)}, r"x: expected real numbers, got dtype <U3"),
+    "x-complex": ({"x": np.zeros(320, complex)}, r"x: expected real numbers, got dtype complex128"),
+    "x-nan": ({"x": np.full(320, np.nan)}, r"x: expected finite numbers, got nan at x\[0\]"),
+    "x-2d": ({"x": np.zeros((40, 8))}, r"x: expected 320 values \(layout n_x\), got shape \(40, 8\)"),
+    "lam_g-short": ({"lam_g": np.zeros(3)}, r"lam_g: expected 244 values"),
+    "x-missing": ({"x": None}, r"x: missing"),
+    "labelled-3d": ({"layout": _set("dimension", 3)}, r"layout dimension: says 3D"),
+    "dimension-7": ({"layout": _set("dimension", 7)}, r"layout dimension: expected 2 or 3"),
+    "status-text": ({"meta": _set("status", "Solve_Succeeded")}, r"meta status: not a valid value"),
+    "iterations-negative": ({"meta": _set("iterations", -1)}, r"meta iterations"),
+    "meta-unknown": ({"meta": _set("solver", "evil")}, r"meta solver: not a field"),
+    "h-negative": ({"params": np.r_[-0.05, np.zeros(9)]}, r"params\['h'\]: expected a value in"),
+    "block-outside": ({"layout": lambda d: {**d, "node": [{**d["node"][0], "offset": 7}, *d["node"][1:]]}},
+                      r"layout node\[0\] \(q\): ends at 9, past the 8 entries"),
+    "meta-number": ({"meta": lambda d: 3}, r"meta: expected a JSON object"),
+    "layout-not-json": ({"layout_text": "{"}, r"layout: not valid JSON"),
+}
+
+
+@pytest.mark.parametrize("case", FORGERIES, ids=list(FORGERIES))
+def test_forged_result_content_is_refused_naming_the_field(saved, tmp_path, case):
+    from absgen.runtime import Result, ResultFileError
+
+    edits, pattern = FORGERIES[case]
+    entries = {k: v for k, v in saved.items() if edits.get(k, 0) is not None}
+    arrays = {k: v for k, v in edits.items() if k not in ("layout", "meta", "layout_text") and v is not None}
+    if "layout_text" in edits:
+        entries["layout"] = np.array(edits["layout_text"])
+    path = _forged(entries, tmp_path, edits.get("layout"), edits.get("meta"), **arrays)
+    with pytest.raises(ResultFileError, match=pattern) as caught:
+        Result.load(path)
+    assert str(path) in str(caught.value) and "\n" not in str(caught.value)
+
+
+def test_a_genuine_result_still_loads(saved, tmp_path):
+    from absgen.runtime import Result
+
+    res = Result.load(_forged(saved, tmp_path))
+    assert res.x.shape == (320,) and res.t[-1] > 0
+
+
+def test_pickled_entries_are_never_unpickled(saved, tmp_path):
+    from absgen.runtime import Result, ResultFileError
+
+    marker = tmp_path / "ran"
+    path = _forged(saved, tmp_path, x=np.array([_Boom(marker)], dtype=object))
+    with pytest.raises(ResultFileError, match="unpickling"):
+        Result.load(path)
+    assert not marker.exists()
+
+
+class _Boom:
+    """Unpickling it would create ``marker``: proof the loader ran code from a result file."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (Path.touch, (self.marker,))
+
+
+def test_result_files_that_are_not_regular_files_are_refused_without_blocking(tmp_path):
+    """A FIFO with no writer: reading it would block forever; run in a subprocess with a
+    timeout so a regression fails instead of hanging the suite."""
+    import os
+
+    fifo = tmp_path / "pipe.npz"
+    os.mkfifo(fifo)
+    script = ("import sys\nfrom absgen.runtime import Result, ResultFileError\n"
+              "try:\n    Result.load(sys.argv[1])\nexcept ResultFileError as exc:\n"
+              "    print(exc)\n    sys.exit(3)\n")
+    proc = subprocess.run([sys.executable, "-c", script, str(fifo)], capture_output=True, text=True,
+                          timeout=60, env={"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin"})
+    assert proc.returncode == 3, proc.stdout + proc.stderr
+    assert "a FIFO (named pipe), not a regular file" in proc.stdout
+
+
+def test_result_files_beyond_the_size_limit_are_refused_unread(saved, tmp_path, monkeypatch):
+    from absgen import runtime
+
+    path = _forged(saved, tmp_path)
+    monkeypatch.setattr(runtime, "MAX_RESULT_BYTES", path.stat().st_size - 1)
+    with pytest.raises(runtime.ResultFileError, match="more than the .* allowed"):
+        runtime.Result.load(path)
+
+
+def test_a_small_compressed_result_that_unpacks_beyond_the_limit_is_refused(saved, tmp_path, monkeypatch):
+    from absgen import runtime
+
+    path = tmp_path / "bomb.npz"
+    with open(path, "wb") as f:
+        np.savez_compressed(f, **{**saved, "pad": np.zeros(10**6)})
+    monkeypatch.setattr(runtime, "MAX_RESULT_BYTES", 10**6)
+    assert path.stat().st_size < 10**6
+    with pytest.raises(runtime.ResultFileError, match="unpack to"):
+        runtime.Result.load(path)
+
+
+MEMORY_SCRIPT = """
+import resource, sys
+resource.setrlimit(resource.RLIMIT_AS, (2 * 2**30, resource.RLIM_INFINITY))
+if sys.argv[2] == "python":
+    import absgen
+    try:
+        absgen.load(sys.argv[1]).with_mesh(intervals=1_000_000)
+    except Exception as exc:
+        print(f"{type(exc).__name__}: {exc}")
+        sys.exit(3)
+    print("created")
+else:
+    from absgen.cli import main
+    main(["solve", sys.argv[1], "--intervals", "1000000", "--quiet", "--no-audit"])
+"""
+
+
+@pytest.mark.parametrize("how", ["python", "cli"])
+def test_a_mesh_too_large_for_the_memory_is_refused_with_the_estimate(built, how):
+    """Under a 2 GiB address-space limit a million intervals cannot be solved: refused at once
+    with the estimate and the limit (not a bare MemoryError, nor minutes of work first); in a
+    subprocess with a timeout, so a regression fails instead of stalling the suite."""
+    proc = subprocess.run([sys.executable, "-c", MEMORY_SCRIPT, str(built(2, "relative").path), how],
+                          capture_output=True, text=True, timeout=120,
+                          env={"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin"})
+    text = proc.stdout + proc.stderr
+    assert proc.returncode == (3 if how == "python" else 1), text
+    assert "Traceback" not in text and "need about" in text and "GiB" in text, text
+    assert "address-space limit" in text, text
+    if how == "python":
+        assert text.startswith("MeshTooLargeError: intervals: 1000000 intervals"), text

@@ -353,7 +353,8 @@ def test_bad_fractions_refused_in_python(solvers: dict[str, Any], fractions: Any
 
 
 def test_bad_fraction_types_refused(solvers: dict[str, Any]) -> None:
-    for bad in ("abc", 0.5, {"a": 1.0}, [1j, 0.5, 0.5]):
+    for bad in ("abc", 0.5, {"a": 1.0}, [1j, 0.5, 0.5], ["0.5", "0.25", "0.25"], [0.5, "0.25", 0.25],
+                np.array([0.5, 0.25, 0.25], dtype=complex), [0.5, None, 0.5], np.array([b"1", b"0", b"0"])):
         with pytest.raises(TypeError, match="fractions"):
             solvers["default"].with_mesh(intervals=3, fractions=bad)
 
