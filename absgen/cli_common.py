@@ -10,7 +10,7 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -112,6 +112,51 @@ def check_writable_file(path: str | Path, what: str) -> Path:
     return p
 
 
+def refuse_inputs_as_outputs(outputs: Mapping[str, str | Path | None],
+                             inputs: Mapping[str, str | Path | None],
+                             folders: Mapping[str, str | Path | None] | None = None,
+                             defaults: Mapping[str, str] | None = None) -> None:
+    """A UsageProblem, before any work, when writing would destroy what the command reads or
+    what it writes itself: an output file (``outputs``: option → path) that is an input (the
+    same file, through links too) or an existing file inside an input folder, a folder the
+    command replaces or writes into (``folders``) that is or holds an input, or two outputs
+    sharing one file. ``defaults`` names an option's default (``--out (default: RESULT.png)``)
+    so the message says which option to set. None entries are ignored."""
+    given = {k: Path(v) for k, v in inputs.items() if v is not None}
+    named = {k: f"{k} (default: {defaults[k]})" if defaults and k in defaults else k for k in outputs}
+    seen: dict[str, Path] = {}
+    for option, path in ((k, Path(v)) for k, v in outputs.items() if v is not None):
+        for source, read in given.items():
+            if _same_file(path, read) or (read.is_dir() and path.exists() and _inside(path, read)):
+                where = "is" if _same_file(path, read) else "would replace a file inside"
+                raise UsageProblem(f"{named[option]} {path}: {where} {source} {read}, which this "
+                                   "command reads; write the output somewhere else")
+        for other, earlier in seen.items():
+            if _same_file(path, earlier):
+                raise UsageProblem(f"{option} {path}: the same file as {named[other]}; give each "
+                                   "output its own file")
+        seen[option] = path
+    for option, folder in ((k, Path(v)) for k, v in (folders or {}).items() if v is not None):
+        for source, read in given.items():
+            if _same_file(read, folder) or _inside(read, folder):
+                raise UsageProblem(f"{option} {folder}: holds {source} {read}, which this command "
+                                   "reads, and would be written over; choose another folder")
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    """Whether ``a`` and ``b`` name one file (or folder): the same inode when both exist (hard
+    and symbolic links included), else the same resolved path."""
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return a.resolve() == b.resolve()
+
+
+def _inside(path: Path, folder: Path) -> bool:
+    """Whether ``path`` lies inside ``folder`` (after resolving links)."""
+    return path.resolve().is_relative_to(folder.resolve())
+
+
 def write_atomically(path: Path, write: Any, what: str) -> None:
     """Call ``write(tmp)`` on a hidden file beside ``path``, then rename it onto ``path``: a
     failure leaves no half-written file. An OSError becomes a UsageProblem naming ``what``."""
@@ -124,6 +169,28 @@ def write_atomically(path: Path, write: Any, what: str) -> None:
     finally:
         if tmp.exists():
             tmp.unlink()
+
+
+def write_all_atomically(writes: Sequence[tuple[Path, Any, str]]) -> None:
+    """Each ``(path, write, what)``: ``write(tmp)`` on a hidden file beside ``path``; only when
+    every one succeeded are they all renamed onto their paths, so a command that fails half-way
+    (an OSError, or a ValueError from a drawing) leaves none of its outputs behind. An OSError
+    becomes a UsageProblem naming ``what``; other exceptions pass through after the clean-up."""
+    temporaries = [path.with_name(f".{path.stem}.{os.getpid()}.partial{path.suffix}") for path, _, _ in writes]
+    try:
+        for tmp, (path, write, what) in zip(temporaries, writes):
+            try:
+                write(tmp)
+            except OSError as exc:
+                raise UsageProblem(f"{what} {path}: cannot write: {exc.strerror or exc}") from None
+        for tmp, (path, _, what) in zip(temporaries, writes):
+            try:
+                os.replace(tmp, path)
+            except OSError as exc:
+                raise UsageProblem(f"{what} {path}: cannot write: {exc.strerror or exc}") from None
+    finally:
+        for tmp in temporaries:
+            tmp.unlink(missing_ok=True)
 
 
 def load_result_file(path: str, what: str) -> Any:

@@ -14,8 +14,9 @@ from absgen.cli_common import (
     load_model_file,
     load_result_file,
     load_solver_folder,
+    refuse_inputs_as_outputs,
     require_matplotlib,
-    write_atomically,
+    write_all_atomically,
 )
 
 
@@ -62,8 +63,9 @@ def plot(result_file: str, png: str | None, gif: str | None, strip: str | None,
     png_path = check_writable_file(png or Path(result_file).with_suffix(".png"), "--out")
     gif_path = check_writable_file(gif, "--animate") if gif else None
     strip_path = check_writable_file(strip, "--filmstrip") if strip else None
-    _refuse_one_file_twice({"--out": png_path, "--animate": gif_path, "--filmstrip": strip_path},
-                           given_out=png is not None)
+    refuse_inputs_as_outputs({"--out": png_path, "--animate": gif_path, "--filmstrip": strip_path},
+                             {"RESULT": result_file, "--solver": solver, "--model": model},
+                             defaults=None if png is not None else {"--out": "RESULT.png"})
     result = load_result_file(result_file, "RESULT")
     from absgen import plot as plots
 
@@ -71,34 +73,21 @@ def plot(result_file: str, png: str | None, gif: str | None, strip: str | None,
         handle = load_solver_folder(solver) if solver else None
         if handle is not None:
             result.attach(handle)  # its joint-space maps: joint angles rather than world angles
-        write_atomically(png_path, lambda tmp: plots.plot_result(result, tmp), "--out")
+        writes = [(png_path, lambda tmp: plots.plot_result(result, tmp), "--out")]
         if gif_path is not None or strip_path is not None:
             source = handle if handle is not None else _model_for(model or "", result)
             motion = plots.stick_motion(result, source)
         if gif_path is not None:
-            write_atomically(gif_path, lambda tmp: plots.write_gif([motion], tmp), "--animate")
+            writes.append((gif_path, lambda tmp: plots.write_gif([motion], tmp), "--animate"))
         if strip_path is not None:
-            write_atomically(strip_path, lambda tmp: plots.filmstrip_figure([motion]).savefig(
-                tmp, dpi=100, format="png"), "--filmstrip")
+            writes.append((strip_path, lambda tmp: plots.filmstrip_figure([motion]).savefig(
+                tmp, dpi=100, format="png"), "--filmstrip"))
+        write_all_atomically(writes)  # all or none: a refusal half-way leaves no file behind
     except (KeyError, ValueError) as exc:
         raise UsageProblem(f"{result_file}: {error_text(exc)}") from None
     written = [str(p) for p in (png_path, gif_path, strip_path) if p is not None]
     err.print("wrote " + ", ".join(written[:-1]) + (" and " if len(written) > 1 else "") + written[-1],
               markup=False)
-
-
-def _refuse_one_file_twice(paths: dict[str, Path | None], given_out: bool) -> None:
-    """Two outputs may not share one file (the second would silently replace the first); the
-    default --out (RESULT.png) names itself so the user knows which option to set."""
-    seen: dict[Path, str] = {}
-    for option, path in paths.items():
-        if path is None:
-            continue
-        key = Path(path).resolve()
-        if key in seen:
-            first = seen[key] if given_out or seen[key] != "--out" else "--out (default: RESULT.png)"
-            raise UsageProblem(f"{option} {path}: the same file as {first}; give each output its own file")
-        seen[key] = option
 
 
 def _model_for(path: str, result: object) -> object:

@@ -32,6 +32,7 @@ from absgen.stick import (  # noqa: F401
     _new_figure,
     _Panel,
     animate_result,
+    atomic_path,
     body_segments,
     contact_force_vectors,
     filmstrip,
@@ -227,7 +228,8 @@ def plot_result(result: Any, path: str | Path | None = None) -> Any:
                  f"objective {result.objective:.4g}, {result.iterations} iterations", fontsize=10)
     if path is not None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=100, format="png")
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=100, format="png")
     return fig
 
 

@@ -23,7 +23,9 @@ matplotlib is the ``plot`` extra; it is imported only inside the functions.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import contextlib
+import os
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -37,6 +39,20 @@ GIF_DPI = 100
 PLANAR_BASIS = {"directions": [[1.0], [-1.0]], "labels": ["+x", "-x"], "blocks": ["f_pos", "f_neg"]}
 """The friction basis of a layout written before layout.json carried ``friction_basis``."""
 
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """A hidden temporary file beside ``path`` (same folder, same suffix, so matplotlib and PIL
+    pick the format) to write in the block; it replaces ``path`` when the block ends and is
+    removed when it raises, so a figure on disk is always whole (never half a PNG or GIF)."""
+    target = Path(path)
+    tmp = target.with_name(f".{target.stem}.{os.getpid()}.partial{target.suffix}")
+    try:
+        yield tmp
+        os.replace(tmp, target)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def _new_figure(width: float, height: float, layout: str | None = "constrained") -> Any:
@@ -249,7 +265,7 @@ def write_gif(motions: Sequence[StickMotion], path: Path, fps: int | None = None
     panels = panels_for(fig, motions)
     path.parent.mkdir(parents=True, exist_ok=True)
     writer = PillowWriter(fps=fps or real_time_fps(motions[0].t))
-    with writer.saving(fig, str(path), GIF_DPI):
+    with atomic_path(path) as tmp, writer.saving(fig, str(tmp), GIF_DPI):
         for k in range(max(len(m.t) for m in motions)):
             for panel in panels:
                 panel.draw(k)
@@ -306,7 +322,8 @@ def filmstrip(result: Any, source: Any, path: str | Path | None = None,
     fig = filmstrip_figure([stick_motion(result, source)], poses)
     if path is not None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=100, format="png")
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=100, format="png")
     return fig
 
 

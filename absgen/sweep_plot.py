@@ -32,7 +32,10 @@ def plot_table(table: Any, path: str | Path | None = None) -> Any:
     fig.suptitle(f"sweep {table.out.name}: {len(table)} solves, {len(per_point['point'])} points")
     fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=110)
+        from absgen.stick import atomic_path
+
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=110)
     return fig
 
 

@@ -198,6 +198,44 @@ def test_plot_command_user_errors(acrobot, monoped, tmp_path: Path) -> None:
                  "--animate", str(tmp_path / "x.gif"))
     assert result.exit_code == 1 and "solved for 'acrobot2'" in result.output
     assert not (tmp_path / "x.gif").exists()
+    assert not (tmp_path / "acro.png").exists()  # refused as a whole: not even the trajectories
+    assert not list(tmp_path.glob(".*partial*"))
+
+
+@pytest.mark.parametrize("option", ["--out", "--filmstrip", "--animate"])
+def test_plot_refuses_to_write_over_its_inputs(acrobot, tmp_path: Path, option: str) -> None:
+    solver, res = acrobot
+    saved = tmp_path / "acro.npz"
+    res.save(saved)
+    before = saved.read_bytes()
+    for target in (saved, solver.folder / "layout.json"):
+        result = run("plot", str(saved), "--solver", str(solver.folder), option, str(target))
+        assert result.exit_code == 1, result.output
+        assert f"{option} {target}:" in result.output and "which this command reads" in result.output
+        assert "Traceback" not in result.output and len(result.output.strip().splitlines()) == 1
+    assert saved.read_bytes() == before and not (tmp_path / "acro.png").exists()
+    link = tmp_path / "link.npz"
+    link.symlink_to(saved)
+    result = run("plot", str(link), "--out", str(saved))
+    assert result.exit_code == 1 and "which this command reads" in result.output
+    assert saved.read_bytes() == before
+
+
+def test_a_figure_that_fails_while_being_written_leaves_no_file(acrobot, tmp_path: Path, monkeypatch) -> None:
+    import matplotlib.figure
+
+    _, res = acrobot
+    real = matplotlib.figure.Figure.savefig
+
+    def half(self, path, **kwargs):
+        Path(path).write_bytes(b"\x89PNG half")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", half)
+    with pytest.raises(OSError):
+        res.plot(tmp_path / "a.png")
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", real)
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_plot_command_without_matplotlib_names_the_extra(acrobot, tmp_path: Path, monkeypatch) -> None:
