@@ -26,10 +26,12 @@ from rich.progress import (
 
 from absgen.cli_common import (
     UsageProblem,
+    check_writable_file,
     err,
     error_text,
     load_solver_folder,
     out,
+    refuse_inputs_as_outputs,
     require_matplotlib,
 )
 from absgen.cli_solve import parse_assignments, parse_option, parse_params
@@ -162,6 +164,7 @@ def sweep_command(folder: str, axes: Sequence[str], fixed: Sequence[str], seeds:
     ipopt = {k: parse_option(v) for k, v in parse_assignments(options, "--option").items()}
     load_solver_folder(folder)  # a clear message for a folder that is not a (sound) build
     target = Path(out_dir) if out_dir else Path("sweeps") / Path(folder).resolve().name
+    plot_path = _checked_outputs(folder, target, plot_file)
     display = SweepDisplay(f"sweep {Path(folder).name}", live=err.is_terminal)
     try:
         with display if not quiet else _Null():
@@ -178,7 +181,7 @@ def sweep_command(folder: str, axes: Sequence[str], fixed: Sequence[str], seeds:
         if scheduler and isinstance(exc, OSError):
             raise UsageProblem(f"--scheduler {scheduler}: cannot reach it ({error_text(exc)})") from None
         raise UsageProblem(error_text(exc)) from None
-    _report(table, plot_file, target)
+    _report(table, plot_path, target)
 
 
 class _Null:
@@ -189,13 +192,30 @@ class _Null:
         return None
 
 
-def _report(table: Any, plot_file: str | None, target: Path) -> None:
+def _checked_outputs(folder: str, target: Path, plot_file: str | None) -> Path | None:
+    """The --plot path (None without --plot), checked before the first solve: writable (the
+    default OUT/sweep.png in an OUT not yet made is checked when the sweep makes OUT), not one
+    of the generated folder's files, and not the table; and --out not the generated folder or
+    one holding it."""
+    from absgen.sweep_store import CSV, PARQUET
+
+    path = None if plot_file is None else Path(plot_file) if plot_file else target / "sweep.png"
+    if path is not None and not (path.parent == target and not target.exists()):
+        check_writable_file(path, "--plot")  # a new OUT is created (and checked) by the sweep itself
+    refuse_inputs_as_outputs({"--out (its table)": target / PARQUET, "--out (its CSV table)": target / CSV,
+                              "--plot": path}, {"FOLDER": folder}, folders={"--out": target})
+    return path
+
+
+def _report(table: Any, plot_path: Path | None, target: Path) -> None:
     from absgen.sweep_store import CSV, PARQUET
 
     out.print(table.summary(), markup=False)
     name = PARQUET if (target / PARQUET).exists() else CSV
     out.print(f"table: {target / name}; solutions: {target / 'solutions'}", markup=False)
-    if plot_file is not None:
-        path = Path(plot_file) if plot_file else target / "sweep.png"
-        table.plot(path)
-        out.print(f"plot: {path}", markup=False)
+    if plot_path is not None:
+        try:
+            table.plot(plot_path)
+        except OSError as exc:
+            raise UsageProblem(f"--plot {plot_path}: cannot write: {exc.strerror or exc}") from None
+        out.print(f"plot: {plot_path}", markup=False)

@@ -24,8 +24,8 @@ from typing import Any
 import numpy as np
 
 MAX_POINTS = 1_000_000
-"""Largest grid (points × seeds × starts) a sweep accepts: a typo such as a step of 1e-9 should be
-an error, not a table of billions of rows."""
+"""Largest sweep (grid points × seeds, i.e. solves: one per start) a sweep accepts: a typo such
+as a step of 1e-9 or an extra zero in --seeds should be an error, not a table of billions of rows."""
 
 _KEY = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
 
@@ -314,6 +314,8 @@ def seeds_list(seeds: int | Sequence[int] | None) -> list[int | None]:
     if isinstance(seeds, (int, np.integer)):
         if seeds < 1:
             raise GridError(f"seeds: expected at least 1 seed, got {seeds}")
+        if seeds > MAX_POINTS:
+            raise GridError(f"seeds: {seeds} starts per point; at most {MAX_POINTS} solves in all")
         return list(range(int(seeds)))
     out: list[int | None] = []
     for s in seeds:
@@ -325,3 +327,11 @@ def seeds_list(seeds: int | Sequence[int] | None) -> list[int | None]:
     if len(set(out)) != len(out):
         raise GridError(f"seeds: each seed once, got {out}")
     return out
+
+
+def check_task_count(grid: Grid, seeds: Sequence[int | None]) -> None:
+    """A sweep is points × seeds solves: at most MAX_POINTS of them (GridError otherwise)."""
+    tasks = grid.size * len(seeds)
+    if tasks > MAX_POINTS:
+        raise GridError(f"seeds: {grid.size} points × {len(seeds)} starts = {tasks} solves; at most "
+                        f"{MAX_POINTS}: sweep fewer points or seeds")

@@ -29,7 +29,7 @@ from typing import Any
 
 from absgen.analysis.audits import SWEEP_COLUMNS
 from absgen.sweep_exec import Backend, make_backend, solve_task
-from absgen.sweep_grid import Grid, GridError, check_grid, seeds_list
+from absgen.sweep_grid import Grid, GridError, check_grid, check_task_count, seeds_list
 from absgen.sweep_store import SweepStore, SweepStoreError
 from absgen.sweep_table import SweepTable
 
@@ -70,6 +70,7 @@ def sweep(folder: str | Path, grid: Mapping[str, Any], seeds: int | Sequence[int
     layout = load_layout(folder / "layout.json")
     checked = check_grid(grid, layout, params)
     starts = seeds_list(seeds)
+    check_task_count(checked, starts)
     merged_options = _check_points(solver, checked, options)
     spec = _spec(folder, checked, starts, merged_options, continuation, audit)
     plan = _Plan(checked, starts, continuation)

@@ -71,12 +71,15 @@ def atomic_write(path: Path, data: bytes, durable: bool = True) -> None:
     """Write ``data`` to ``path`` so that ``path`` is either its old content or all of ``data``;
     ``durable``: also flush it to the disk before the rename (survives an OS crash)."""
     tmp = path.parent / f".{path.name}.{os.getpid()}.tmp"
-    with open(tmp, "wb") as f:
-        f.write(data)
-        if durable:
-            f.flush()
-            os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+            if durable:
+                f.flush()
+                os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:  # after a failed write or rename (``path`` a folder, say) no temporary stays behind
+        tmp.unlink(missing_ok=True)
 
 
 def task_name(task: int) -> str:
@@ -112,6 +115,7 @@ class SweepStore:
                                       "give another --out, or delete that folder to start over")
         else:
             atomic_write(spec_path, text.encode())
+        self._check_table_writable()
         self._remove_temporaries()
         self._drop_broken_solutions()
         self._recover_rows()
@@ -122,6 +126,16 @@ class SweepStore:
                 (self.out / SOLUTIONS / f"{path.stem}.npz").unlink(missing_ok=True)
                 continue
             self.rows[int(row["task"])] = row
+
+    def _check_table_writable(self) -> None:
+        """The table is written after the last solve: refuse now, not then, a table path that
+        is a folder or cannot be written (and a sweep folder that cannot take new files)."""
+        path = self.table_path()
+        if path.is_dir():
+            raise SweepStoreError(f"{path}: is a folder, but the sweep writes its table there; "
+                                  "remove it or give another --out")
+        if not os.access(self.out, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):
+            raise SweepStoreError(f"{path}: not writable (permission denied); give another --out")
 
     def _remove_temporaries(self) -> None:
         """Temporary files of a killed writer: never renamed, so never part of the sweep."""
@@ -185,9 +199,15 @@ class SweepStore:
                                          schema=_schema(self.columns))
             sink = pa.BufferOutputStream()
             pq.write_table(table, sink)
-            atomic_write(path, sink.getvalue().to_pybytes())
+            data = sink.getvalue().to_pybytes()
         else:
-            atomic_write(path, _csv_bytes(self.columns, rows))
+            data = _csv_bytes(self.columns, rows)
+        try:
+            atomic_write(path, data)
+        except OSError as exc:
+            raise SweepStoreError(f"{path}: cannot write the table ({exc.strerror or exc}); the "
+                                  f"solutions are in {self.out / SOLUTIONS}, and running the same "
+                                  "command again rewrites it") from None
         return path
 
 

@@ -316,3 +316,59 @@ def test_no_audit_leaves_the_columns_empty_and_is_another_sweep(folder: Path, tm
     assert all(table.rows[0][c] is None for c in SWEEP_COLUMNS)
     with pytest.raises(SweepStoreError, match="differs in: audit"):
         absgen.sweep(folder, {"q_final[0]": [3.1]}, out=tmp_path / "n", task_function=refusing_task)
+
+
+# ----------------------------------------------- outputs checked before the first solve (issue 17)
+
+
+def test_seeds_count_towards_the_solve_limit(folder: Path, tmp_path: Path) -> None:
+    for seeds, message in [(2_000_000, "2000000 starts per point; at most 1000000 solves"),
+                           (400_000, "3 points × 400000 starts = 1200000 solves; at most 1000000")]:
+        with pytest.raises(GridError, match=message):
+            absgen.sweep(folder, GRID, seeds=seeds, out=tmp_path / "o", task_function=refusing_task)
+        assert not (tmp_path / "o").exists()
+    result = CliRunner().invoke(main, ["sweep", str(folder), "-p", "h=0.04,0.05", "--seeds", "2000000",
+                                       "--out", str(tmp_path / "o")])
+    assert result.exit_code == 1 and "at most 1000000 solves" in result.output, result.output
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--plot", "/proc/self/sweep.png"], "--plot /proc/self/sweep.png: not writable"),
+    (["--plot", "/proc/nope/sweep.png"], "--plot /proc/nope/sweep.png: folder /proc/nope does not exist"),
+    (["--plot", "{folder}/layout.json"], "which this command reads"),
+    (["--plot", "{out}/results.csv"], "the same file as --out (its CSV table)"),
+    (["--out", "{folder}"], "holds FOLDER"),
+    (["--out", "{parent}"], "holds FOLDER"),
+])
+def test_sweep_outputs_are_checked_before_any_solve(folder: Path, tmp_path: Path, extra: list[str],
+                                                    message: str) -> None:
+    pytest.importorskip("matplotlib")
+    out = tmp_path / "o"
+    extra = [e.format(folder=folder, out=out, parent=folder.parent) for e in extra]
+    args = ["sweep", str(folder), "-p", "h=0.04,0.05", *(["--out", str(out)] if "--out" not in extra else []), *extra]
+    before = sorted(p.name for p in folder.iterdir())
+    result = CliRunner().invoke(main, args)
+    assert result.exit_code == 1, result.output
+    assert message.format(folder=folder) in result.output and "Traceback" not in result.output
+    assert "solves" not in result.output and not out.exists()
+    assert sorted(p.name for p in folder.iterdir()) == before
+
+
+def test_a_table_path_that_is_a_folder_is_refused_before_any_solve(folder: Path, tmp_path: Path) -> None:
+    from absgen.sweep_store import CSV, PARQUET, has_pyarrow
+
+    out = tmp_path / "o"
+    (out / (PARQUET if has_pyarrow() else CSV)).mkdir(parents=True)
+    with pytest.raises(SweepStoreError, match="is a folder, but the sweep writes its table there"):
+        absgen.sweep(folder, GRID, out=out, task_function=refusing_task)
+    assert not list(out.rglob("*.tmp"))
+
+
+def test_a_failed_atomic_write_leaves_no_temporary(tmp_path: Path) -> None:
+    from absgen.sweep_store import atomic_write
+
+    (tmp_path / "table.csv").mkdir()
+    with pytest.raises(OSError):
+        atomic_write(tmp_path / "table.csv", b"a,b\n")
+    assert [p.name for p in tmp_path.iterdir()] == ["table.csv"]
