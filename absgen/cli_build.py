@@ -7,12 +7,13 @@ size limits), an --out that cannot be written. A failed compilation exits with s
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import click
 from rich.markup import escape
 
-from absgen.cli_common import UsageProblem, build_errors, err, load_model_file
+from absgen.cli_common import UsageProblem, build_errors, err, load_model_file, refuse_inputs_as_outputs
 from absgen.schemes import SCHEMES
 
 FORMULATION_CHOICES = ("absolute", "relative", "both")
@@ -70,6 +71,7 @@ def build_all(model_path: str, formulation: str | None, out_dir: str, nodes: int
         raise UsageProblem(f"--nodes: expected an integer >= 2, got {nodes}")
     reports = []
     for form, folder in targets(model, formulation, name):
+        refuse_inputs_as_outputs({}, {"MODEL": model_path}, folders={"--out": Path(out_dir) / folder})
         reports.append(_build_one(model, form, out_dir, nodes, folder, force, quiet, bundle, scheme))
         if not quiet:
             print_build(reports[-1])

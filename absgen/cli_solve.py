@@ -26,6 +26,7 @@ from absgen.cli_common import (
     load_result_file,
     load_solver_folder,
     out,
+    refuse_inputs_as_outputs,
     write_atomically,
 )
 from absgen.cli_progress import solve_display
@@ -198,6 +199,8 @@ def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None,
         ipopt.setdefault("print_level", 5)
     several = not Path(target).is_dir() and formulation == "both"
     saves = save_paths(save, several, ["absolute", "relative"] if several else ["*"])
+    refuse_inputs_as_outputs({"--save" if form == "*" else f"--save ({form})": path for form, path in saves.items()},
+                             {"TARGET": target, "--guess": guess_file})
     guess = load_result_file(guess_file, "--guess") if guess_file else None
     results = []
     for folder in _folders(target, formulation, out_dir, nodes, name, quiet, scheme):

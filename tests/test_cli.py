@@ -393,3 +393,114 @@ def test_save_with_both_formulations_names_two_files_checked_up_front(tmp_path: 
     assert paths == {"absolute": tmp_path / "swing_absolute.npz", "relative": tmp_path / "swing_relative.npz"}
     with pytest.raises(UsageProblem, match="does not exist"):
         save_paths(str(tmp_path / "missing" / "swing.npz"), True, ["absolute", "relative"])
+
+
+# ------------------------------------- result files are data, outputs never overwrite inputs (issue 17)
+
+
+def _cli_in_subprocess(*args: str, timeout: float = 60) -> tuple[int, str]:
+    """(exit status, output) of the CLI in a fresh interpreter, with a timeout: a command that
+    would block (reading a FIFO) fails the test instead of hanging the suite."""
+    import subprocess
+    import sys
+
+    from conftest import REPO
+
+    proc = subprocess.run([sys.executable, "-m", "absgen.cli", *args], capture_output=True, text=True,
+                          timeout=timeout, env={"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin"})
+    return proc.returncode, proc.stdout + proc.stderr
+
+
+@pytest.mark.compile
+def test_a_fifo_as_result_is_refused_without_blocking(built, tmp_path: Path) -> None:
+    import os
+
+    fifo = tmp_path / "pipe.npz"
+    os.mkfifo(fifo)
+    for args in (["plot", str(fifo)], ["solve", str(built(1, "relative").path), "--guess", str(fifo)]):
+        code, text = _cli_in_subprocess(*args)
+        assert code == 1, text
+        assert "a FIFO (named pipe), not a regular file" in text and "Traceback" not in text, text
+        assert len(text.strip().splitlines()) == 1, text
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pipe.npz"]
+
+
+@pytest.fixture()
+def saved_result(built, tmp_path: Path) -> Path:
+    path = tmp_path / "r.npz"
+    built(2, "relative")  # the folder solves it
+    from absgen.runtime import load
+
+    load(built(2, "relative").path).solve(options={"max_iter": 3}).save(path)
+    return path
+
+
+def _forge(saved: Path, **changes) -> Path:
+    """``saved`` with entries replaced (``layout`` / ``meta`` as functions of their dict)."""
+    import json
+
+    with np.load(saved) as data:
+        entries = {k: np.array(data[k]) for k in data.files}
+    for key in ("layout", "meta"):
+        if key in changes:
+            entries[key] = np.array(json.dumps(changes.pop(key)(json.loads(str(entries[key])))))
+    entries.update(changes)
+    forged = saved.with_name("forged.npz")
+    with open(forged, "wb") as f:
+        np.savez(f, **entries)
+    return forged
+
+
+@pytest.mark.compile
+@pytest.mark.parametrize("change, message", [
+    ({"layout": lambda d: [d]}, "layout: expected a JSON object, got list"),
+    ({"layout": lambda d: {**d, "N": "40"}}, "layout N: expected an integer"),
+    ({"params": np.zeros(0)}, "params: expected 10 values"),
+    ({"x": np.zeros(320, complex)}, "x: expected real numbers, got dtype complex128"),
+    ({"lam_g": np.zeros(5)}, "lam_g: expected 244 values"),
+    ({"layout": lambda d: {**d, "dimension": 3}}, "layout dimension: says 3D"),
+    ({"meta": lambda d: {**d, "status": "Solve_Succeeded"}}, "meta status: not a valid value"),
+], ids=["layout-list", "N-string", "params-empty", "x-complex", "lam_g-short", "2d-labelled-3d", "status-text"])
+def test_forged_results_are_refused_by_plot_and_guess(built, saved_result: Path, change: dict,
+                                                       message: str) -> None:
+    pytest.importorskip("matplotlib")
+    forged = _forge(saved_result, **change)
+    for args in (["plot", str(forged)], ["solve", str(built(2, "relative").path), "--guess", str(forged)]):
+        result = run(*args)
+        assert result.exit_code == 1, result.output
+        assert message in result.output and str(forged) in result.output, result.output
+        assert "Traceback" not in result.output and len(result.output.strip().splitlines()) == 1
+    assert not forged.with_suffix(".png").exists()
+
+
+@pytest.mark.compile
+def test_solve_refuses_to_save_over_its_inputs(built, saved_result: Path, tmp_path: Path) -> None:
+    folder = built(2, "relative").path
+    layout = (folder / "layout.json").read_bytes()
+    before = saved_result.read_bytes()
+    for args, message in [(["--guess", str(saved_result), "--save", str(saved_result)], "--save"),
+                          (["--save", str(folder / "layout.json")], "would replace a file inside TARGET")]:
+        result = run("solve", str(folder), "--quiet", *args)
+        assert result.exit_code == 1, result.output
+        assert message in result.output and "which this command reads" in result.output
+        assert "solve results" not in result.output
+    assert saved_result.read_bytes() == before and (folder / "layout.json").read_bytes() == layout
+    model = tmp_path / "chain.yaml"
+    model.write_text(chain_yaml(1))
+    result = run("solve", str(model), "--out", str(tmp_path / "gen"), "--save", str(model))
+    assert result.exit_code == 1 and "is TARGET" in result.output, result.output
+    assert model.read_text() == chain_yaml(1) and not (tmp_path / "gen").exists()
+
+
+def test_build_and_compare_refuse_a_folder_that_holds_the_model(tmp_path: Path) -> None:
+    inside = tmp_path / "pendulum1"
+    inside.mkdir()
+    model = inside / "m.yaml"
+    model.write_text(chain_yaml(1))
+    result = run("build", str(model), "--out", str(tmp_path), "--name", inside.name)
+    assert result.exit_code == 1 and "holds MODEL" in result.output, result.output
+    pytest.importorskip("matplotlib")
+    result = run("compare", str(model), "--out", str(inside), "--skip-solve")
+    assert result.exit_code == 1 and "holds MODEL" in result.output, result.output
+    assert model.read_text() == chain_yaml(1) and sorted(p.name for p in inside.iterdir()) == ["m.yaml"]
+

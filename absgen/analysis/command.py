@@ -100,6 +100,7 @@ def compare(model: str, out_dir: str, seeds: int, jobs: int, sweep: str | None, 
         build_errors,
         err,
         load_model_file,
+        refuse_inputs_as_outputs,
         require_matplotlib,
     )
 
@@ -111,6 +112,7 @@ def compare(model: str, out_dir: str, seeds: int, jobs: int, sweep: str | None, 
     if scheme is not None:
         loaded = dataclasses.replace(loaded, task=dataclasses.replace(loaded.task, collocation=scheme))
     out = Path(out_dir)
+    refuse_inputs_as_outputs({}, {"MODEL": model}, folders={"--out": out})  # replaced as a whole
     if not is_replaceable(out):
         raise UsageProblem(f"--out {out}: exists and is not an absgen compare report (no "
                            "summary.json); it would be replaced as a whole, so choose a new folder")
