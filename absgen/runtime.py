@@ -443,7 +443,9 @@ def _is_int(value: Any, least: int = 0) -> bool:
 
 
 def _is_real(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
+    """A JSON number that is a double (an integer beyond the double range is not)."""
+    return isinstance(value, float) or (isinstance(value, int) and not isinstance(value, bool)
+                                        and abs(value) < 2**1023)
 
 
 def _is_names(value: Any, count: int | None = None) -> bool:
@@ -479,6 +481,7 @@ def _checked_result_layout(layout: dict[str, Any]) -> dict[str, Any]:
     if not any(b["name"] == "h" for b in layout["params"]):
         raise ResultFileError("layout params: no time step 'h'")
     _check_result_dimension(layout)
+    _check_contact_blocks(layout)
     _check_result_mesh(layout)
     try:
         _check_layout_consistency(layout, "layout")
@@ -530,6 +533,34 @@ def _check_result_dimension(layout: Mapping[str, Any]) -> None:
                                                                    or spatial_basis):
         raise ResultFileError(f"layout dimension: says {dimension}D, but the layout's other entries "
                               f"are those of a {5 - dimension}D model")
+
+
+def _check_contact_blocks(layout: Mapping[str, Any]) -> None:
+    """With contacts, the normal-force block f_n and the friction basis (its directions, one
+    per tangential block, and those blocks), which the plots and the audit read, must fit the
+    contacts: one entry per contact in each block, directions of dimension − 1 finite numbers."""
+    contacts = layout.get("contacts") or []
+    if not contacts:
+        return
+    sizes = {b["name"]: b["size"] for b in layout["node"]}
+    basis = layout.get("friction_basis")
+    if basis is None:
+        basis = {"directions": [[1.0], [-1.0]], "blocks": ["f_pos", "f_neg"]}  # a planar layout's default
+    if not isinstance(basis, dict):
+        raise ResultFileError(f"layout friction_basis: expected an object, got {_describe(basis)}")
+    directions, blocks = basis.get("directions"), basis.get("blocks")
+    width = int(layout.get("dimension", 2)) - 1
+    if not (isinstance(directions, list) and directions and all(
+            isinstance(d, list) and len(d) == width and all(_is_real(v) and math.isfinite(v) for v in d)
+            for d in directions)):
+        raise ResultFileError(f"layout friction_basis directions: expected a list of {width}-number "
+                              "directions")
+    if not (_is_names(blocks, len(directions))):
+        raise ResultFileError(f"layout friction_basis blocks: expected {len(directions)} block names")
+    for name in ("f_n", *blocks):
+        if sizes.get(name) != len(contacts):
+            raise ResultFileError(f"layout node: expected a block {name!r} of {len(contacts)} entries "
+                                  "(one per contact)")
 
 
 def _check_result_mesh(layout: Mapping[str, Any]) -> None:
@@ -617,15 +648,10 @@ def _check_derived(result: Result) -> None:
         for block in result.layout["node"]:
             result[block["name"]]
     except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
-        raise ResultFileError(f"layout: cannot be read ({error_name(exc)})") from None
+        raise ResultFileError(f"layout: cannot be read ({type(exc).__name__}: {exc})") from None
     if t.shape != (result.layout["N"],) or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
         raise ResultFileError("layout: its times (from h, the mesh and the collocation points) are "
                               "not increasing")
-
-
-def error_name(exc: Exception) -> str:
-    """``TypeName: message`` of ``exc``."""
-    return f"{type(exc).__name__}: {exc}"
 
 
 def _audit_module() -> Any:
