@@ -15,12 +15,22 @@ from __future__ import annotations
 
 from typing import Any
 
-from absgen.runtime import DamagedFolderError, Iteration, Result, Solver, Start, load
+from absgen.runtime import (
+    DamagedFolderError,
+    Iteration,
+    MeshTooLargeError,
+    Result,
+    ResultFileError,
+    Solver,
+    Start,
+    load,
+)
 
 __version__ = "0.1.0"
 
-__all__ = ["DamagedFolderError", "Iteration", "Result", "Solver", "Start", "__version__", "build",
-           "consistency", "derive", "load", "load_model", "sweep", "transcribe"]
+__all__ = ["DamagedFolderError", "Iteration", "MeshTooLargeError", "Result", "ResultFileError", "Solver",
+           "Start", "__version__", "build", "consistency", "derive", "load", "load_model", "sweep",
+           "transcribe"]
 
 _LAZY: dict[str, tuple[str, str | None]] = {
     "build": ("absgen.build", "build"),

@@ -11,7 +11,12 @@ what is allowed and what was given: arrays must be real, finite (bounds may be Â
 and of the right size, parameters inside their ranges (layout.json), Ipopt options known to the
 linked Ipopt with a value of its type and range. A folder is checked against the SHA-256 sums in
 its build.json before its compiled module is imported, and the module's compiled sizes against
-its layout.json, so a damaged folder raises ``DamagedFolderError`` instead of corrupting memory.
+its layout.json, so a damaged folder raises ``DamagedFolderError`` instead of corrupting memory;
+the compiled module must also be a complete ELF object (``elf_problem``), since dlopen of a
+truncated one dies with SIGBUS. A solver folder is code, trusted like any compiled library; a
+result file is data: ``Result.load`` reads only a bounded regular file, never unpickles, and
+checks every entry against the layout it carries (``ResultFileError``). A mesh whose solve would
+not fit in memory is refused before anything is allocated (``MeshTooLargeError``).
 """
 
 from __future__ import annotations
