@@ -200,8 +200,10 @@ def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None,
     saves = save_paths(save, several, ["absolute", "relative"] if several else ["*"])
     guess = load_result_file(guess_file, "--guess") if guess_file else None
     results = []
-    for folder in _folders(target, formulation, out_dir, nodes, name, quiet, scheme):
+    for index, folder in enumerate(_folders(target, formulation, out_dir, nodes, name, quiet, scheme)):
         solver = load_solver_folder(folder)
+        if index == 0:
+            report_tuning(verbose)
         if intervals is not None:
             solver, run_params = at_intervals(solver, intervals, parsed_params)
         else:
@@ -222,6 +224,20 @@ def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None,
     print_results(results)
     if not all(res.success for _, res in results):
         sys.exit(EXIT_NOT_CONVERGED)
+
+
+def report_tuning(verbose: bool) -> None:
+    """Tune this process for the solves (absgen.tuning, unless ABSGEN_TUNE=0), after the first
+    folder's library is loaded, and print, once: what of the user's environment was kept instead
+    (and the warning that more BLAS threads may change the iteration path), and with --verbose
+    the whole tuning."""
+    from absgen import tuning
+
+    state = tuning.ensure_tuned()
+    for note in state.notes:
+        err.print(f"note: {note}", markup=False)
+    if verbose:
+        err.print(f"process: {state.describe()}", markup=False)
 
 
 def at_intervals(solver: Any, intervals: int, params: dict[str, Any]) -> tuple[Any, dict[str, Any]]:

@@ -8,8 +8,9 @@ Three kinds of output:
    an optimisation level chosen by its size (``optimisation_flags``).
 2. Files rendered by jinja2 from the top-level ``templates/`` folder, one template per output
    file, all from one JSON-ready context (see ``render_context``).
-3. ``layout.json`` (the context's layout part) and a verbatim copy of ``absgen/runtime.py`` so
-   the folder imports with only numpy and cffi installed.
+3. ``layout.json`` (the context's layout part) and verbatim copies of ``absgen/runtime.py`` and
+   the modules it imports (audit, mesh, tuning) so the folder imports with only numpy and cffi
+   installed.
 
 Same problem, same bytes: no timestamps, paths or counters enter any file.
 """
@@ -55,6 +56,9 @@ AUDIT_COPY = "_absgen_audit.py"
 """A verbatim copy of ``absgen/audit.py`` (numpy only), which the runtime copy's Result.audit imports."""
 MESH_COPY = "_absgen_mesh.py"
 """A verbatim copy of ``absgen/mesh.py`` (numpy only): the runtime copy's run-time mesh rules."""
+TUNING_COPY = "_absgen_tuning.py"
+"""A verbatim copy of ``absgen/tuning.py`` (standard library only): the process tuning (BLAS
+threads, malloc) the runtime copy applies before a solve."""
 
 
 def templates_dir() -> Path:
@@ -395,6 +399,7 @@ def generated_files(problem: Problem) -> dict[str, bytes]:
         RUNTIME_COPY: (Path(__file__).parent / "runtime.py").read_text(),
         AUDIT_COPY: (Path(__file__).parent / "audit.py").read_text(),
         MESH_COPY: (Path(__file__).parent / "mesh.py").read_text(),
+        TUNING_COPY: (Path(__file__).parent / "tuning.py").read_text(),
     }
     return {name: texts[name].encode() for name in sorted(texts)}
 

@@ -35,8 +35,10 @@ if __name__.endswith("._absgen_runtime") and __package__:  # a generated folder'
     import importlib as _importlib
 
     _mesh = _importlib.import_module(f"{__package__}._absgen_mesh")
+    _tuning = _importlib.import_module(f"{__package__}._absgen_tuning")
 else:
     from absgen import mesh as _mesh
+    from absgen import tuning as _tuning
 
 DEFAULT_OPTIONS: dict[str, Any] = {"print_level": 0, "sb": "yes"}
 """Ipopt options applied unless the caller overrides them: quiet by default."""
@@ -456,6 +458,12 @@ class Solver:
     def name(self) -> str:
         return self.layout["name"]
 
+    @property
+    def tuning(self) -> Any:
+        """The process tuning in effect (absgen.tuning.Tuning: BLAS threads, malloc settings and
+        what the environment set instead), or None before the process's first solve."""
+        return _tuning.process_tuning()
+
     def with_mesh(self, intervals: int | None = None, fractions: Any = None) -> Solver:
         """A new Solver on the same compiled library at ``intervals`` mesh intervals (None: this
         solver's) with per-interval duration ``fractions`` (None: uniform; else m numbers > 0
@@ -630,8 +638,11 @@ class Solver:
         a spatial model the adaptive barrier, SPATIAL_OPTIONS) over DEFAULT_OPTIONS.
         progress: called with an ``Iteration`` after every Ipopt iteration (iteration 0 too);
         returning False stops the solve (status User_Requested_Stop); an exception raised in it
-        stops the solve and is re-raised here.
+        stops the solve and is re-raised here. The first solve of the process tunes it for speed
+        and reproducibility unless ABSGEN_TUNE=0 (absgen.tuning: one BLAS thread, glibc malloc
+        keeping MUMPS's work arrays; ``tuning`` says what was done).
         """
+        _tuning.ensure_tuned()
         if warm_start not in (None, True, False):
             raise TypeError(f"warm_start: expected None, True or False, got {_describe(warm_start)}")
         if progress is not None and not callable(progress):
@@ -926,8 +937,10 @@ class Solver:
                 raise MemoryError("out of memory while storing Ipopt options")
 
     def _result(self, p: np.ndarray, iterated: bool) -> Result:
-        """The handle's solution and statistics; g, constr_viol (and the objective when Ipopt
-        never evaluated f) recomputed at the returned x; dual_inf NaN unless an iteration ran."""
+        """The handle's solution and statistics. g is the C driver's own g at the returned x (its
+        solve's last evaluation there, NAME_get_solution), so it is not evaluated again here;
+        constr_viol is recomputed from it, the objective only when Ipopt never evaluated f;
+        dual_inf NaN unless an iteration ran."""
         lay = self.layout
         x, lam_x = np.zeros(lay["n_x"]), np.zeros(lay["n_x"])
         g, lam_g = np.zeros(lay["n_g"]), np.zeros(lay["n_g"])
@@ -943,8 +956,12 @@ class Solver:
         if st.status == ERROR_INPUT:
             raise ValueError(f"{self._prefix}_solve refused a non-finite start or multiplier")
         evaluations = {k: int(getattr(st, f"n_eval_{k}")) for k in ("f", "grad_f", "g", "jac_g", "h")}
-        f, g, ok = self._evaluate(x) if np.all(np.isfinite(x)) else (math.nan, np.full(lay["n_g"], math.nan), False)
-        objective = float(st.objective) if evaluations["f"] > 0 else (f if ok else math.nan)
+        ok = bool(np.isfinite(x).all()) and not np.isnan(g).any()  # C: g(x) at x, NaN if not evaluable
+        if evaluations["f"] > 0:
+            objective = float(st.objective)
+        else:  # Ipopt never evaluated f (it stopped before its first iteration)
+            f, _, evaluated = self._evaluate(x) if ok else (math.nan, g, False)
+            objective = f if evaluated else math.nan
         return Result(
             layout=lay, x=x, g=g, lam_g=lam_g, lam_x=lam_x, params=p, status=int(st.status),
             status_name=status_name, iterations=int(st.iterations), objective=objective,

@@ -6,7 +6,9 @@ dict of numbers and numpy arrays), so a result that crosses a process or a netwo
 as one computed here. Each thread of each process loads its own solver handle once
 (``absgen.load``: a handle per thread, as the runtime requires) and keeps it.
 
-Threads share one Ipopt, whose MUMPS interface holds a process-wide lock around every MUMPS
+Process pools never oversubscribe the cores: each worker's BLAS threads are capped at
+cores // workers (``worker_blas_threads``; absgen's default is one anyway, absgen.tuning), even
+when the user's environment asks for more. Threads share one Ipopt, whose MUMPS interface holds a process-wide lock around every MUMPS
 call (``mumps_call_mutex`` in libipopt, since Ipopt 3.14: MUMPS is not thread-safe), so
 factorisations of two threads never overlap; processes do not share it. docs/sweeps.md has the
 measured consequence.
@@ -90,6 +92,29 @@ def audit_columns(res: Any, audit: bool) -> dict[str, Any]:
     return dict.fromkeys(SWEEP_COLUMNS)
 
 
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the system tells, else all)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def worker_blas_threads(workers: int, cores: int | None = None) -> int:
+    """The most BLAS threads each of ``workers`` processes may use so that workers x threads
+    never exceed the cores (at least 1: more workers than cores is the caller's choice)."""
+    return max(1, (cores or available_cores()) // max(1, workers))
+
+
+def limit_worker_blas(limit: int) -> None:
+    """Process-pool initializer: cap this worker's BLAS threads at ``limit``, applied when its
+    first solve tunes the process (absgen.tuning.limit_blas_threads) — even over a user's
+    OPENBLAS_NUM_THREADS, or with ABSGEN_TUNE=0."""
+    from absgen import tuning
+
+    tuning.limit_blas_threads(limit)
+
+
 class Backend:
     """submit(fn, *args) → future; wait(futures, timeout) → finished ones; close()."""
 
@@ -129,7 +154,8 @@ class PoolBackend(Backend):
         if self.name == "threads":
             return cf.ThreadPoolExecutor(self.slots, thread_name_prefix="absgen-sweep")
         # spawn: no fork of a process that runs threads (the progress display)
-        return cf.ProcessPoolExecutor(self.slots, mp_context=multiprocessing.get_context("spawn"))
+        return cf.ProcessPoolExecutor(self.slots, mp_context=multiprocessing.get_context("spawn"),
+                                      initializer=limit_worker_blas, initargs=(worker_blas_threads(self.slots),))
 
     def restart(self) -> None:
         """A new pool after a worker process died (the old pool is broken, its tasks lost)."""

@@ -7,16 +7,20 @@ Needs only numpy and cffi at run time:
     solver = pendulum2.solver()
     res = solver.solve()
     res["q"]        # (N x nq) positions, one row per node
+
+The first solve tunes the process (one BLAS thread, glibc malloc keeping freed memory) unless
+ABSGEN_TUNE=0: see tune_process and process_tuning (absgen.tuning).
 """
 
 from pathlib import Path
 
 from ._absgen_runtime import Result, Solver, load_layout, verify_folder
+from ._absgen_tuning import process_tuning, tune_process
 
 HERE = Path(__file__).resolve().parent
 LAYOUT = load_layout(HERE / "layout.json")
 
-__all__ = ["LAYOUT", "Result", "Solver", "solver"]
+__all__ = ["LAYOUT", "Result", "Solver", "process_tuning", "solver", "tune_process"]
 
 
 def solver() -> Solver:

@@ -106,6 +106,10 @@ CDEF = """
 #define PENDULUM2_ERROR_MEMORY -1001
 #define PENDULUM2_ERROR_IPOPT -1002
 #define PENDULUM2_ERROR_INPUT -1003
+#define PENDULUM2_TUNED_BLAS 1
+#define PENDULUM2_TUNED_MMAP_THRESHOLD 2
+#define PENDULUM2_TUNED_TRIM_THRESHOLD 4
+#define PENDULUM2_TUNED_TOP_PAD 8
 
 typedef struct pendulum2_solver pendulum2_solver;
 
@@ -175,6 +179,7 @@ int pendulum2_kinematics(pendulum2_solver* s, const double* q, double* points);
 int pendulum2_q_of_joints(pendulum2_solver* s, const double* joints, const double* joint_rates, double* q, double* v);
 int pendulum2_joints_of_q(pendulum2_solver* s, const double* q, const double* v, double* joints, double* joint_rates);
 int pendulum2_joint_jacobian(pendulum2_solver* s, const double* joints, double* dq_djoints);
+int pendulum2_tune_process(void);
 int pendulum2_dynamics_terms(pendulum2_solver* s, const double* q, const double* v, double* M, double* h,
     double* B, double* JL, double* Jc, double* Jc_dot_v, double* phi, double* energy);
 """

@@ -64,6 +64,19 @@
  * fn returns nonzero to go on, 0 to stop: the solve then returns 5 (User_Requested_Stop).
  * fn NULL: no callback. fn runs in the thread that called pendulum2_solve and must not call
  * pendulum2_solve on the same handle.
+ *
+ * g at the solution: pendulum2_get_solution's g is this library's own g(x) at the returned x
+ * (the solve's last evaluation when it was at that x, else evaluated once more; NaN where x is
+ * not finite or an evaluation failed).
+ *
+ * Process tuning, never applied unless called: pendulum2_tune_process() sets the OpenBLAS that
+ * Ipopt's MUMPS calls to one thread (same iterations and bits on any machine; faster on MUMPS's
+ * small fronts) and glibc's malloc to keep freed memory (mmap threshold 32 MiB, trim threshold
+ * 1 GiB, top pad 256 MiB: MUMPS frees and reallocates its work arrays every factorisation), each
+ * unless the environment sets it (OPENBLAS_NUM_THREADS, GOTO_NUM_THREADS, OMP_NUM_THREADS;
+ * MALLOC_MMAP_THRESHOLD_, MALLOC_TRIM_THRESHOLD_, MALLOC_TOP_PAD_ or GLIBC_TUNABLES). It changes
+ * the whole process, not a handle: call it once, before any solve, from one thread. Returns the
+ * PENDULUM2_TUNED_* bits of what it set (0: nothing).
  */
 #ifndef PENDULUM2_H
 #define PENDULUM2_H
@@ -132,6 +145,10 @@ extern "C" {
 #define PENDULUM2_ERROR_MEMORY -1001
 #define PENDULUM2_ERROR_IPOPT -1002
 #define PENDULUM2_ERROR_INPUT -1003
+#define PENDULUM2_TUNED_BLAS 1
+#define PENDULUM2_TUNED_MMAP_THRESHOLD 2
+#define PENDULUM2_TUNED_TRIM_THRESHOLD 4
+#define PENDULUM2_TUNED_TOP_PAD 8
 
 typedef struct pendulum2_solver pendulum2_solver;
 
@@ -201,6 +218,7 @@ int pendulum2_kinematics(pendulum2_solver* s, const double* q, double* points);
 int pendulum2_q_of_joints(pendulum2_solver* s, const double* joints, const double* joint_rates, double* q, double* v);
 int pendulum2_joints_of_q(pendulum2_solver* s, const double* q, const double* v, double* joints, double* joint_rates);
 int pendulum2_joint_jacobian(pendulum2_solver* s, const double* joints, double* dq_djoints);
+int pendulum2_tune_process(void);
 int pendulum2_dynamics_terms(pendulum2_solver* s, const double* q, const double* v, double* M, double* h,
     double* B, double* JL, double* Jc, double* Jc_dot_v, double* phi, double* energy);
 

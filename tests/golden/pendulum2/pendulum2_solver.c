@@ -14,16 +14,20 @@
  * offsets in g are cumulative in block order. A block whose kernel reads the step h (reads_h) gets,
  * on a non-uniform mesh, a copy of p whose h entry is its interval's step h * (m * f_k).
  */
-#define _POSIX_C_SOURCE 199309L
+#define _GNU_SOURCE  /* clock_gettime, and dladdr / RTLD_NOLOAD for pendulum2_tune_process */
 
 #include "pendulum2.h"
 #include "pendulum2_kernels.h"
 
 #include <IpStdCInterface.h>
+#include <dlfcn.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 
 /* The driver hands int and double arrays to Ipopt: refuse to compile against an Ipopt built
  * with other index or number types (e.g. 64-bit indices). */
@@ -149,6 +153,9 @@ struct pendulum2_solver {
     double* ubg;
     double* x;
     double* g;
+    double* g_at;                   /* the x of the last evaluation of g during a solve */
+    double* g_last;                 /* that evaluation's g */
+    int g_last_valid;               /* 1: g_at / g_last hold a successful evaluation of this solve */
     double* lam_g;
     double* z_l;
     double* z_u;
@@ -300,20 +307,32 @@ static bool eval_grad_f(ipindex n, ipnumber* x, bool new_x, ipnumber* grad, User
     return true;
 }
 
-static bool eval_g(ipindex n, ipnumber* x, bool new_x, ipindex m, ipnumber* g, UserDataPtr data) {
-    pendulum2_solver* s = (pendulum2_solver*)data;
-    double t0 = now_seconds();
+/* g(x) into g, block by block; 0 on success. */
+static int constraints(pendulum2_solver* s, const double* x, double* g) {
     int b, i;
-    (void)n; (void)new_x; (void)m;
     for (b = 0; b < N_BLOCKS; ++b) {
         if (BLOCKS[b].kind != BLOCK_CONSTRAINT) continue;
         for (i = 0; i < s->count[b]; ++i) {
             s->arg[0] = x + node_of(s, b, i) * PENDULUM2_NZ;
             s->arg[1] = params_of(s, b, i);
             s->res[0] = g + s->offset[b] + i * BLOCKS[b].rows;
-            if (call(s, &BLOCKS[b].value)) return false;
+            if (call(s, &BLOCKS[b].value)) return -1;
         }
     }
+    return 0;
+}
+
+/* Ipopt's g callback; keeps (x, g) of the last evaluation, so that the solve can hand out the
+ * driver's own g at the returned x without evaluating it again (finish_g). */
+static bool eval_g(ipindex n, ipnumber* x, bool new_x, ipindex m, ipnumber* g, UserDataPtr data) {
+    pendulum2_solver* s = (pendulum2_solver*)data;
+    double t0 = now_seconds();
+    (void)n; (void)new_x; (void)m;
+    s->g_last_valid = 0;
+    if (constraints(s, x, g)) return false;
+    memcpy(s->g_at, x, (size_t)s->nx * sizeof(double));
+    memcpy(s->g_last, g, (size_t)s->ng * sizeof(double));
+    s->g_last_valid = 1;
     s->stats.n_eval_g++;
     s->stats.eval_time += now_seconds() - t0;
     return true;
@@ -520,6 +539,8 @@ pendulum2_solver* pendulum2_create_mesh(int intervals, const double* fractions) 
     s->lbg = (double*)calloc((size_t)s->ng + 1, sizeof(double));
     s->ubg = (double*)calloc((size_t)s->ng + 1, sizeof(double));
     s->g = (double*)calloc((size_t)s->ng + 1, sizeof(double));
+    s->g_at = (double*)calloc((size_t)s->nx, sizeof(double));
+    s->g_last = (double*)calloc((size_t)s->ng + 1, sizeof(double));
     s->lam_g = (double*)calloc((size_t)s->ng + 1, sizeof(double));
     s->jac_row = (int*)calloc((size_t)s->nnz_jac + 1, sizeof(int));
     s->jac_col = (int*)calloc((size_t)s->nnz_jac + 1, sizeof(int));
@@ -528,7 +549,7 @@ pendulum2_solver* pendulum2_create_mesh(int intervals, const double* fractions) 
     s->scratch = (double*)calloc(2 * PENDULUM2_NZ, sizeof(double));
     if (fractions) s->fractions = (double*)calloc((size_t)intervals, sizeof(double));
     if (!s->lbx || !s->ubx || !s->x || !s->z_l || !s->z_u || !s->lbg || !s->ubg || !s->g || !s->lam_g
-        || !s->jac_row || !s->jac_col || !s->hess_row || !s->hess_col || !s->scratch
+        || !s->g_at || !s->g_last        || !s->jac_row || !s->jac_col || !s->hess_row || !s->hess_col || !s->scratch
         || (fractions && !s->fractions) || !allocate_work(s)) {
         pendulum2_free(s);
         return NULL;
@@ -565,7 +586,7 @@ void pendulum2_free(pendulum2_solver* s) {
     if (s == NULL) return;
     pendulum2_clear_options(s);
     free(s->lbx); free(s->ubx); free(s->x); free(s->z_l); free(s->z_u);
-    free(s->lbg); free(s->ubg); free(s->g); free(s->lam_g);
+    free(s->lbg); free(s->ubg); free(s->g); free(s->g_at); free(s->g_last); free(s->lam_g);
     free(s->jac_row); free(s->jac_col); free(s->hess_row); free(s->hess_col);
     free((void*)s->arg); free(s->res); free(s->iw); free(s->w); free(s->scratch); free(s->fractions);
     free(s);
@@ -758,10 +779,25 @@ static int start_is_finite(const pendulum2_solver* s, const double* x0, const do
            && (lam_x0 == NULL || all_finite(lam_x0, s->nx));
 }
 
+/* Make s->g the driver's own g at the returned x: the last evaluation of the solve when it was
+ * at exactly this x (the usual case: Ipopt evaluates g at every accepted iterate), else a new
+ * one; NaN where x is not finite or the kernels fail. Ipopt's own final g is c(x) + rhs
+ * reassembled, which need not equal g(x) to the last bit. */
+static void finish_g(pendulum2_solver* s) {
+    int i;
+    if (s->g_last_valid && memcmp(s->g_at, s->x, (size_t)s->nx * sizeof(double)) == 0) {
+        memcpy(s->g, s->g_last, (size_t)s->ng * sizeof(double));
+        return;
+    }
+    if (all_finite(s->x, s->nx) && constraints(s, s->x, s->g) == 0) return;
+    for (i = 0; i < s->ng; ++i) s->g[i] = NAN;
+}
+
 int pendulum2_solve(pendulum2_solver* s, const double* x0, const double* lam_g0, const double* lam_x0) {
     IpoptProblem problem;
     int status;
     memset(&s->stats, 0, sizeof s->stats);
+    s->g_last_valid = 0;
     if (!start_is_finite(s, x0, lam_g0, lam_x0)) {
         s->stats.status = PENDULUM2_ERROR_INPUT;
         return s->stats.status;
@@ -781,9 +817,10 @@ int pendulum2_solve(pendulum2_solver* s, const double* x0, const double* lam_g0,
         s->last_reported = -1;
         status = (int)IpoptSolve(problem, s->x, s->g, &s->stats.objective, s->lam_g, s->z_l, s->z_u, s);
         s->stats.solve_time = now_seconds() - s->solve_start;
-        s->stats.constr_viol = bound_violation(s);
     }
     FreeIpoptProblem(problem);
+    finish_g(s);
+    s->stats.constr_viol = bound_violation(s);
     s->stats.status = status;
     return status;
 }
@@ -905,3 +942,63 @@ int pendulum2_dynamics_terms(pendulum2_solver* s, const double* q, const double*
     s->res[7] = energy;
     return call(s, &DYNAMICS_TERMS);
 }
+
+/* ---------------------------------------------------------------- process tuning (opt-in) */
+
+typedef void (*blas_threads_fn)(int);
+
+static const char TUNE_ANCHOR = 0;  /* an address inside this library, for dladdr */
+
+/* 1 if the environment variable `name` is set and not empty. */
+static int env_set(const char* name) {
+    const char* value = getenv(name);
+    return value != NULL && value[0] != '\0';
+}
+
+/* 1 if GLIBC_TUNABLES (entries NAME=VALUE separated by ':') sets `tunable`. */
+static int tunable_set(const char* tunable) {
+    const char* entry = getenv("GLIBC_TUNABLES");
+    size_t n = strlen(tunable);
+    while (entry != NULL && *entry != '\0') {
+        if (strncmp(entry, tunable, n) == 0 && entry[n] == '=') return 1;
+        entry = strchr(entry, ':');
+        if (entry != NULL) ++entry;
+    }
+    return 0;
+}
+
+/* One BLAS thread, through the openblas_set_num_threads of the OpenBLAS this library's Ipopt
+ * links (looked up in this library's dependency tree, else the global scope), unless the
+ * environment chose a thread count or there is no OpenBLAS. */
+static int tune_blas(void) {
+    Dl_info info;
+    void* own = NULL;
+    void* symbol;
+    blas_threads_fn set_threads;
+    if (env_set("OPENBLAS_NUM_THREADS") || env_set("GOTO_NUM_THREADS") || env_set("OMP_NUM_THREADS")) return 0;
+    if (dladdr(&TUNE_ANCHOR, &info) != 0 && info.dli_fname != NULL) own = dlopen(info.dli_fname, RTLD_LAZY | RTLD_NOLOAD);
+    symbol = dlsym(own != NULL ? own : RTLD_DEFAULT, "openblas_set_num_threads");
+    if (symbol != NULL) {
+        memcpy(&set_threads, &symbol, sizeof set_threads);  /* POSIX: a function's address as void* */
+        set_threads(1);
+    }
+    if (own != NULL) dlclose(own);
+    return symbol != NULL ? PENDULUM2_TUNED_BLAS : 0;
+}
+
+/* glibc's malloc keeps freed memory (absgen.tuning.MALLOC_SETTINGS), each parameter unless its
+ * MALLOC_*_ variable or GLIBC_TUNABLES entry is set. Elsewhere: nothing. */
+static int tune_malloc(void) {
+    int done = 0;
+#ifdef __GLIBC__
+    if (!env_set("MALLOC_MMAP_THRESHOLD_") && !tunable_set("glibc.malloc.mmap_threshold")
+        && mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024) == 1) done |= PENDULUM2_TUNED_MMAP_THRESHOLD;
+    if (!env_set("MALLOC_TRIM_THRESHOLD_") && !tunable_set("glibc.malloc.trim_threshold")
+        && mallopt(M_TRIM_THRESHOLD, 1024 * 1024 * 1024) == 1) done |= PENDULUM2_TUNED_TRIM_THRESHOLD;
+    if (!env_set("MALLOC_TOP_PAD_") && !tunable_set("glibc.malloc.top_pad")
+        && mallopt(M_TOP_PAD, 256 * 1024 * 1024) == 1) done |= PENDULUM2_TUNED_TOP_PAD;
+#endif
+    return done;
+}
+
+int pendulum2_tune_process(void) { return tune_blas() | tune_malloc(); }
