@@ -6,6 +6,8 @@ gets the same folder. ``--update-golden`` rewrites the golden files instead of c
 
 from __future__ import annotations
 
+import os
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Callable
 
@@ -26,6 +28,20 @@ def pytest_addoption(parser: pytest.Parser) -> None:
 @pytest.fixture(scope="session")
 def update_golden(request: pytest.FixtureRequest) -> bool:
     return bool(request.config.getoption("--update-golden"))
+
+
+@pytest.fixture(scope="session", autouse=True)
+def object_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    """Builds cache their compiled kernels (build_cffi.py's object cache) in a folder of this
+    test session, not in the user's ~/.cache."""
+    folder = tmp_path_factory.mktemp("objects")
+    previous = os.environ.get("ABSGEN_OBJECT_CACHE")
+    os.environ["ABSGEN_OBJECT_CACHE"] = str(folder)
+    yield folder
+    if previous is None:
+        os.environ.pop("ABSGEN_OBJECT_CACHE", None)
+    else:
+        os.environ["ABSGEN_OBJECT_CACHE"] = previous
 
 
 @pytest.fixture(scope="session")

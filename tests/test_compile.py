@@ -213,3 +213,20 @@ def test_cmake_builds_the_split_folder_in_parallel_with_per_file_flags(
 
 def files_text(files: dict[str, bytes]) -> dict[str, str]:
     return {n: b.decode() for n, b in files.items() if "_kernels" in n}
+
+
+def test_object_cache_recompiles_only_what_changed(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A rebuild at other nodes (a new driver and layout, the same per-node kernels) takes the
+    kernels' objects from the content-keyed cache: nothing new is stored but the driver, which
+    is never cached (it includes the folder's headers), and the rebuilt folder solves."""
+    cache = tmp_path / "objects"
+    monkeypatch.setenv("ABSGEN_OBJECT_CACHE", str(cache))
+    first = build(chain_model(2, torque_limit=25.0), formulation="absolute", out=tmp_path / "a", nodes=20,
+                  name="cached2")
+    stored = sorted(p.name for p in cache.glob("*.o"))
+    kernels = sorted(first.path.glob("cached2_kernels*.c"))
+    assert len(stored) == len(kernels) >= 1
+    second = build(chain_model(2, torque_limit=25.0), formulation="absolute", out=tmp_path / "b", nodes=30,
+                   name="cached2")
+    assert sorted(p.name for p in cache.glob("*.o")) == stored
+    assert load(second.path).solve().success

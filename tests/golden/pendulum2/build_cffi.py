@@ -9,12 +9,19 @@ Every C file is compiled to an object by this script, several at once (compile_o
 compiler processes as this process may use CPUs, or $ABSGEN_JOBS), each at its own optimisation
 level (UNITS); cffi then compiles its small wrapper and links them all.
 
+A kernels file that includes nothing of this folder (CasADi's kernels: <math.h> only) is also
+kept in a content-keyed object cache ($ABSGEN_OBJECT_CACHE, default $XDG_CACHE_HOME/absgen/objects
+or ~/.cache/absgen/objects; "0" or "" turns it off): the same compiler, flags and source bytes
+reuse the object, so a rebuild after a change of task, nodes or options recompiles only the
+driver and the kernels that changed (cached_object).
+
 build() also writes ipopt.cmake: where the Ipopt it linked lives on this machine, so that
 CMakeLists.txt finds the same Ipopt without a Python interpreter (see write_ipopt_cmake).
 """
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
 import os
 import shlex
@@ -309,15 +316,93 @@ def _start(source: str, flags: list[str], include_dirs: list[Path], work: Path
     return proc, cmd, obj, log
 
 
+OBJECT_CACHE_ENV = "ABSGEN_OBJECT_CACHE"
+CACHE_KEEP = 256
+"""The most objects the cache keeps; the least recently used beyond are removed."""
+
+
+def object_cache() -> Path | None:
+    """The object cache folder ($ABSGEN_OBJECT_CACHE; "0" or empty: none), created if needed;
+    None when off or not writable."""
+    chosen = os.environ.get(OBJECT_CACHE_ENV)
+    if chosen is not None and chosen.strip() in ("", "0"):
+        return None
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    folder = Path(chosen) if chosen is not None else base / "absgen" / "objects"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return folder if os.access(folder, os.W_OK) else None
+
+
+def _compiler_identity() -> bytes:
+    """The compiler command and its --version output (a changed compiler never reuses objects)."""
+    try:
+        version = subprocess.run([*compiler(), "--version"], capture_output=True, timeout=60).stdout
+    except (OSError, subprocess.SubprocessError):
+        version = b"?"
+    return shlex.join(compiler()).encode() + b"\0" + version
+
+
+def cache_key(source: str, flags: list[str], identity: bytes) -> str | None:
+    """The cache key of a C file of this folder (SHA-256 of the compiler, the flags and the
+    source bytes), or None when it includes a file in quotes (a header of this folder, whose
+    content the key would not cover): such files are always compiled."""
+    text = (HERE / source).read_bytes()
+    if b'#include "' in text:
+        return None
+    digest = hashlib.sha256(identity + b"\0" + "\0".join([*CFLAGS, *flags]).encode() + b"\0" + text)
+    return digest.hexdigest()
+
+
+def cached_object(cache: Path | None, key: str | None, work: Path, source: str) -> Path | None:
+    """The cached object of ``key`` copied into ``work`` (its use time refreshed), or None."""
+    if cache is None or key is None or not (cache / f"{key}.o").is_file():
+        return None
+    obj = work / (Path(source).stem + ".o")
+    try:
+        shutil.copyfile(cache / f"{key}.o", obj)
+        os.utime(cache / f"{key}.o")
+    except OSError:
+        return None
+    return obj
+
+
+def store_object(cache: Path | None, key: str | None, obj: Path) -> None:
+    """Put a freshly compiled object into the cache (atomically: a temporary name, then rename)
+    and trim the cache to CACHE_KEEP objects; a failure only loses the cache entry."""
+    if cache is None or key is None:
+        return
+    try:
+        fd, temporary = tempfile.mkstemp(dir=cache, suffix=".tmp")
+        os.close(fd)
+        shutil.copyfile(obj, temporary)
+        os.replace(temporary, cache / f"{key}.o")
+        entries = sorted(cache.glob("*.o"), key=lambda p: p.stat().st_mtime, reverse=True)
+        for old in entries[CACHE_KEEP:]:
+            old.unlink()
+    except OSError:
+        pass
+
+
 def compile_objects(include_dirs: list[Path], work: Path,
                     progress: Callable[[int, int, str], None] = _report_to_absgen) -> list[Path]:
     """Every file of UNITS compiled to an object in ``work``, jobs() compiler processes at a
     time, in UNITS order (the longest first); the objects in UNITS order. progress(done, total,
     source) after each one. The processes are started and reaped from this one thread (gcc's output was not
     reproducible when started from worker threads)."""
-    pending = list(UNITS)
-    running: dict[str, tuple[subprocess.Popen, list[str], Path, Path]] = {}
+    cache = object_cache()
+    identity = _compiler_identity() if cache is not None else b""
+    keys = {source: cache_key(source, flags, identity) if cache is not None else None for source, flags in UNITS}
     objects: dict[str, Path] = {}
+    for source, _ in UNITS:
+        hit = cached_object(cache, keys[source], work, source)
+        if hit is not None:
+            objects[source] = hit
+            progress(len(objects), len(UNITS), source)
+    pending = [unit for unit in UNITS if unit[0] not in objects]
+    running: dict[str, tuple[subprocess.Popen, list[str], Path, Path]] = {}
     try:
         while pending or running:
             while pending and len(running) < jobs():
@@ -335,6 +420,8 @@ def compile_objects(include_dirs: list[Path], work: Path,
                 if output:
                     sys.stderr.write(output)
                 objects[source] = obj
+                if not output:  # only clean compiles: a hit would hide the warnings
+                    store_object(cache, keys[source], obj)
                 progress(len(objects), len(UNITS), source)
     finally:
         for proc, *_ in running.values():  # an error or an interrupt: stop the others
