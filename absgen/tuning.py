@@ -108,7 +108,7 @@ def _shared() -> dict[str, Any]:
     holder = sys.modules.get(_SHARED_NAME)
     if holder is None:
         fresh = types.ModuleType(_SHARED_NAME, "absgen's process tuning state (absgen.tuning)")
-        fresh.__dict__.update(lock=threading.Lock(), state=None, automatic=None, blas_limit=None, retried=False)
+        fresh.__dict__.update(lock=threading.RLock(), state=None, automatic=None, blas_limit=None, retried=False)
         holder = sys.modules.setdefault(_SHARED_NAME, fresh)
     return holder.__dict__
 
@@ -147,16 +147,26 @@ def ensure_tuned() -> Tuning:
     ``tune_process()``) is applied once more, the first time this is called."""
     shared = _shared()
     state = shared["state"]
-    if state is not None and state.enabled and state.blas_source == "not loaded" and not shared["retried"]:
-        shared["retried"] = True
-        return tune_process()
-    if state is not None and (state.enabled or not automatic_enabled()):
-        return state
-    if automatic_enabled():
-        return tune_process()
-    with shared["lock"]:
+    if state is not None and _settled(state, shared):
+        return state  # the fast path of every solve after the first
+    with shared["lock"]:  # first solves of several threads: one tunes, the others see its result
+        state = shared["state"]
+        if state is not None and state.enabled and state.blas_source == "not loaded" and not shared["retried"]:
+            shared["retried"] = True
+            return tune_process()
+        if state is not None and (state.enabled or not automatic_enabled()):
+            return state
+        if automatic_enabled():
+            return tune_process()
         shared["state"] = _untuned(shared["blas_limit"])
         return shared["state"]
+
+
+def _settled(state: Tuning, shared: dict[str, Any]) -> bool:
+    """True when ``ensure_tuned`` has nothing left to do for ``state``."""
+    if state.enabled:
+        return state.blas_source != "not loaded" or bool(shared["retried"])
+    return not automatic_enabled()
 
 
 def _untuned(limit: int | None) -> Tuning:
