@@ -125,12 +125,13 @@ def test_result_g_is_the_drivers_own_without_evaluating_again(folder: Path) -> N
     calls = []
     c_eval = solver._fn["eval"]
     solver._fn["eval"] = lambda *a: calls.append(a) or c_eval(*a)
-    for res in (cold, solver.solve(guess=cold), solver.solve(options={"max_iter": 3})):
+    # converged warm and cold (g kept from Ipopt's last evaluation), stopped early (either path)
+    for kwargs in ({"guess": cold}, {}, {"options": {"max_iter": 3}}):
         calls.clear()
-        again = solver.solve(guess=res) if res is cold else res
+        res = solver.solve(**kwargs)
         assert calls == []
-        _, g = solver.evaluate(again.x)
-        assert np.array_equal(again.g, g)
+        _, g = solver.evaluate(res.x)
+        assert np.array_equal(res.g, g)
 
 
 @pytest.mark.compile
