@@ -126,15 +126,16 @@ target_link_libraries(pendulum2_objects PRIVATE absgen_ipopt)
 foreach(_target pendulum2 pendulum2_static)
   if(_target STREQUAL "pendulum2")
     add_library(${_target} SHARED $<TARGET_OBJECTS:pendulum2_objects>)
-    # pendulum2.h does not include Ipopt: users of the shared library never see it
-    target_link_libraries(${_target} PRIVATE absgen_ipopt)
+    # pendulum2.h does not include Ipopt: users of the shared library never see it;
+    # CMAKE_DL_LIBS: dladdr/dlopen of pendulum2_tune_process (libdl before glibc 2.34)
+    target_link_libraries(${_target} PRIVATE absgen_ipopt ${CMAKE_DL_LIBS})
   else()
     add_library(${_target} STATIC $<TARGET_OBJECTS:pendulum2_objects>)
     set_target_properties(${_target} PROPERTIES POSITION_INDEPENDENT_CODE ON)
     # a static library's users link Ipopt themselves: this target in the build tree, the
     # library file once installed (absgen_ipopt is not exported)
     target_link_libraries(${_target} PUBLIC "$<BUILD_INTERFACE:absgen_ipopt>"
-                                            "$<INSTALL_INTERFACE:${_ipopt_libraries}>")
+                                            "$<INSTALL_INTERFACE:${_ipopt_libraries}>" ${CMAKE_DL_LIBS})
   endif()
   add_library(pendulum2::${_target} ALIAS ${_target})
   target_include_directories(${_target} PUBLIC "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>"

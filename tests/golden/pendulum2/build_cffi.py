@@ -440,6 +440,8 @@ def build(tmpdir: Path | None = None, verbose: bool = False) -> Path:
                 "extra_link_args": ["-Wl,-rpath,$ORIGIN/lib"]}
     else:
         link = {"libraries": ["ipopt"], "runtime_library_dirs": [str(libdir)], "extra_link_args": []}
+    if sys.platform.startswith("linux"):
+        link["libraries"].append("dl")  # dladdr/dlopen of tune_process: libdl before glibc 2.34
     with tempfile.TemporaryDirectory(dir=tmpdir) as work:
         objects = compile_objects([HERE, include], Path(work))
         ffi = cffi.FFI()
