@@ -26,6 +26,7 @@ from absgen.cli.common import (
     load_result_file,
     load_solver_folder,
     out,
+    refuse_inputs_as_outputs,
     write_atomically,
 )
 from absgen.cli.progress import solve_display
@@ -198,10 +199,14 @@ def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None,
         ipopt.setdefault("print_level", 5)
     several = not Path(target).is_dir() and formulation == "both"
     saves = save_paths(save, several, ["absolute", "relative"] if several else ["*"])
+    refuse_inputs_as_outputs({"--save" if form == "*" else f"--save ({form})": path for form, path in saves.items()},
+                             {"TARGET": target, "--guess": guess_file})
     guess = load_result_file(guess_file, "--guess") if guess_file else None
     results = []
-    for folder in _folders(target, formulation, out_dir, nodes, name, quiet, scheme):
+    for index, folder in enumerate(_folders(target, formulation, out_dir, nodes, name, quiet, scheme)):
         solver = load_solver_folder(folder)
+        if index == 0:
+            report_tuning(verbose)
         if intervals is not None:
             solver, run_params = at_intervals(solver, intervals, parsed_params)
         else:
@@ -222,6 +227,20 @@ def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None,
     print_results(results)
     if not all(res.success for _, res in results):
         sys.exit(EXIT_NOT_CONVERGED)
+
+
+def report_tuning(verbose: bool) -> None:
+    """Tune this process for the solves (absgen.runtime.tuning, unless ABSGEN_TUNE=0), after the first
+    folder's library is loaded, and print, once: what of the user's environment was kept instead
+    (and the warning that more BLAS threads may change the iteration path), and with --verbose
+    the whole tuning."""
+    from absgen.runtime import tuning
+
+    state = tuning.ensure_tuned()
+    for note in state.notes:
+        err.print(f"note: {note}", markup=False)
+    if verbose:
+        err.print(f"process: {state.describe()}", markup=False)
 
 
 def at_intervals(solver: Any, intervals: int, params: dict[str, Any]) -> tuple[Any, dict[str, Any]]:

@@ -54,7 +54,7 @@ TEMPLATES: dict[str, str] = {
 
 _RUNTIME = Path(__file__).parent.parent / "runtime"
 """absgen's runtime package, which a solver folder carries whole as ``RUNTIME_COPY`` (numpy and
-cffi only: Solver, Result, the mesh rules, the audit)."""
+cffi only: Solver, Result, the mesh rules, the audit, the process tuning)."""
 
 
 def templates_dir() -> Path:

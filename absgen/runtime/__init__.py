@@ -6,21 +6,35 @@ folder holds a copy of this whole package (``_absgen_runtime/``), so it imports 
 - ``solver``: ``Solver`` (one compiled handle: parameters, bounds, options, solve) and ``load``;
 - ``compiled``: the handle's compiled functions (f, g, derivatives, kinematics, joint maps, dynamics);
 - ``guesses``: straight-line, random and per-block starting points;
-- ``result``: ``Result`` and ``Start``, saved and loaded;
+- ``result``: ``Result`` and ``Start``, saved and loaded; ``result_file``: a result file read as data;
 - ``carry``: a solution carried over between formulations (``Solver.guess_from``);
 - ``options``: Ipopt options, the linked Ipopt's option table and the check every option meets;
-- ``folder``: layout.json, build.json's checksums and the compiled sizes, checked before loading;
+- ``folder``: layout.json, build.json's checksums, the library's ELF structure and the compiled sizes,
+  checked before loading; ``memory``: a mesh's solve memory, estimated before allocating;
 - ``blocks``: where each block lies in x and g; ``values``: checks on every value handed to C;
 - ``mesh``: the run-time mesh's placement rules; ``audit``: re-simulation of a result;
-- ``progress``: Ipopt's per-iteration callback as ``Iteration`` records.
+- ``progress``: Ipopt's per-iteration callback as ``Iteration`` records;
+- ``tuning``: one BLAS thread and glibc malloc keeping freed memory, before the first solve.
 """
 
 from .folder import DamagedFolderError, load_layout, verify_folder
-from .options import DEFAULT_OPTIONS, SPATIAL_OPTIONS, WARM_START_OPTIONS, checked_option, option_table
+from .memory import MeshTooLargeError
+from .options import (
+    DEFAULT_OPTIONS,
+    MODEL_FILE_OPTIONS,
+    SPATIAL_OPTIONS,
+    WARM_START_OPTIONS,
+    checked_model_option,
+    checked_option,
+    option_table,
+)
 from .progress import Iteration
 from .result import Result, Start
+from .result_file import ResultFileError
 from .solver import Solver, load
+from .tuning import process_tuning, tune_process
 
-__all__ = ["DEFAULT_OPTIONS", "SPATIAL_OPTIONS", "WARM_START_OPTIONS", "DamagedFolderError", "Iteration",
-           "Result", "Solver", "Start", "checked_option", "load", "load_layout", "option_table",
+__all__ = ["DEFAULT_OPTIONS", "MODEL_FILE_OPTIONS", "SPATIAL_OPTIONS", "WARM_START_OPTIONS", "DamagedFolderError",
+           "Iteration", "MeshTooLargeError", "Result", "ResultFileError", "Solver", "Start", "checked_model_option",
+           "checked_option", "load", "load_layout", "option_table", "process_tuning", "tune_process",
            "verify_folder"]

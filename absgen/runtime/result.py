@@ -13,6 +13,16 @@ import numpy as np
 
 from . import mesh as _mesh
 from .blocks import find, has_block, point_spacing, problem_text, signature
+from .result_file import (
+    SCALARS,
+    ResultFileError,
+    check_derived,
+    checked_arrays,
+    checked_meta,
+    checked_result_layout,
+    json_entry,
+    read_result_entries,
+)
 
 if TYPE_CHECKING:
     from .solver import Solver
@@ -176,7 +186,7 @@ class Result:
 
     def save(self, path: str | Path) -> None:
         """Write this result to ``path`` (numpy .npz format, whatever the suffix) for ``Result.load``."""
-        meta = {k: getattr(self, k) for k in _SCALARS}
+        meta = {k: getattr(self, k) for k in SCALARS}
         meta["evaluations"] = self.evaluations
         meta["seed"] = self.seed
         with open(path, "wb") as f:  # a file object: numpy would append ".npz" to a bare name
@@ -186,12 +196,22 @@ class Result:
     @classmethod
     def load(cls, path: str | Path, solver: Solver | None = None) -> Result:
         """Read a result written by ``save``; ``solver`` (its problem's, optional) gives it the
-        joint-space maps that ``joint_angles`` and ``Solver.guess_from`` need."""
-        with np.load(path) as data:
-            meta = json.loads(str(data["meta"]))
-            arrays = {k: np.array(data[k]) for k in ("x", "g", "lam_g", "lam_x", "params")}
-            layout = json.loads(str(data["layout"]))
-        result = cls(layout=layout, **arrays, **meta)
+        joint-space maps that ``joint_angles`` and ``Solver.guess_from`` need.
+
+        A result file is data from anywhere, read as carefully as a model file: only a regular
+        file of at most MAX_RESULT_BYTES, never unpickled, every array checked for dtype, shape
+        and finiteness against the layout it carries, and that layout for the types and sizes the
+        runtime slices by. ResultFileError (a ValueError) names the file and the bad field;
+        FileNotFoundError for a missing file."""
+        entries = read_result_entries(path)
+        try:
+            layout = checked_result_layout(json_entry(entries, "layout"))
+            meta = checked_meta(json_entry(entries, "meta"))
+            arrays = checked_arrays(entries, layout)
+            result = cls(layout=layout, **arrays, **meta)
+            check_derived(result)
+        except ResultFileError as exc:
+            raise ResultFileError(f"{path}: {exc}") from None
         return result.attach(solver) if solver is not None else result
 
 
@@ -203,8 +223,6 @@ def _audit_module() -> Any:
     return audit
 
 
-_SCALARS = ("status", "status_name", "iterations", "objective", "constr_viol", "dual_inf",
-            "solve_time", "eval_time")
 
 
 @dataclass(frozen=True)

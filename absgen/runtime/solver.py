@@ -11,13 +11,19 @@ what is allowed and what was given: arrays must be real, finite (bounds may be Â
 and of the right size, parameters inside their ranges (layout.json), Ipopt options known to the
 linked Ipopt with a value of its type and range. A folder is checked against the SHA-256 sums in
 its build.json before its compiled module is imported, and the module's compiled sizes against
-its layout.json, so a damaged folder raises ``DamagedFolderError`` instead of corrupting memory.
+its layout.json, so a damaged folder raises ``DamagedFolderError`` instead of corrupting memory;
+the compiled module must also be a complete ELF object (``elf_problem``), since dlopen of a
+truncated one dies with SIGBUS. A solver folder is code, trusted like any compiled library; a
+result file is data: ``Result.load`` reads only a bounded regular file, never unpickles, and
+checks every entry against the layout it carries (``ResultFileError``). A mesh whose solve would
+not fit in memory is refused before anything is allocated (``MeshTooLargeError``).
 """
 
 from __future__ import annotations
 
 import hashlib
 import math
+import sys
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -25,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from . import mesh as _mesh
+from . import tuning as _tuning
 from .blocks import (
     bounds_array,
     constraint_bounds,
@@ -34,9 +41,21 @@ from .blocks import (
     x_place,
 )
 from .carry import carry_over, carry_over_problem
-from .folder import BUILD_RECORD, DamagedFolderError, check_compiled_layout, verify_folder
+from .folder import (
+    BUILD_RECORD,
+    DamagedFolderError,
+    check_compiled_layout,
+    verify_folder,
+)
 from .guesses import Guesses
-from .options import DEFAULT_OPTIONS, SPATIAL_OPTIONS, WARM_START_OPTIONS, checked_option, ipopt_options
+from .memory import check_solve_memory
+from .options import (
+    DEFAULT_OPTIONS,
+    SPATIAL_OPTIONS,
+    WARM_START_OPTIONS,
+    checked_option,
+    ipopt_options,
+)
 from .progress import Iteration, Progress
 from .result import Result, Start, is_result, is_start
 from .values import check_order, check_range, describe, vector
@@ -83,6 +102,12 @@ class Solver(Guesses):
     def name(self) -> str:
         return self.layout["name"]
 
+    @property
+    def tuning(self) -> Any:
+        """The process tuning in effect (absgen.runtime.tuning.Tuning: BLAS threads, malloc settings and
+        what the environment set instead), or None before the process's first solve."""
+        return _tuning.process_tuning()
+
     def with_mesh(self, intervals: int | None = None, fractions: Any = None) -> Solver:
         """A new Solver on the same compiled library at ``intervals`` mesh intervals (None: this
         solver's) with per-interval duration ``fractions`` (None: uniform; else m numbers > 0
@@ -91,6 +116,7 @@ class Solver(Guesses):
         m = self.intervals if intervals is None else _mesh.check_intervals(intervals, self._build_layout)
         if fractions is None and m == _mesh.build_intervals(self._build_layout):
             return Solver(self._ffi, self._lib, self._build_layout, self._prefix)
+        check_solve_memory(_mesh.layout_at_mesh(self._build_layout, m, fractions))  # checks fractions too
         return Solver(self._ffi, self._lib, self._build_layout, self._prefix, m, fractions)
 
     @property
@@ -199,8 +225,11 @@ class Solver(Guesses):
         a spatial model the adaptive barrier, SPATIAL_OPTIONS) over DEFAULT_OPTIONS.
         progress: called with an ``Iteration`` after every Ipopt iteration (iteration 0 too);
         returning False stops the solve (status User_Requested_Stop); an exception raised in it
-        stops the solve and is re-raised here.
+        stops the solve and is re-raised here. The first solve of the process tunes it for speed
+        and reproducibility unless ABSGEN_TUNE=0 (absgen.runtime.tuning: one BLAS thread, glibc malloc
+        keeping MUMPS's work arrays; ``tuning`` says what was done).
         """
+        _tuning.ensure_tuned()
         if warm_start not in (None, True, False):
             raise TypeError(f"warm_start: expected None, True or False, got {describe(warm_start)}")
         if progress is not None and not callable(progress):
@@ -329,8 +358,10 @@ class Solver(Guesses):
                 raise MemoryError("out of memory while storing Ipopt options")
 
     def _result(self, p: np.ndarray, iterated: bool) -> Result:
-        """The handle's solution and statistics; g, constr_viol (and the objective when Ipopt
-        never evaluated f) recomputed at the returned x; dual_inf NaN unless an iteration ran."""
+        """The handle's solution and statistics. g is the C driver's own g at the returned x (its
+        solve's last evaluation there, NAME_get_solution), so it is not evaluated again here;
+        constr_viol is recomputed from it, the objective only when Ipopt never evaluated f;
+        dual_inf NaN unless an iteration ran."""
         lay = self.layout
         x, lam_x = np.zeros(lay["n_x"]), np.zeros(lay["n_x"])
         g, lam_g = np.zeros(lay["n_g"]), np.zeros(lay["n_g"])
@@ -346,8 +377,12 @@ class Solver(Guesses):
         if st.status == ERROR_INPUT:
             raise ValueError(f"{self._prefix}_solve refused a non-finite start or multiplier")
         evaluations = {k: int(getattr(st, f"n_eval_{k}")) for k in ("f", "grad_f", "g", "jac_g", "h")}
-        f, g, ok = self._evaluate(x) if np.all(np.isfinite(x)) else (math.nan, np.full(lay["n_g"], math.nan), False)
-        objective = float(st.objective) if evaluations["f"] > 0 else (f if ok else math.nan)
+        ok = bool(np.isfinite(x).all()) and not np.isnan(g).any()  # C: g(x) at x, NaN if not evaluable
+        if evaluations["f"] > 0:
+            objective = float(st.objective)
+        else:  # Ipopt never evaluated f (it stopped before its first iteration)
+            f, _, evaluated = self._evaluate(x) if ok else (math.nan, g, False)
+            objective = f if evaluated else math.nan
         return Result(
             layout=lay, x=x, g=g, lam_g=lam_g, lam_x=lam_x, params=p, status=int(st.status),
             status_name=status_name, iterations=int(st.iterations), objective=objective,
@@ -392,7 +427,6 @@ def load(path: str | Path) -> Solver:
     loaded side by side in one process.
     """
     import importlib.util
-    import sys
 
     folder = Path(path).resolve()
     if not (folder / "layout.json").exists():

@@ -42,7 +42,7 @@ def real_array(value: Any, what: str) -> np.ndarray:
     return arr.astype(float)
 
 
-def _where(what: str, indices: np.ndarray, locate: Callable[[int], str] | None) -> str:
+def place_text(what: str, indices: np.ndarray, locate: Callable[[int], str] | None) -> str:
     """``what[i] (where)`` for the first offending index, and how many more there are."""
     i = int(indices[0])
     place = f"{what}[{i}]" + (f" ({locate(i)})" if locate else "")
@@ -59,7 +59,7 @@ def vector(value: Any, size: int, what: str, allow_inf: bool = False,
     bad = np.flatnonzero(np.isnan(arr) if allow_inf else ~np.isfinite(arr))
     if bad.size:
         kind = "no NaN" if allow_inf else "finite numbers"
-        raise ValueError(f"{what}: expected {kind}, got {arr[bad[0]]} at {_where(what, bad, locate)}")
+        raise ValueError(f"{what}: expected {kind}, got {arr[bad[0]]} at {place_text(what, bad, locate)}")
     return arr
 
 
@@ -90,4 +90,4 @@ def check_order(lbx: np.ndarray, ubx: np.ndarray, locate: Callable[[int], str]) 
         if bad.size:
             i = int(bad[0])
             raise ValueError(f"bounds: expected {text}, got lbx = {lbx[i]}, ubx = {ubx[i]} at "
-                             f"{_where('lbx', bad, locate)}")
+                             f"{place_text('lbx', bad, locate)}")
