@@ -161,7 +161,7 @@ def _pendulum_with(options: tuple[tuple[str, object], ...]):
 @pytest.mark.parametrize("case", list(REFUSED))
 def test_a_model_built_in_python_cannot_put_a_refused_option_into_the_preset_table(case: str) -> None:
     from absgen.nlp.layout import ipopt_entry
-    from absgen.nlp.problem import transcribe
+    from absgen.nlp.transcription import transcribe
 
     name, value, reason = REFUSED[case]
     problem = transcribe(_pendulum_with((("max_iter", 7), (name, value))), nodes=3)
@@ -174,7 +174,7 @@ def test_a_model_built_in_python_cannot_put_a_refused_option_into_the_preset_tab
 
 def test_generated_files_of_such_a_model_are_refused_before_any_driver_is_written() -> None:
     from absgen.codegen import generate as codegen
-    from absgen.nlp.problem import transcribe
+    from absgen.nlp.transcription import transcribe
 
     problem = transcribe(_pendulum_with((("output_file", "/tmp/absgen-must-not-exist.txt"),)), nodes=3)
     with pytest.raises(ValueError, match=r"task\.ipopt\.output_file: a model file may not set"):
@@ -304,7 +304,7 @@ def test_absgen_solve_option_writes_the_log_and_refuses_a_huge_number(built, tmp
 
 
 def test_compare_option_takes_a_file_option_and_refuses_a_huge_number() -> None:
-    from absgen.analysis import command
+    from absgen.cli import compare as command
     from absgen.cli.common import UsageProblem
 
     assert command.checked_ipopt_options(("output_file=run.log",)) == {"output_file": "run.log"}
