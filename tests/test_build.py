@@ -337,6 +337,25 @@ def test_build_cffi_rebuilds_the_module_standalone(example, example_run, tmp_pat
     assert run["success"] and run["x"] == example_run["x"]
 
 
+def test_load_checks_the_folder_once(example, monkeypatch):
+    """``absgen.load`` hashes every file of the folder once, before importing it: the folder's own
+    ``solver()`` is told so, instead of hashing the whole folder (megabytes of compiled code for a
+    spatial model) a second time."""
+    module = example.path / json.loads((example.path / absgen.build.pipeline.BUILD_RECORD).read_text())["module"]
+    reads = []
+    read_bytes = Path.read_bytes
+
+    def counting(self: Path) -> bytes:
+        if self.resolve() == module.resolve():
+            reads.append(self)
+        return read_bytes(self)
+
+    monkeypatch.setattr(Path, "read_bytes", counting)
+    load(example.path)
+    load(example.path)
+    assert len(reads) == 2  # one check per load
+
+
 @pytest.mark.compile
 def test_loading_a_rebuilt_folder_in_the_same_process_is_refused(tmp_path):
     """The dynamic loader returns the already-mapped library for a path it has seen, so the new

@@ -453,4 +453,4 @@ def load(path: str | Path) -> Solver:
         except BaseException:
             del sys.modules[module_name]
             raise
-    return module.solver()
+    return module.solver(_verified=True)  # checked above, before its code was imported

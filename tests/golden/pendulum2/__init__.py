@@ -23,10 +23,12 @@ LAYOUT = load_layout(HERE / "layout.json")
 __all__ = ["LAYOUT", "Result", "Solver", "process_tuning", "solver", "tune_process"]
 
 
-def solver() -> Solver:
+def solver(_verified: bool = False) -> Solver:
     """A new, independent solver handle. The folder's files are checked against build.json
-    first, so a damaged folder raises DamagedFolderError instead of loading broken code."""
-    verify_folder(HERE)
+    first, so a damaged folder raises DamagedFolderError instead of loading broken code
+    (``_verified``: absgen.load has just checked them, before importing this module)."""
+    if not _verified:
+        verify_folder(HERE)
     from . import _pendulum2_cffi as _ext
 
     return Solver(_ext.ffi, _ext.lib, LAYOUT, prefix="pendulum2")
