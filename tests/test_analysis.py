@@ -242,6 +242,7 @@ def _fake_timing() -> tuple[dict[str, timing.TimingStats], list[timing.SolveReco
     return {f: timing.summarise(records, f) for f in ("absolute", "relative")}, records
 
 
+@pytest.mark.slow
 def test_figures_are_written_as_valid_pngs(tmp_path: Path) -> None:
     c = _symbolic(chain(3), 10)
     stats, records = _fake_timing()
@@ -292,6 +293,7 @@ def test_failed_run_leaves_previous_report_untouched(tmp_path: Path, monkeypatch
     assert [p.name for p in tmp_path.iterdir()] == ["rep"]  # no staging folder left behind
 
 
+@pytest.mark.slow
 @pytest.mark.compile
 @pytest.mark.solve
 def test_compare_writes_report_for_two_link_chain(tmp_path: Path) -> None:
@@ -321,6 +323,7 @@ def test_compare_writes_report_for_two_link_chain(tmp_path: Path) -> None:
     assert [p.name for p in out.parent.iterdir()] == ["p2"]
 
 
+@pytest.mark.slow
 @pytest.mark.compile
 @pytest.mark.solve
 def test_parallel_solves_equal_serial_solves(built) -> None:
@@ -359,6 +362,7 @@ def test_refuses_to_replace_a_folder_that_is_not_a_report(tmp_path: Path) -> Non
     assert (tmp_path / "precious.txt").read_text() == "keep me"
 
 
+@pytest.mark.slow
 @pytest.mark.compile
 @pytest.mark.solve
 def test_sweep_rows_report_each_n(built, tmp_path: Path) -> None:

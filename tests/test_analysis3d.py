@@ -159,6 +159,7 @@ def test_contact_spy_stacks_the_spatial_jacobian_with_named_columns(dyn, monkeyp
     assert "foot, absolute: ∇²z_c (12 × 12): 12 nz" in titles
 
 
+@pytest.mark.slow
 def test_symbolic_compare_of_a_spatial_model_writes_its_report(tmp_path: Path) -> None:
     """The --skip-solve comparison of a Model built in Python: every figure, per-formulation
     tables of the Coriolis rows, the 3D caveat, the contact numbers counted above."""
@@ -203,6 +204,7 @@ def spatial_motions() -> dict[str, motion.Motion]:
     return out
 
 
+@pytest.mark.slow
 def test_compare_motion_pictures_of_a_spatial_model(tmp_path: Path, monkeypatch) -> None:
     from PIL import Image
 

@@ -84,6 +84,7 @@ def comparison(records: list[timing.SolveRecord]) -> Comparison:
     return c
 
 
+@pytest.mark.slow
 def test_the_recorded_audit_is_result_audit_of_the_same_solve(records, oracle) -> None:
     assert len(records) == 4
     for r in records:
@@ -140,6 +141,7 @@ def test_no_audit_records_none_and_writes_no_audit_section(folders) -> None:
 # ----------------------------------------------------------- compare --scheme (issue 10, item 5)
 
 
+@pytest.mark.slow
 def test_compare_with_a_scheme_measures_and_audits_that_scheme(tmp_path: Path) -> None:
     """``--scheme hermite_simpson``: the sizes are those of the Hermite–Simpson transcription
     (2 points per interval), every solve is audited as Hermite–Simpson, and the report says so."""

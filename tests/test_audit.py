@@ -80,6 +80,7 @@ def casadi_terms(dyn: Dynamics, q: np.ndarray, v: np.ndarray) -> dict[str, np.nd
             "Jc_dot_v": Jcdv.ravel(), "phi": phi.ravel(), "kinetic": T, "potential": V}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", ["pendulum2", "cartpole", "leg3d"])
 def test_dynamics_terms_equal_casadis_dynamics_at_random_states(folders: dict[str, Any], key: str) -> None:
     case = folders[key]
@@ -354,6 +355,7 @@ def test_solve_prints_the_audit_and_no_audit_skips_it(folders: dict[str, Any]) -
     assert skipped.exit_code == 0 and "audit of" not in skipped.output
 
 
+@pytest.mark.slow
 def test_c_dynamics_terms_from_a_c_program_equal_python(folders: dict[str, Any], tmp_path: Path) -> None:
     """tests/c/check_dynamics_terms.c, compiled with -std=c99 -Wall -Wextra -Werror -pedantic
     against the 3D leg's folder: the C API's argument order and column-major matrices are the
@@ -461,6 +463,7 @@ def test_an_interval_the_integrator_gives_up_on_fails_and_is_named(folders: dict
     assert f"{report.resolved.size} interval(s) could not be re-simulated" in report.summary()
 
 
+@pytest.mark.slow
 @pytest.mark.compile
 @pytest.mark.solve
 def test_multi_point_schemes_are_audited_through_their_layout_table(tmp_path: Path) -> None:

@@ -236,6 +236,7 @@ def test_interrupted_rebuild_keeps_previous_build(example, example_run, monkeypa
 # ------------------------------------------------------------------------------ reuse / rebuild
 
 
+@pytest.mark.slow
 def test_unchanged_model_reuses_changed_model_rebuilds(example, tmp_path):
     out = tmp_path / "out"
     shutil.copytree(example.path, out / "pendulum2")
@@ -292,6 +293,7 @@ def test_altered_module_is_rebuilt_not_reused(example, tmp_path):
     assert module.read_bytes() == (example.path / module.name).read_bytes()
 
 
+@pytest.mark.slow
 def test_report_names_the_formulation_a_build_replaced(tmp_path):
     model = chain(1)
     first = build(model, "relative", out=tmp_path, name="swap", nodes=10)
@@ -356,6 +358,7 @@ def test_load_checks_the_folder_once(example, monkeypatch):
     assert len(reads) == 2  # one check per load
 
 
+@pytest.mark.slow
 @pytest.mark.compile
 def test_loading_a_rebuilt_folder_in_the_same_process_is_refused(tmp_path):
     """The dynamic loader returns the already-mapped library for a path it has seen, so the new

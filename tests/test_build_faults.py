@@ -102,6 +102,7 @@ KILLS = [("staged", "exchange"), ("compiled", "exchange"), ("recorded", "exchang
          ("swapped", "exchange"), ("moved_old", "fallback"), ("swapped", "fallback")]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("point", "mode"), KILLS, ids=[f"{p}-{m}" for p, m in KILLS])
 def test_killed_build_leaves_a_complete_folder_and_the_next_build_cleans_up(out, previous, point, mode):
     before = tree(out / "pendulum2")
@@ -132,6 +133,7 @@ def test_killed_build_leaves_a_complete_folder_and_the_next_build_cleans_up(out,
         assert tree(target) == before
 
 
+@pytest.mark.slow
 def test_concurrent_builds_of_one_target_both_succeed_and_leave_one_complete_build(out):
     script = "import sys\nfrom absgen.build.pipeline import build\nbuild(sys.argv[1], out=sys.argv[2], nodes=int(sys.argv[3]))\n"
     procs = [child(str(EXAMPLE), str(out), n, script=script) for n in ("10", "12", "10")]

@@ -131,6 +131,7 @@ def bare_venv(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return venv
 
 
+@pytest.mark.slow
 def test_moved_bundle_solves_from_a_venv_without_casadi(bundled: Path, bare_venv: Path, tmp_path: Path) -> None:
     shipped = tmp_path / "elsewhere" / NAME
     shutil.copytree(bundled, shipped, symlinks=True)
@@ -165,6 +166,7 @@ def test_moved_bundle_builds_with_cmake(bundled: Path, tmp_path: Path) -> None:
     assert f"{shipped}/lib" in section["RUNPATH"] + section["RPATH"]
 
 
+@pytest.mark.slow
 def test_bundle_request_rebuilds_an_unbundled_folder(tmp_path: Path) -> None:
     """Bundling is part of what a build is: asking for it (or dropping it) rebuilds."""
     model = chain_model(2, torque_limit=25.0)

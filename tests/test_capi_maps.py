@@ -61,6 +61,7 @@ def random_joints(solver: Solver, rng: np.random.Generator) -> np.ndarray:
     return rng.uniform(-2.0, 2.0, solver.layout["nj"])
 
 
+@pytest.mark.slow
 def test_maps_invert_each_other(case: tuple[Solver, Any]) -> None:
     solver = case[0]
     rng = np.random.default_rng(1)

@@ -209,6 +209,7 @@ def test_failed_compilation_exits_2_and_keeps_brackets(tmp_path: Path, monkeypat
     assert "[-Werror]" in result.output
 
 
+@pytest.mark.slow
 @pytest.mark.compile
 def test_build_says_which_formulation_it_replaced(tmp_path: Path) -> None:
     model = tmp_path / "pendulum1.yaml"

@@ -71,6 +71,7 @@ def readme_generated(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return generated
 
 
+@pytest.mark.slow
 def test_readme_c_command_works_without_a_venv(readme_generated: Path, tmp_path: Path) -> None:
     env = no_venv_env()
     bdir = tmp_path / "build"

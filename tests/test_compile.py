@@ -128,6 +128,7 @@ def _solve(path: Path) -> tuple[np.ndarray, float, int]:
     return res.x, res.objective, res.iterations
 
 
+@pytest.mark.slow
 @pytest.mark.compile
 @pytest.mark.solve
 def test_split_build_at_every_level_solves_like_the_one_file_build(

@@ -92,7 +92,9 @@ def test_python_files_parse_and_keep_the_text(base, source):
         compile(files[name], name, "exec")
     doc = ast.get_docstring(ast.parse(files["__init__.py"]), clean=False)
     assert f"from {source}. Do not edit" in doc  # the docstring holds the text itself
-    assert ast.parse(files["__init__.py"]).body[0].end_lineno == 10  # and ends where it did
+    plain = rendered(base, "model.yaml")["__init__.py"]
+    # and ends where a plain file name's docstring ends: the hostile text adds no line
+    assert ast.parse(files["__init__.py"]).body[0].end_lineno == ast.parse(plain).body[0].end_lineno
 
 
 @pytest.mark.skipif(GCC is None, reason="gcc not on PATH")

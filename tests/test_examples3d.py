@@ -115,6 +115,7 @@ def drops() -> dict[str, tuple[Problem, Result]]:
 FORMULATIONS = ("absolute", "relative")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("form", FORMULATIONS)
 def test_drop_solves(drops: dict, form: str) -> None:
     _, res = drops[form]
@@ -185,6 +186,7 @@ def test_optimum_resimulates(drops: dict, form: str) -> None:
         assert gap < RESIM_TOL, (k, gap)
 
 
+@pytest.mark.slow
 def test_generated_solver_converges_from_its_default_start(tmp_path: Path) -> None:
     """The compiled absolute drop test, default start and options: with Ipopt's monotone
     barrier (the default before SPATIAL_OPTIONS) it ends in Restoration_Failed after 442

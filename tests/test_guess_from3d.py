@@ -65,6 +65,7 @@ def rows(solver: Solver, g: np.ndarray, name: str) -> np.ndarray:
     return g[block["offset"]:block["offset"] + block["count"] * block["rows"]]
 
 
+@pytest.mark.slow
 def test_carried_constraint_torques_balance_the_absolute_dynamics(solvers: dict[str, Solver]) -> None:
     relative, absolute = solvers["relative"], solvers["absolute"]
     source = relative.solve()

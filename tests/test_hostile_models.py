@@ -436,6 +436,7 @@ def test_the_corpus_is_large_and_varied() -> None:
                for case_id, _, _ in CORPUS if ":task.ipopt." in case_id for kind in [case_id.rsplit(":", 1)[1]])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case_id, text, expected", CORPUS, ids=[c[0] for c in CORPUS])
 def test_mutated_example_fails_check_cleanly(case_id: str, text: str, expected: str, tmp_path: Path) -> None:
     path = tmp_path / "model.yaml"
@@ -564,6 +565,7 @@ def _loads_or_refuses(document: Any) -> Any:
             return exc
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(VALID_DOCUMENTS)
 def test_schema_valid_documents_load_or_are_refused(document: dict[str, Any]) -> None:
@@ -598,6 +600,7 @@ def _consistent_documents(draw: st.DrawFn) -> dict[str, Any]:
     return document
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(_consistent_documents())
 def test_consistent_documents_build_or_are_refused(document: dict[str, Any]) -> None:
@@ -618,6 +621,7 @@ def _broken_documents(draw: st.DrawFn) -> Any:
     return _set(document, place, draw(JSON_VALUES))
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(_broken_documents())
 def test_documents_that_break_the_schema_are_refused(document: Any) -> None:

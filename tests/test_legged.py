@@ -283,6 +283,7 @@ def test_absolute_floating_base_is_the_same_system(name: str) -> None:
 # ------------------------------------------------------------ 2. one NLP, two coordinates
 
 
+@pytest.mark.slow
 @pytest.mark.compile
 @pytest.mark.solve
 @pytest.mark.parametrize(("src", "dst"), [("relative", "absolute"), ("absolute", "relative")])
@@ -380,6 +381,7 @@ def pinocchio_kinematics(model: Model, q_rel: np.ndarray, v_rel: np.ndarray) -> 
     return Kinematics(np.array(contact), np.array(velocity), np.array(origins))
 
 
+@pytest.mark.slow
 @pytest.mark.compile
 @pytest.mark.solve
 @pytest.mark.parametrize(("stem", "formulation"), PHYSICS_CASES, ids=[f"{s}_{f}" for s, f in PHYSICS_CASES])
@@ -939,6 +941,7 @@ def test_forward_simulation_follows_the_first_flight(legged: Legged) -> None:
     assert sim.drift(0, len(sim.y) - 1) > 0.5  # documented above: no open-loop agreement in stance
 
 
+@pytest.mark.slow
 @pytest.mark.compile
 @pytest.mark.solve
 def test_forward_simulation_converges_with_refinement(legged: Legged) -> None:
@@ -1000,6 +1003,7 @@ SHORT = 20
 iteration 28 of hop2d absolute (measured), so 20 is inside the part where they agree."""
 
 
+@pytest.mark.slow
 @pytest.mark.compile
 @pytest.mark.solve
 @pytest.mark.parametrize("formulation", ["relative", "absolute"])
@@ -1124,6 +1128,7 @@ def test_solve_many_puts_successes_first(legged: Legged, monkeypatch: pytest.Mon
         np.testing.assert_array_equal(r.x, guesses[r.seed])
 
 
+@pytest.mark.slow
 @pytest.mark.compile
 @pytest.mark.solve
 def test_solve_many_full_solves(legged: Legged) -> None:

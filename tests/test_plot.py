@@ -75,6 +75,7 @@ def test_torques_have_a_legend_by_joint_and_an_unactuated_joint_has_no_torque(ac
     assert width * 100 >= 800 and height * 100 >= 450
 
 
+@pytest.mark.slow
 def test_legged_model_gets_base_and_contact_force_panels(monoped) -> None:
     _, res = monoped
     fig = plot_result(res)
@@ -166,6 +167,7 @@ def test_result_plot_writes_a_png(acrobot, tmp_path: Path) -> None:
     assert fig.axes[-1].get_xlabel() == "time [s]"
 
 
+@pytest.mark.slow
 def test_plot_command_writes_png_and_gif(acrobot, tmp_path: Path) -> None:
     solver, res = acrobot
     saved = tmp_path / "acro.npz"
@@ -249,6 +251,7 @@ def test_plot_command_without_matplotlib_names_the_extra(acrobot, tmp_path: Path
     assert "pip install '.[plot]'" in result.output
 
 
+@pytest.mark.slow
 def test_side_by_side_animation_keeps_the_readable_size(acrobot, tmp_path: Path) -> None:
     from absgen.view.plot import stick_motion, write_gif
 

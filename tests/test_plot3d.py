@@ -179,6 +179,7 @@ def gif_frames(path: Path) -> list[np.ndarray]:
         return [np.asarray(frame.convert("RGB")) for frame in ImageSequence.Iterator(im)]
 
 
+@pytest.mark.slow
 def test_the_3d_gif_is_800_by_450_one_frame_per_node_and_moves(moving, tmp_path: Path) -> None:
     model, res, _ = moving
     frames = gif_frames(res.animate(model, tmp_path / "mono3d.gif"))
@@ -189,6 +190,7 @@ def test_the_3d_gif_is_800_by_450_one_frame_per_node_and_moves(moving, tmp_path:
     assert not np.array_equal(frames[0], frames[NODES // 2])
 
 
+@pytest.mark.slow
 def test_the_3d_gif_from_body_points_without_a_model(moving, tmp_path: Path) -> None:
     """An array of points (N × 2·nb × 3) is enough: no contacts then, only the bodies."""
     from absgen.view.plot import stick_motion, write_gif

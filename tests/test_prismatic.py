@@ -342,6 +342,7 @@ def constraint_torques(dyn: Dynamics) -> ca.Function:
     return ca.Function("Tc", [dyn.q, dyn.v, dyn.u], [-ca.solve(K, rhs)[dyn.nq:]])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed,n_bodies,root", [(20, 5, "prismatic"), (21, 5, "floating"), (22, 4, "revolute")])
 def test_absolute_relative_and_pinocchio_trace_the_same_bodies(seed: int, n_bodies: int, root: str) -> None:
     """From equivalent states under the same inputs, absgen's relative and absolute forward

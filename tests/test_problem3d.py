@@ -298,6 +298,7 @@ def rows_of(run: dict[str, Any], block: str, row: str) -> np.ndarray:
     return values[:, c.row_names.index(row)]
 
 
+@pytest.mark.slow
 @pytest.mark.solve
 @pytest.mark.parametrize("formulation", ["absolute", "relative"])
 def test_drop_test_converges_and_is_physical(drop: dict[str, dict[str, Any]], formulation: str) -> None:
@@ -363,6 +364,7 @@ def swing_solvers(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     return {f: SimpleNamespace(folder=path, solver=load(path)) for f, path in folders.items()}
 
 
+@pytest.mark.slow
 @pytest.mark.compile
 @pytest.mark.solve
 @pytest.mark.parametrize("formulation", ["absolute", "relative"])
@@ -405,6 +407,7 @@ def test_spatial_initial_guess_is_the_joint_space_line_on_the_constraints(
             assert np.abs(block_at(problem, "joint_constraint", z)).max() < 1e-14
 
 
+@pytest.mark.slow
 @pytest.mark.compile
 @pytest.mark.solve
 def test_generated_monoped_is_nlpsols_nlp(drop: dict[str, dict[str, Any]], tmp_path: Path) -> None:

@@ -280,6 +280,7 @@ def test_relative_dynamics_equal_pinocchio_at_random_states() -> None:
 
 # ------------------------------------------------------------------------------ size estimate
 
+@pytest.mark.slow
 @pytest.mark.parametrize("example, formulation", [("monoped3d", "absolute"), ("monoped3d", "relative"),
                                                   ("quadruped3d", "absolute")])
 def test_spatial_size_estimate_errs_high_on_the_real_kernels(example: str, formulation: str) -> None:

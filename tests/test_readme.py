@@ -76,6 +76,17 @@ def test_documented_absgen_options_exist(doc: Path) -> None:
     assert not wrong, "documented options the CLI does not have:\n" + "\n".join(wrong)
 
 
+def _runs_the_tests(block: Block) -> bool:
+    """True for a block that runs this test suite (``python -m pytest``)."""
+    return block.language == "sh" and any(args[1:3] == ["-m", "pytest"] for args in commands(block))
+
+
+def test_the_quick_tier_is_shown() -> None:
+    """The README shows the quick tier: the test command with ``-m "not slow"``."""
+    quick = [b for b in runnable(README) if _runs_the_tests(b) and "not slow" in b.code]
+    assert quick, "README: show the quick test command (pytest -m 'not slow')"
+
+
 def _fresh_copy(dest: Path) -> Path:
     """The repository's tracked files (a fresh clone's content) copied into ``dest``."""
     listed = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
@@ -114,15 +125,17 @@ def _run_block(block: Block, cwd: Path, env: dict[str, str], index: int) -> None
                     f"--- stdout (tail)\n{proc.stdout[-6000:]}\n--- stderr (tail)\n{proc.stderr[-6000:]}")
 
 
+@pytest.mark.slow
 @pytest.mark.readme
 @pytest.mark.skipif(shutil.which("git") is None, reason="git is needed to list the tracked files")
 def test_readme_runs_top_to_bottom(tmp_path: Path) -> None:
-    """Every README block, in order, on a fresh copy, as written (the test command excepted)."""
+    """Every README block, in order, on a fresh copy, as written (the test commands excepted: the
+    suite does not run itself; .ci/run runs the full one, and the quick one is its subset)."""
     copy = _fresh_copy(tmp_path / "absgen")
     env = _reader_environment()
     ran = 0
     for index, block in enumerate(runnable(README)):
-        if block.code.strip() == ci_command():
+        if block.code.strip() == ci_command() or _runs_the_tests(block):
             continue
         _run_block(block, copy, env, index)
         ran += 1

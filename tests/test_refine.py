@@ -213,6 +213,7 @@ def pendulum2(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     return made
 
 
+@pytest.mark.slow
 @pytest.mark.compile
 @pytest.mark.solve
 @pytest.mark.parametrize("scheme", ["implicit_euler", "hermite_simpson"])
@@ -304,6 +305,7 @@ def refined(pendulum2: dict[str, Any]) -> dict[str, Any]:
             for k, tol in tolerances.items()} | {"seen": rounds}
 
 
+@pytest.mark.slow
 @pytest.mark.compile
 @pytest.mark.solve
 @pytest.mark.parametrize("scheme, tol", [("implicit_euler", 1e-2), ("hermite_simpson", 1e-3)])

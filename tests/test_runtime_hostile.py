@@ -333,6 +333,7 @@ def test_edited_layout_with_matching_checksum_is_refused_by_the_compiled_sizes(c
     assert f"{compiled} is {layout[field] + 7} but the compiled module has {layout[field]}" in out, out
 
 
+@pytest.mark.slow
 def test_another_models_layout_is_refused(copy_of):
     folder, other = copy_of(2, "relative"), copy_of(4, "relative")
     shutil.copy(other / "layout.json", folder / "layout.json")

@@ -121,6 +121,7 @@ def test_pendulum_sizes_by_the_formula_of_the_problem_docstring() -> None:
         assert lay["n_g"] == 4 * 2 + N * 2 + 2 * (N - 1) * 2
 
 
+@pytest.mark.slow
 def test_compiled_sizes_follow_the_mesh(solvers: dict[str, Any]) -> None:
     """The C handle's own sizes (NAME_nx, NAME_ng, ...) at m equal the transcription's."""
     model = load_model(EXAMPLES / "pendulum2.yaml")
@@ -389,6 +390,7 @@ def test_create_mesh_in_c_returns_null_on_bad_input(solvers: dict[str, Any]) -> 
     free(uniform)
 
 
+@pytest.mark.slow
 def test_contacts_and_time_scaling_at_a_non_uniform_mesh(tmp_path: Path) -> None:
     """hop2d (contacts, time scales s, a duration cost) at 8 intervals of random lengths:
     f, g and the Jacobian equal the hand-built NLP where interval i's defect and duration term

@@ -194,6 +194,7 @@ def _pendulum_reference(t: np.ndarray) -> np.ndarray:
     return np.vstack([start, np.array(grid(x0=start)["xf"]).T])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", NAMES)
 def test_pendulum_swing_converges_at_the_scheme_order(name: str) -> None:
     """Max error of θ at the mesh nodes and of the objective against the Pontryagin optimum,
@@ -334,6 +335,7 @@ def hop_builds(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     return {name: build(model, "relative", out, HOP_NODES, f"hop_{name}", scheme=name).path for name in NAMES}
 
 
+@pytest.mark.slow
 @pytest.mark.compile
 @pytest.mark.solve
 @pytest.mark.parametrize("name", NAMES)
@@ -401,6 +403,7 @@ def test_times_and_guesses_cover_every_point(hop_builds: dict[str, Path]) -> Non
                         line[-1, 0] - line[0, 0], rel_tol=1e-12, abs_tol=1e-15)
 
 
+@pytest.mark.slow
 @pytest.mark.compile
 def test_build_records_the_scheme_and_rebuilds_for_another(tmp_path: Path) -> None:
     """build.json names the scheme; a build of the same model and folder with another scheme is

@@ -116,6 +116,7 @@ def map_coordinates(x: np.ndarray, src: Solver, dst: Solver, matrix: np.ndarray)
 # ------------------------------------------------------------ generated C vs CasADi nlpsol
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("n", "formulation"), CASES, ids=CASE_IDS)
 def test_solution_matches_casadi_nlpsol(built, n, formulation):
     solver = load(built(n, formulation).path)
@@ -283,6 +284,7 @@ def monopeds(build_root):
             for f in ("absolute", "relative")}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("src", "dst"), [("absolute", "relative"), ("relative", "absolute")])
 def test_guess_from_carries_contacts_and_joint_ranges(monopeds, src, dst):
     """Joint ranges are range_of_motion rows in absolute and bounds on q in relative: their

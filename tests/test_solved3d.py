@@ -240,6 +240,7 @@ def test_the_task_is_met(example: str, form: str) -> None:
         assert lower - FEASIBILITY_TOL <= world_pitch(R[body]) <= upper + FEASIBILITY_TOL
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("example", "form"), CASES)
 def test_consistency_report_agrees(example: str, form: str) -> None:
     c = case(example, form)

@@ -122,6 +122,7 @@ def test_the_command_line_refuses_a_bad_grid_with_a_message(folder: Path, tmp_pa
 # ------------------------------------------------------------------- same table everywhere
 
 
+@pytest.mark.slow
 def test_serial_threads_and_processes_give_the_table_of_a_plain_loop(folder: Path, tmp_path: Path) -> None:
     oracle = serial_loop(folder, GRID["q_final[0]"], SEEDS)
     for backend, jobs in [("serial", 1), ("threads", 2), ("processes", 2)]:
@@ -150,6 +151,7 @@ def test_table_file_rows_and_solutions_agree(folder: Path, tmp_path: Path) -> No
         assert f == pytest.approx(row["objective"], rel=1e-9)
 
 
+@pytest.mark.slow
 def test_best_per_point_is_the_lowest_converged_objective(folder: Path, tmp_path: Path) -> None:
     table = absgen.sweep(folder, GRID, [0, 1, 2], out=tmp_path / "b")
     best = table.best()
@@ -162,6 +164,7 @@ def test_best_per_point_is_the_lowest_converged_objective(folder: Path, tmp_path
 # --------------------------------------------------------------------------- continuation
 
 
+@pytest.mark.slow
 def test_continuation_is_the_chain_of_warm_starts_a_user_would_write(folder: Path, tmp_path: Path) -> None:
     values = [2.9, 3.0, 3.1, 3.2]
     warm = absgen.sweep(folder, {"q_final[0]": values}, [0], out=tmp_path / "w", continuation=True)

@@ -41,6 +41,7 @@ def test_a_local_cluster_gives_the_table_of_a_plain_loop(folder: Path, client, t
     assert str(os.getpid()) not in workers
 
 
+@pytest.mark.slow
 def test_a_worker_killed_mid_task_does_not_lose_the_task(folder: Path, client, tmp_path: Path) -> None:
     markers = tmp_path / "markers"
     markers.mkdir()

@@ -58,6 +58,7 @@ def assert_consistent(out: Path, solver) -> None:
             assert committed[r["task"]]["objective"] == r["objective"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("extra", [(), ("-j", "2", "--backend", "threads")], ids=["serial", "threads"])
 def test_a_killed_sweep_resumes_without_redoing_or_losing_a_solve(built, tmp_path: Path, extra) -> None:
     folder = built(2, "relative").path
@@ -95,6 +96,7 @@ def test_a_killed_sweep_resumes_without_redoing_or_losing_a_solve(built, tmp_pat
     assert [r["task"] for r in pq.read_table(out / "results.parquet").to_pylist()] == list(range(TOTAL))
 
 
+@pytest.mark.slow
 def test_a_process_pool_worker_killed_mid_task_does_not_lose_the_task(built, tmp_path: Path) -> None:
     folder = built(2, "relative").path
     markers = tmp_path / "markers"

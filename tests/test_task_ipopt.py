@@ -49,6 +49,7 @@ def _raw_solve(solver, options: dict[str, int | str] | None = None, warm: bool =
     return status, stats.iterations
 
 
+@pytest.mark.slow
 @pytest.mark.compile
 @pytest.mark.solve
 def test_the_task_options_are_applied_by_the_c_driver_under_the_callers(tmp_path: Path) -> None:
@@ -74,6 +75,7 @@ def _user_options(solver, tmp_path: Path, warm: bool) -> str:
     return text[text.index("List of user-set options"):text.index("List of user-set options") + 2000]
 
 
+@pytest.mark.slow
 @pytest.mark.compile
 @pytest.mark.solve
 def test_a_spatial_cold_start_gets_the_adaptive_barrier_in_c_unless_its_task_says_otherwise(tmp_path: Path) -> None:
