@@ -20,6 +20,23 @@ REPO = Path(__file__).resolve().parent.parent
 EXAMPLES = REPO / "examples"
 
 
+SLOW_FIXTURES = {
+    "test_problem3d.py": "drop",        # the spatial monoped's drop test, built and solved (≈ 70 s)
+    "test_examples3d.py": "drops",      # both formulations of examples/monoped3d.yaml solved (≈ 15 s)
+    "test_schemes.py": "hop_builds",    # hop2d built in every collocation scheme (≈ 10 s)
+    "test_analysis_audit.py": "records",  # seeded compare solves with their audits (≈ 6 s)
+}
+"""Module fixtures that build and solve a large model: every test that asks for one is in the
+slow tier (``pytest -m "not slow"`` leaves it out), so the quick tier never pays for the build."""
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:
+        fixture = SLOW_FIXTURES.get(item.path.name)
+        if fixture is not None and fixture in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.slow)
+
+
 def pytest_addoption(parser: pytest.Parser) -> None:
     parser.addoption("--update-golden", action="store_true",
                      help="rewrite tests/golden/ from the current generator instead of comparing")

@@ -214,6 +214,7 @@ def files_text(files: dict[str, bytes]) -> dict[str, str]:
     return {n: b.decode() for n, b in files.items() if "_kernels" in n}
 
 
+@pytest.mark.slow
 def test_object_cache_recompiles_only_what_changed(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """A rebuild at other nodes (a new driver and layout, the same per-node kernels) takes the
     kernels' objects from the content-keyed cache: nothing new is stored but the driver, which

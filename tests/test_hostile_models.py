@@ -145,6 +145,7 @@ def test_reader_attack_fails_check_cleanly(name: str, attack_files: dict[str, Pa
     check_fails_cleanly(attack_files[name], READER_ATTACKS[name][1])
 
 
+@pytest.mark.slow
 def test_reader_attack_in_parse_model_is_refused() -> None:
     for name, (text, expected) in READER_ATTACKS.items():
         with bounded(), pytest.raises(ModelError, match=re.escape(expected)):

@@ -474,6 +474,7 @@ def test_solved_motion_is_physical(legged: Legged, stem: str, formulation: str) 
     assert report["max_dynamics_residual"] <= DYNAMICS_TOL
 
 
+@pytest.mark.slow
 @pytest.mark.compile
 @pytest.mark.solve
 def test_no_ground_force_on_a_foot_in_the_air(legged: Legged) -> None:
@@ -668,6 +669,7 @@ def test_plotted_tangential_force_follows_the_friction_basis() -> None:
                                rtol=1e-14, atol=1e-14)
 
 
+@pytest.mark.slow
 @pytest.mark.compile
 @pytest.mark.solve
 def test_consistency_reads_the_monoped_rows_by_name(legged: Legged) -> None:
@@ -783,6 +785,7 @@ def test_floating_base_range_bounds_q_at_every_node_in_both_formulations() -> No
         assert [c.lower for c in ranged] == ([(-1.6, 0.0)] if formulation == "absolute" else [])
 
 
+@pytest.mark.slow
 @pytest.mark.compile
 @pytest.mark.solve
 @pytest.mark.parametrize("formulation", ["absolute", "relative"])

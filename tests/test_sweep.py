@@ -262,6 +262,7 @@ def test_the_command_sweeps_resumes_and_plots(folder: Path, tmp_path: Path) -> N
     assert len(read_table(tmp_path / "o")) == 6
 
 
+@pytest.mark.slow
 def test_rows_and_solutions_cut_short_by_a_crash_are_solved_again(folder: Path, tmp_path: Path) -> None:
     """An OS crash can leave a renamed but empty or truncated file (they are not fsync'ed)."""
     out = tmp_path / "crash"
