@@ -488,7 +488,7 @@ static void default_bounds(pendulum2_solver* s) {
 }
 
 /* 1 if the fractions (m of them; NULL: uniform) are finite, > 0 and sum to 1 within
- * FRACTION_SUM_TOLERANCE, summed left to right (absgen.mesh.check_fractions does the same). */
+ * FRACTION_SUM_TOLERANCE, summed left to right (absgen.runtime.mesh.check_fractions does the same). */
 static int fractions_valid(int m, const double* fractions) {
     double total = 0.0;
     int k;
@@ -986,7 +986,7 @@ static int tune_blas(void) {
     return symbol != NULL ? PENDULUM2_TUNED_BLAS : 0;
 }
 
-/* glibc's malloc keeps freed memory (absgen.tuning.MALLOC_SETTINGS), each parameter unless its
+/* glibc's malloc keeps freed memory (absgen.runtime.tuning.MALLOC_SETTINGS), each parameter unless its
  * MALLOC_*_ variable or GLIBC_TUNABLES entry is set. Elsewhere: nothing. */
 static int tune_malloc(void) {
     int done = 0;
