@@ -21,10 +21,12 @@ EXAMPLES = REPO / "examples"
 
 
 SLOW_FIXTURES = {
-    "test_problem3d.py": "drop",        # the spatial monoped's drop test, built and solved (≈ 70 s)
-    "test_examples3d.py": "drops",      # both formulations of examples/monoped3d.yaml solved (≈ 15 s)
-    "test_schemes.py": "hop_builds",    # hop2d built in every collocation scheme (≈ 10 s)
-    "test_analysis_audit.py": "records",  # seeded compare solves with their audits (≈ 6 s)
+    "test_problem3d.py": ("drop", "swing_solvers"),  # the spatial monoped's drop test built and solved
+                                                     # (≈ 70 s); a spatial swing in both formulations (≈ 8 s)
+    "test_examples3d.py": ("drops",),      # both formulations of examples/monoped3d.yaml solved (≈ 15 s)
+    "test_schemes.py": ("hop_builds",),    # hop2d built in every collocation scheme (≈ 10 s)
+    "test_analysis_audit.py": ("records",),  # seeded compare solves with their audits (≈ 6 s)
+    "test_audit.py": ("folders",),         # four models built, one with contacts in 3D (≈ 10 s)
 }
 """Module fixtures that build and solve a large model: every test that asks for one is in the
 slow tier (``pytest -m "not slow"`` leaves it out), so the quick tier never pays for the build."""
@@ -32,8 +34,7 @@ slow tier (``pytest -m "not slow"`` leaves it out), so the quick tier never pays
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     for item in items:
-        fixture = SLOW_FIXTURES.get(item.path.name)
-        if fixture is not None and fixture in getattr(item, "fixturenames", ()):
+        if set(SLOW_FIXTURES.get(item.path.name, ())) & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.slow)
 
 

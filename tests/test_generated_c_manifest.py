@@ -22,13 +22,14 @@ from absgen.nlp.transcription import transcribe
 REPO = Path(__file__).resolve().parent.parent
 MANIFEST = REPO / "tests" / "golden" / "generated_c.json"
 EXAMPLES = sorted(p for p in (REPO / "examples").glob("*.yaml") if p.stem != "bad")
-LARGE = {"quadruped3d", "quadruped3d_sprint"}
-"""Examples whose C takes tens of seconds to generate: the slow tier."""
+QUICK = {"pendulum2", "cartpole"}
+"""Examples whose C the quick tier checks (under a second each); every other example, the
+quadruped's tens of seconds among them, is in the slow tier."""
 
 
 def _cases() -> list[object]:
     return [pytest.param(path, formulation, id=f"{path.stem}-{formulation}",
-                         marks=[pytest.mark.slow] if path.stem in LARGE else [])
+                         marks=[] if path.stem in QUICK else [pytest.mark.slow])
             for path in EXAMPLES for formulation in ("absolute", "relative")]
 
 
