@@ -37,6 +37,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from absgen.model.types import DEFAULT_SCHEME
+from absgen.runtime.audit import (
+    lagrange_weights,  # the one rule; the audit in a folder needs it too
+)
 
 
 @dataclass(frozen=True)
@@ -127,18 +130,6 @@ def scheme_of_layout(layout: dict[str, Any]) -> Scheme:
     absent (layouts of the default scheme keep their pre-scheme bytes)."""
     entry = layout.get("collocation")
     return scheme(entry["scheme"] if entry else DEFAULT_SCHEME)
-
-
-def lagrange_weights(nodes: tuple[float, ...], x: float) -> list[float]:
-    """Weights ℓ_j(x) of the Lagrange polynomial through ``nodes``: p(x) = Σ_j ℓ_j(x) y_j."""
-    weights = []
-    for j, xj in enumerate(nodes):
-        w = 1.0
-        for m, xm in enumerate(nodes):
-            if m != j:
-                w *= (x - xm) / (xj - xm)
-        weights.append(w)
-    return weights
 
 
 def control_weights(s: Scheme, fraction: float) -> list[float]:

@@ -90,10 +90,9 @@ interval i, from the per-node arrays u (N × nu) and λ (N × nl). A new colloca
 entry here (interior collocation points read their own node blocks the same way)."""
 
 
-def _lagrange(nodes: list[float], x: float) -> list[float]:
-    """Weights of the Lagrange polynomial through ``nodes`` at ``x`` (the rule of
-    ``absgen.nlp.schemes.lagrange_weights``, restated: this module must import nothing of absgen,
-    since it runs alone inside generated folders)."""
+def lagrange_weights(nodes: tuple[float, ...] | list[float], x: float) -> list[float]:
+    """Weights ℓ_j(x) of the Lagrange polynomial through ``nodes``: p(x) = Σ_j ℓ_j(x) y_j (the one
+    rule: the collocation schemes and mesh refinement use it too, absgen.nlp.schemes)."""
     weights = []
     for j, xj in enumerate(nodes):
         w = 1.0
@@ -113,7 +112,7 @@ def control_weights(kind: str, tau: list[float], points: list[int], x: float) ->
         return [(stride, 1.0)]
     if kind == "linear":
         return [(0, 1.0 - x), (stride, x)]
-    return list(zip(points, _lagrange([tau[p] for p in points], x)))
+    return list(zip(points, lagrange_weights([tau[p] for p in points], x)))
 
 
 def table_inputs(entry: Mapping[str, Any], u: np.ndarray, lam: np.ndarray, i: int) -> IntervalInputs:
