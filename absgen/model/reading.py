@@ -17,7 +17,6 @@ The limits are counted while ruamel composes the document, before any Python obj
 
 from __future__ import annotations
 
-import os
 import re
 import stat
 from collections.abc import Mapping
@@ -27,7 +26,14 @@ from typing import Any
 from ruamel.yaml import YAML
 from ruamel.yaml.composer import Composer
 from ruamel.yaml.error import YAMLError
-from ruamel.yaml.events import AliasEvent, MappingStartEvent, ScalarEvent, SequenceStartEvent
+from ruamel.yaml.events import (
+    AliasEvent,
+    MappingStartEvent,
+    ScalarEvent,
+    SequenceStartEvent,
+)
+
+from absgen.runtime.files import FileTooLarge, NotARegularFile, read_regular_file
 
 from .errors import ModelError, ModelProblem
 
@@ -57,22 +63,14 @@ class _LimitExceeded(Exception):
 def read_model_file(path: str | Path) -> str:
     """The text of the model file at ``path``: a regular file, at most MAX_FILE_BYTES, UTF-8."""
     source = str(path)
-    flags = os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NOCTTY", 0)
     try:
-        fd = os.open(path, flags)
+        data = read_regular_file(path, MAX_FILE_BYTES)
+    except NotARegularFile as exc:
+        raise _file_error(source, f"cannot read model file: it is {_kind(exc.mode)}, not a regular file") from None
+    except FileTooLarge:
+        raise _file_error(source, _too_large_message()) from None
     except OSError as exc:
         raise _file_error(source, f"cannot read model file: {exc.strerror}") from None
-    try:
-        mode = os.fstat(fd).st_mode
-        if not stat.S_ISREG(mode):
-            raise _file_error(source, f"cannot read model file: it is {_kind(mode)}, not a regular file")
-        data = _read_at_most(fd, MAX_FILE_BYTES + 1)
-    except OSError as exc:
-        raise _file_error(source, f"cannot read model file: {exc.strerror}") from None
-    finally:
-        os.close(fd)
-    if len(data) > MAX_FILE_BYTES:
-        raise _file_error(source, _too_large_message())
     return _decode(data, source)
 
 
@@ -190,19 +188,6 @@ def _yaml_problem(exc: YAMLError, source: str) -> ModelProblem:
     if context and context_mark is not None:
         message += f" ({context} at line {context_mark.line + 1})"
     return ModelProblem(source, mark.line + 1 if mark is not None else None, "", message)
-
-
-def _read_at_most(fd: int, limit: int) -> bytes:
-    """Up to ``limit`` bytes from ``fd`` (fewer only at the end of the file)."""
-    chunks: list[bytes] = []
-    size = 0
-    while size < limit:
-        chunk = os.read(fd, min(limit - size, 1 << 16))
-        if not chunk:
-            break
-        chunks.append(chunk)
-        size += len(chunk)
-    return b"".join(chunks)
 
 
 def _decode(data: bytes, source: str) -> str:

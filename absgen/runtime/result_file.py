@@ -7,13 +7,14 @@ from __future__ import annotations
 
 import json
 import math
-import os
+import stat
 from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from . import files
 from . import mesh as _mesh
 from .folder import DamagedFolderError, check_layout_consistency
 from .values import check_range, describe, place_text
@@ -40,32 +41,19 @@ class ResultFileError(ValueError):
 
 
 def read_regular_file(path: str | Path, limit: int, what: str) -> bytes:
-    """The bytes of ``path`` if it is a regular file of at most ``limit`` bytes, else
-    ResultFileError naming ``what``: opened non-blocking and checked with fstat on that
-    descriptor (no window between check and read), so a FIFO or a device never blocks."""
-    import stat
-
-    flags = os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NOCTTY", 0)
-    fd = os.open(path, flags)  # FileNotFoundError and PermissionError pass to the caller
+    """The bytes of ``path`` if it is a regular file of at most ``limit`` bytes (``files``), else
+    ResultFileError naming ``what``; FileNotFoundError and PermissionError pass to the caller."""
     try:
-        info = os.fstat(fd)
-        if not stat.S_ISREG(info.st_mode):
-            kind = "a folder" if stat.S_ISDIR(info.st_mode) else \
-                "a FIFO (named pipe)" if stat.S_ISFIFO(info.st_mode) else "a device or socket"
-            raise ResultFileError(f"{path}: cannot read {what}: it is {kind}, not a regular file")
-        if info.st_size > limit:
-            raise ResultFileError(f"{path}: cannot read {what}: {info.st_size} bytes, more than "
-                                  f"the {limit} allowed")
-        chunks, left = [], limit + 1
-        while left > 0 and (chunk := os.read(fd, min(left, 1 << 20))):
-            chunks.append(chunk)
-            left -= len(chunk)
-    finally:
-        os.close(fd)
-    data = b"".join(chunks)
-    if len(data) > limit:
-        raise ResultFileError(f"{path}: cannot read {what}: more than {limit} bytes")
-    return data
+        return files.read_regular_file(path, limit)
+    except files.NotARegularFile as exc:
+        kind = "a folder" if stat.S_ISDIR(exc.mode) else \
+            "a FIFO (named pipe)" if stat.S_ISFIFO(exc.mode) else "a device or socket"
+        raise ResultFileError(f"{path}: cannot read {what}: it is {kind}, not a regular file") from None
+    except files.FileTooLarge as exc:
+        if exc.size is None:
+            raise ResultFileError(f"{path}: cannot read {what}: more than {limit} bytes") from None
+        raise ResultFileError(f"{path}: cannot read {what}: {exc.size} bytes, more than "
+                              f"the {limit} allowed") from None
 
 
 def read_result_entries(path: str | Path) -> dict[str, np.ndarray]:
