@@ -50,16 +50,18 @@ def update_golden(request: pytest.FixtureRequest) -> bool:
 
 @pytest.fixture(scope="session", autouse=True)
 def object_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
-    """Builds cache their compiled kernels (build_cffi.py's object cache) in a folder of this
-    test session, not in the user's ~/.cache."""
+    """Builds cache their compiled kernels (build_cffi.py's object cache) and templates
+    (absgen.codegen.template_cache) in folders of this test session, not in the user's ~/.cache."""
     folder = tmp_path_factory.mktemp("objects")
-    previous = os.environ.get("ABSGEN_OBJECT_CACHE")
-    os.environ["ABSGEN_OBJECT_CACHE"] = str(folder)
+    caches = {"ABSGEN_OBJECT_CACHE": folder, "ABSGEN_TEMPLATE_CACHE": tmp_path_factory.mktemp("templates")}
+    previous = {name: os.environ.get(name) for name in caches}
+    os.environ.update({name: str(path) for name, path in caches.items()})
     yield folder
-    if previous is None:
-        os.environ.pop("ABSGEN_OBJECT_CACHE", None)
-    else:
-        os.environ["ABSGEN_OBJECT_CACHE"] = previous
+    for name, value in previous.items():
+        if value is None:
+            os.environ.pop(name, None)
+        else:
+            os.environ[name] = value
 
 
 @pytest.fixture(scope="session")

@@ -1,6 +1,7 @@
 """Compiling the generated C: translation units, optimisation levels, parallel builds.
 
-- the size rule of codegen.optimisation_flags at its boundaries (hand-checkable);
+- the size rule of codegen.optimisation_flags at its boundaries (hand-checkable), and -O0 for the
+  cold kernels (those a solve does not evaluate at every node), which never share a file with hot ones;
 - a model split into many kernels files (codegen.SPLIT_BYTES lowered) gives the same bytes twice,
   every file compiles warning-free under the strict flags, and they link together (no clashing
   CasADi helpers) exporting only prefixed symbols;
@@ -40,39 +41,80 @@ def test_optimisation_level_follows_the_file_size() -> None:
     assert codegen.optimisation_flags(codegen.O2_MAX_BYTES + 1) == ["-O1"]
     assert codegen.optimisation_flags(codegen.O1_MAX_BYTES) == ["-O1"]
     assert codegen.optimisation_flags(codegen.O1_MAX_BYTES + 1) == ["-O0"]
+    assert codegen.optimisation_flags(0, hot=False) == ["-O0"]
+    assert codegen.optimisation_flags(codegen.O2_MAX_BYTES + 1, hot=False) == ["-O0"]
+
+
+def test_hot_kernels_are_the_per_node_blocks_and_cold_ones_compile_apart_at_O0() -> None:
+    """hot_kernels: the value, Jacobian and Hessian of every block with a count that grows with
+    the mesh (dynamics, defects, contact, effort, ...), none of the single-node blocks (initial,
+    final) and none of the kinematics, joint maps and dynamics terms. No unit mixes the two
+    kinds, and compile_units gives -O0 exactly to the units without a hot kernel."""
+    problem = transcribe(load_model(REPO / "examples" / "monoped3d.yaml"), "absolute", nodes=5)
+    functions = codegen.kernel_functions(problem)
+    hot = codegen.hot_kernels(problem, functions)
+    per_node = [b.name for b in (*problem.constraints, *problem.costs) if b.count_m > 0]
+    once = [b.name for b in (*problem.constraints, *problem.costs) if b.count_m == 0]
+    assert {"dynamics", "defect", "contact", "effort"} <= set(per_node)
+    assert {"initial", "final_bounds"} <= set(once)
+    assert hot == {functions[b][r].name() for b in per_node for r in ("value", "jac", "hess")}
+    everything = {f.name() for f in codegen.kernel_list(problem, functions)}
+    assert {"monoped3d_body_points", "monoped3d_dynamics_terms_kernel"} <= everything - hot
+    units = codegen.kernel_units(problem, functions)
+    for stem, fs, _ in units:
+        kinds = {f.name() in hot for f in fs}
+        assert len(kinds) == 1, stem
+    sources = codegen.casadi_sources(problem, functions)
+    flags = {u["source"]: u["flags"] for u in codegen.compile_units(problem.name, sources, hot)}
+    for stem, fs, _ in units:
+        assert (flags[f"{stem}.c"] == ["-O0"]) == (fs[0].name() not in hot) or \
+            codegen.optimisation_flags(len(sources[f"{stem}.c"])) == ["-O0"], stem
+    assert flags["monoped3d_kernels_cold.c"] == ["-O0"]
+    assert flags["monoped3d_kernels_dynamics_hess.c"] == ["-O1"]
 
 
 def test_units_are_listed_longest_to_compile_first_with_their_flags(monkeypatch: pytest.MonkeyPatch) -> None:
     """compile_units: every kernels .c file once, by decreasing size × per-level cost (an -O2
-    file before an -O1 one up to twice its size), flags from its own size."""
+    file before an -O1 one up to twice its size), flags from its own size (all hot here)."""
     monkeypatch.setattr(codegen, "SPLIT_BYTES", 2000)
     problem = transcribe(load_model(REPO / "examples" / "hop2d.yaml"), "absolute", nodes=4)
-    sources = codegen.casadi_sources(problem, codegen.kernel_functions(problem))
-    units = codegen.compile_units(problem.name, sources)
+    functions = codegen.kernel_functions(problem)
+    sources = codegen.casadi_sources(problem, functions)
+    everything = {f.name() for f in codegen.kernel_list(problem, functions)}
+    units = codegen.compile_units(problem.name, sources, everything)
     assert sorted(u["source"] for u in units) == sorted(n for n in sources if n.endswith(".c"))
     per_byte = {"-O2": 2.0, "-O1": 1.0, "-O0": 0.25}
     costs = [u["bytes"] * per_byte[u["flags"][0]] for u in units]
     assert costs == sorted(costs, reverse=True)
     assert all(u["flags"] == codegen.optimisation_flags(u["bytes"]) for u in units)
-    assert codegen.expected_compile_cost(codegen.O2_MAX_BYTES) > codegen.expected_compile_cost(codegen.O2_MAX_BYTES + 1)
+    assert codegen.expected_compile_cost(codegen.O2_MAX_BYTES, ["-O2"]) > \
+        codegen.expected_compile_cost(codegen.O2_MAX_BYTES + 1, ["-O1"])
 
 
 def test_small_kernels_are_spread_over_shared_units_of_at_least_the_unit_size(monkeypatch: pytest.MonkeyPatch) -> None:
-    """shared_units: ⌊total / SHARED_UNIT_BYTES⌋ units (one when the small kernels total less
-    than twice it), every small kernel in exactly one of them, in kernel_list order inside each,
-    no unit below SHARED_UNIT_BYTES, and the first keeps the name <name>_kernels."""
+    """shared_units: the small hot kernels over ⌊total / SHARED_UNIT_BYTES⌋ units (one when they
+    total less than twice it), every one in exactly one of them, in kernel_list order inside each,
+    no unit below SHARED_UNIT_BYTES, and the first keeps the name <name>_kernels; the small cold
+    kernels likewise in <name>_kernels_cold (and _cold_shared_<i>)."""
     problem = transcribe(load_model(REPO / "examples" / "hop2d.yaml"), "absolute", nodes=4)
     functions = codegen.kernel_functions(problem)
+    hot = codegen.hot_kernels(problem, functions)
     order = [f.name() for f in codegen.kernel_list(problem, functions)]
     alone = {n: len(codegen._dump("x", [f])) for n, f in zip(order, codegen.kernel_list(problem, functions))}
-    small = [n for n in order if alone[n] <= codegen.SPLIT_BYTES]
+    small = [n for n in order if alone[n] <= codegen.SPLIT_BYTES and n in hot]
+    small_cold = [n for n in order if alone[n] <= codegen.SPLIT_BYTES and n not in hot]
+    assert small and small_cold
     total = sum(alone[n] for n in small)
+
+    def units(prefix: str) -> list[tuple[str, list[str]]]:
+        return [(stem, [f.name() for f in fs]) for stem, fs, _ in codegen.kernel_units(problem, functions)
+                if stem == prefix or stem.startswith(prefix + "_shared_")]
+
     assert [stem for stem, _, _ in codegen.kernel_units(problem, functions)][:1] == ["hop2d_kernels"]
-    assert len([1 for stem, _, _ in codegen.kernel_units(problem, functions) if "_shared_" in stem]) == \
-        max(1, total // codegen.SHARED_UNIT_BYTES) - 1
+    assert len(units("hop2d_kernels")) == max(1, total // codegen.SHARED_UNIT_BYTES)
+    assert sorted(n for _, names in units("hop2d_kernels_cold") for n in names) == sorted(small_cold)
     monkeypatch.setattr(codegen, "SHARED_UNIT_BYTES", total // 3)
-    shared = [(stem, [f.name() for f in fs]) for stem, fs, _ in codegen.kernel_units(problem, functions)
-              if stem == "hop2d_kernels" or "_shared_" in stem]
+    shared = units("hop2d_kernels")
     assert [stem for stem, _ in shared] == ["hop2d_kernels", "hop2d_kernels_shared_2", "hop2d_kernels_shared_3"]
     members = [n for _, names in shared for n in names]
     assert sorted(members) == sorted(small)
@@ -138,9 +180,9 @@ def test_split_build_at_every_level_solves_like_the_one_file_build(
     the build reported each of its files as it compiled."""
     reference = built(2, "relative")
     assert [n for n in reference.sizes if n.endswith(".c")] == \
-        ["pendulum2_relative_kernels.c", "pendulum2_relative_solver.c"]
+        ["pendulum2_relative_kernels.c", "pendulum2_relative_kernels_cold.c", "pendulum2_relative_solver.c"]
     monkeypatch.setattr(codegen, "SPLIT_BYTES", 1000)
-    monkeypatch.setattr(codegen, "O2_MAX_BYTES", 3000)
+    monkeypatch.setattr(codegen, "O2_MAX_BYTES", 4700)
     monkeypatch.setattr(codegen, "O1_MAX_BYTES", 8000)
     stages: list[str] = []
     split = build(chain_model(2, torque_limit=25.0), "relative", out=tmp_path, name="pendulum2_relative",
@@ -149,7 +191,7 @@ def test_split_build_at_every_level_solves_like_the_one_file_build(
     script = (split.path / "build_cffi.py").read_text()
     assert len(units) >= 6 and all(f'"{n}"' in script for n in units)
     assert all(f'["{flag}"]' in script for flag in ("-O0", "-O1", "-O2")), script[:2000]
-    m = len(units)
+    m = len(units) + 1  # and cffi's wrapper
     assert stages[:3] == ["derive", "generate", "compile"]
     assert stages[3:] == [f"compile {k}/{m}" for k in range(1, m + 1)]
 
@@ -186,7 +228,7 @@ def test_cmake_builds_the_split_folder_in_parallel_with_per_file_flags(
     model; every kernels file's compile command ends its optimisation flags with its own level
     (after CMake's -O3), the driver keeps the build type's; both libraries are built."""
     monkeypatch.setattr(codegen, "SPLIT_BYTES", 1000)
-    monkeypatch.setattr(codegen, "O2_MAX_BYTES", 3000)
+    monkeypatch.setattr(codegen, "O2_MAX_BYTES", 4700)
     monkeypatch.setattr(codegen, "O1_MAX_BYTES", 8000)
     files = codegen.generated_files(transcribe(chain_model(2, nodes=4), "relative", name="p2"))
     folder = tmp_path / "p2"
@@ -201,7 +243,9 @@ def test_cmake_builds_the_split_folder_in_parallel_with_per_file_flags(
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert (bdir / "libp2.so").exists() and (bdir / "libp2_static.a").exists()
     commands = {Path(c["file"]).name: c["command"] for c in json.loads((bdir / "compile_commands.json").read_text())}
-    units = {u["source"]: u["flags"] for u in codegen.compile_units("p2", files_text(files))}
+    problem = transcribe(chain_model(2, nodes=4), "relative", name="p2")
+    hot = codegen.hot_kernels(problem, codegen.kernel_functions(problem))
+    units = {u["source"]: u["flags"] for u in codegen.compile_units("p2", files_text(files), hot)}
     assert set(commands) == set(units) | {"p2_solver.c"}  # each file compiled once, for both libraries
     assert {tuple(f) for f in units.values()} == {("-O0",), ("-O1",), ("-O2",)}
     for source, flags in units.items():

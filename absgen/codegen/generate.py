@@ -4,8 +4,9 @@ Three kinds of output:
 
 1. C for the per-node kernels of ``absgen.nlp.kernels`` (values, Jacobians, Hessians of every
    block, body kinematics, the joint-space maps), as CasADi's code generator writes it. One copy per block, never
-   per node; each large kernel in a translation unit of its own (``kernel_units``), compiled at
-   an optimisation level chosen by its size (``optimisation_flags``).
+   per node; each large kernel in a translation unit of its own and the kernels a solve evaluates
+   at every node apart from the others (``kernel_units``), each file compiled at an optimisation
+   level chosen by its size and that evaluation share (``optimisation_flags``).
 2. Files rendered by jinja2 from the top-level ``templates/`` folder, one template per output
    file, all from one JSON-ready context (see ``render_context``).
 3. ``layout.json`` (the context's layout part) and a verbatim copy of the runtime package (``absgen/runtime/``) so
@@ -28,6 +29,7 @@ import jinja2
 
 from absgen._version import __version__
 from absgen.codegen import escape
+from absgen.codegen.template_cache import template_cache
 from absgen.nlp.kernels import (
     JOINT_MAP_ROLES,
     dynamics_terms_function,
@@ -67,9 +69,11 @@ def templates_dir() -> Path:
 @functools.lru_cache(maxsize=1)
 def _environment() -> jinja2.Environment:
     """The one template environment: strict undefined, the escaping filters of absgen.codegen.escape,
-    and a ``finalize`` that refuses any string printed without one of them."""
+    a ``finalize`` that refuses any string printed without one of them, and the compiled-template
+    cache (template_cache)."""
     env = jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(templates_dir())),
+        bytecode_cache=template_cache(),
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,
         lstrip_blocks=True,
@@ -121,14 +125,29 @@ def _unit_suffix(prefix: str, name: str) -> str:
     return name[len(prefix) + 1:] if name.startswith(prefix + "_") else name
 
 
+def hot_kernels(problem: Problem, functions: dict[str, dict[str, ca.Function]]) -> set[str]:
+    """The names of the kernels a solve evaluates at every node or interval in every iteration:
+    those of the blocks whose instance count grows with the mesh (``count_m`` > 0). The others
+    are cold: single-node blocks (initial, final, ...) run once per iteration, the body
+    kinematics, joint-space maps and dynamics terms only for guesses, plots and the audit. A
+    pure function of the problem, independent of its node count (like the kernels' C)."""
+    blocks = (*problem.constraints, *problem.costs)
+    return {functions[b.name][role].name() for b in blocks if b.count_m > 0
+            for role in ("value", "jac", "hess")}
+
+
 def kernel_units(problem: Problem, functions: dict[str, dict[str, ca.Function]]
                  ) -> list[tuple[str, list[ca.Function], str]]:
-    """The translation units of the kernels: (stem, functions, C text), the shared units first
-    (``<name>_kernels``, then ``<name>_kernels_shared_<i>``: shared_units), then one unit per
-    function over SPLIT_BYTES in kernel_list order. Sizes are those of the function's C alone,
-    so the split is a pure function of the problem."""
+    """The translation units of the kernels: (stem, functions, C text). The hot kernels
+    (hot_kernels) and the cold ones never share a unit, so each unit compiles at the level its
+    kernels' evaluation share calls for (compile_units). First the shared units of the small hot
+    kernels (``<name>_kernels``, then ``<name>_kernels_shared_<i>``: shared_units), then those of
+    the small cold kernels (``<name>_kernels_cold``, ``<name>_kernels_cold_shared_<i>``), then one
+    unit per function over SPLIT_BYTES in kernel_list order. Sizes are those of the function's C
+    alone, so the split is a pure function of the problem."""
     stem = f"{problem.name}_kernels"
-    small: list[tuple[ca.Function, int]] = []
+    hot = hot_kernels(problem, functions)
+    small: dict[bool, list[tuple[ca.Function, int]]] = {True: [], False: []}
     large: list[tuple[str, list[ca.Function], str]] = []
     for f in kernel_list(problem, functions):
         own_stem = f"{stem}_{_unit_suffix(problem.name, f.name())}"
@@ -136,8 +155,9 @@ def kernel_units(problem: Problem, functions: dict[str, dict[str, ca.Function]]
         if len(text) > SPLIT_BYTES:
             large.append((own_stem, [f], text))
         else:
-            small.append((f, len(text)))
-    shared = [(unit_stem, fs, _dump(unit_stem, fs)) for unit_stem, fs in shared_units(stem, small)]
+            small[f.name() in hot].append((f, len(text)))
+    grouped = shared_units(stem, small[True]) + shared_units(f"{stem}_cold", small[False])
+    shared = [(unit_stem, fs, _dump(unit_stem, fs)) for unit_stem, fs in grouped]
     stems = [unit_stem for unit_stem, _, _ in shared + large]
     if len(set(stems)) != len(stems):  # a kernel named like a shared unit: never silently overwrite
         raise RuntimeError(f"two kernels translation units would share a name: {sorted(stems)}")
@@ -148,7 +168,10 @@ def shared_units(stem: str, small: list[tuple[ca.Function, int]]) -> list[tuple[
     """The small kernels (function, bytes of its C alone) spread over ⌊total / SHARED_UNIT_BYTES⌋
     units (at least one): largest first, each onto the unit with the fewest bytes so far (the
     first such), and kept in kernel_list order inside a unit. Stems ``<stem>``, then
-    ``<stem>_shared_<i>`` (i = 2, 3, ...): a model with one shared unit keeps its file name."""
+    ``<stem>_shared_<i>`` (i = 2, 3, ...): a model with one shared unit keeps its file name. No
+    units for no kernels."""
+    if not small:
+        return []
     count = max(1, sum(size for _, size in small) // SHARED_UNIT_BYTES)
     load = [0] * count
     members: list[list[int]] = [[] for _ in range(count)]
@@ -297,7 +320,7 @@ def render_context(problem: Problem, functions: dict[str, dict[str, ca.Function]
         "build_intervals": problem.intervals,
         "kernels_header": f"{problem.name}_kernels.h",
         "kernels_source": f"{problem.name}_kernels.c",
-        "units": compile_units(problem.name, sources),
+        "units": compile_units(problem.name, sources, hot_kernels(problem, functions)),
         "driver_flags": DRIVER_FLAGS,
         "module": f"_{problem.name}_cffi",
     }
@@ -307,14 +330,25 @@ DRIVER_FLAGS = ["-O2"]
 """The driver's optimisation: small and hot (it loops over nodes, scattering each kernel's output)."""
 
 
-def compile_units(name: str, sources: dict[str, str]) -> list[dict[str, Any]]:
+def compile_units(name: str, sources: dict[str, str], hot: set[str]) -> list[dict[str, Any]]:
     """Every kernels C file, the longest to compile first (so a parallel build starts the
     longest jobs first and the short ones fill in; expected_compile_cost): its file name, size in
-    bytes and optimisation flags (optimisation_flags). The driver ``<name>_solver.c`` is not
-    listed: the templates compile it with DRIVER_FLAGS, last."""
+    bytes, optimisation flags (optimisation_flags) and whether it holds any of the ``hot``
+    kernels. The driver ``<name>_solver.c`` is not listed: the templates compile it with
+    DRIVER_FLAGS, last."""
     sizes = {f: len(t) for f, t in sources.items() if f.endswith(".c")}
-    order = sorted(sizes, key=lambda f: (-expected_compile_cost(sizes[f]), f))
-    return [{"source": f, "bytes": sizes[f], "flags": optimisation_flags(sizes[f])} for f in order]
+    is_hot = {f: not hot.isdisjoint(_exported_kernels(sources[f])) for f in sizes}
+    flags = {f: optimisation_flags(sizes[f], hot=is_hot[f]) for f in sizes}
+    order = sorted(sizes, key=lambda f: (-expected_compile_cost(sizes[f], flags[f]), f))
+    return [{"source": f, "bytes": sizes[f], "flags": flags[f], "hot": is_hot[f]} for f in order]
+
+
+_EXPORTED_KERNEL = re.compile(r"^CASADI_SYMBOL_EXPORT int (\w+)\(const casadi_real\*\* arg", re.MULTILINE)
+
+
+def _exported_kernels(c_text: str) -> set[str]:
+    """The names of the kernel functions a CasADi C file defines."""
+    return set(_EXPORTED_KERNEL.findall(c_text))
 
 
 COMPILE_COST_PER_BYTE = {"-O2": 2.0, "-O1": 1.0, "-O0": 0.25}
@@ -323,9 +357,9 @@ monoped's files (11, 4–8 and 1.4 s per MB at -O2, -O1, -O0): only the order ma
 size alone started its 187 KB -O2 Jacobian (2.1 s) after the 219 KB -O1 units (1 s each)."""
 
 
-def expected_compile_cost(size: int) -> float:
+def expected_compile_cost(size: int, flags: list[str]) -> float:
     """A kernels file's gcc time in arbitrary units (COMPILE_COST_PER_BYTE at its level)."""
-    return size * COMPILE_COST_PER_BYTE[optimisation_flags(size)[0]]
+    return size * COMPILE_COST_PER_BYTE[flags[0]]
 
 
 O2_MAX_BYTES = 64_000
@@ -339,8 +373,9 @@ O1_MAX_BYTES = 4_000_000
 """Larger ones, up to this size, at -O1; beyond it at -O0."""
 
 
-def optimisation_flags(size: int) -> list[str]:
-    """The optimisation flags of a kernels C file of ``size`` bytes.
+def optimisation_flags(size: int, hot: bool = True) -> list[str]:
+    """The optimisation flags of a kernels C file of ``size`` bytes; ``hot``: it holds a kernel a
+    solve evaluates at every node (hot_kernels).
 
     The rule, from measurements on the spatial quadruped's kernels (docs/benchmarks.md,
     "Compile time as models grow"): CasADi's kernels are straight-line code, where gcc's time
@@ -348,8 +383,13 @@ def optimisation_flags(size: int) -> list[str]:
     nothing over -O1 at run time (the same evaluation time within noise) for 1.5-2x the compile
     time. So: -O2 up to O2_MAX_BYTES, where it costs at most about 2 s; -O1 up to O1_MAX_BYTES
     (about 4 s of gcc per MB; 5-9x faster to evaluate than -O0); -O0 above (about 1.4 s per MB),
-    where -O1 alone would take a minute or more.
+    where -O1 alone would take a minute or more. A cold file compiles at -O0 whatever its size:
+    its kernels run at most once per iteration, so their slower evaluation (2.75x -O1's on the
+    spatial monoped) does not show in a solve, while -O1 would cost 2-3x the compile time
+    (docs/benchmarks.md, "First build and rebuilds").
     """
+    if not hot:
+        return ["-O0"]
     if size <= O2_MAX_BYTES:
         return ["-O2"]
     if size <= O1_MAX_BYTES:

@@ -107,7 +107,12 @@ set(_sources "${CMAKE_CURRENT_SOURCE_DIR}/pendulum2_solver.c")
 list(APPEND _sources "${CMAKE_CURRENT_SOURCE_DIR}/pendulum2_kernels.c")
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
   set_source_files_properties("${CMAKE_CURRENT_SOURCE_DIR}/pendulum2_kernels.c" PROPERTIES
-    COMPILE_OPTIONS "$<$<NOT:$<CONFIG:Debug>>:-O1>")
+    COMPILE_OPTIONS "$<$<NOT:$<CONFIG:Debug>>:-O2>")
+endif()
+list(APPEND _sources "${CMAKE_CURRENT_SOURCE_DIR}/pendulum2_kernels_cold.c")
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  set_source_files_properties("${CMAKE_CURRENT_SOURCE_DIR}/pendulum2_kernels_cold.c" PROPERTIES
+    COMPILE_OPTIONS "$<$<NOT:$<CONFIG:Debug>>:-O0>")
 endif()
 # What an installed library needs of Ipopt: the library file itself (and libm).
 get_property(_ipopt_libraries GLOBAL PROPERTY ABSGEN_IPOPT_LIBRARIES)
