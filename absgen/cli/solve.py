@@ -31,6 +31,7 @@ from absgen.cli.common import (
 )
 from absgen.cli.progress import solve_display
 from absgen.cli.refine import check_refine_tol, refine_and_report
+from absgen.runtime.violations import DEFAULT_TOLERANCE
 
 
 def parse_assignments(items: Iterable[str], what: str) -> dict[str, str]:
@@ -188,7 +189,8 @@ def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None,
     \b
     Exit status: 0 solved, 1 user error (bad folder, file, --param, --option, --guess or
     --save; checked before solving), 2 the build failed, 3 a solve did not converge (the
-    table and --save still show its last iterate).
+    table and --save still show its last iterate, and the constraint rows it leaves violated
+    are listed by block, row name and node).
     """
     if guess_file and seeds:
         raise UsageProblem("--guess and --seeds both choose the starting point; give one of them")
@@ -272,9 +274,26 @@ def _report_one(solver: Any, res: Any, save: Path | None) -> None:
 
         for line in singularity_warnings(res):
             err.print(f"warning: {solver.name}: {line}", markup=False)
+    if not res.success and hasattr(res, "violated_rows"):
+        print_violations(solver, res)
     if save is not None:
         write_atomically(save, res.save, "--save")
         err.print(f"saved {save}", markup=False)
+
+
+def print_violations(solver: Any, res: Any, limit: int = 10) -> None:
+    """After a solve that did not converge: the constraint rows its last iterate leaves violated,
+    worst first, by block, row name and node (Result.violated_rows), or that there are none."""
+    rows = res.violated_rows(limit=None)
+    if not rows:
+        err.print(f"{solver.name}: {res.status_name}, but no constraint row is violated by more than "
+                  f"{DEFAULT_TOLERANCE:g} at the last iterate (Ipopt stopped on optimality or its "
+                  "limits, not feasibility)", markup=False)
+        return
+    shown = "\n  ".join(v.describe() for v in rows[:limit])
+    more = f"\n  ... and {len(rows) - limit} more" if len(rows) > limit else ""
+    err.print(f"{solver.name}: {res.status_name}; {len(rows)} constraint row{'s' if len(rows) > 1 else ''} "
+              f"still violated at the last iterate, worst first:\n  {shown}{more}", markup=False)
 
 
 def print_audit(solver: Any, res: Any) -> None:

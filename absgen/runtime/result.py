@@ -23,6 +23,7 @@ from .result_file import (
     json_entry,
     read_result_entries,
 )
+from .violations import DEFAULT_TOLERANCE, Violation, violated_rows
 
 if TYPE_CHECKING:
     from .solver import Solver
@@ -144,6 +145,12 @@ class Result:
         block = find(self.layout["constraints"], name, "constraint block")
         rows = self.g[block["offset"]:block["offset"] + block["count"] * block["rows"]]
         return rows.reshape(block["count"], block["rows"])
+
+    def violated_rows(self, tolerance: float = DEFAULT_TOLERANCE, limit: int | None = 10) -> list[Violation]:
+        """The constraint rows this solution leaves outside their bounds by more than
+        ``tolerance``, worst first, each with its block, row name and node (absgen.runtime.violations):
+        what to look at when a solve did not converge."""
+        return violated_rows(self.layout, self.g, tolerance, limit)
 
     def to(self, solver: Solver) -> Start:
         """This solution carried over to ``solver`` (another formulation of the same model and
