@@ -6,8 +6,8 @@ entry (``--param q_init --index 2``: the drop height of the drop tests) by each 
 each of a set of warm-start settings. Prints iterations and their ratio to the cold solve's.
 Iterations, not seconds: they do not depend on the machine's load.
 
-The settings compared (Ipopt options over absgen's; "primal" starts from the source's x alone,
-"primal-dual" from x and its multipliers with ``warm_start_init_point``):
+The settings compared (SETTINGS; "primal" starts from the source's x alone, "primal-dual" from x
+and its multipliers with ``warm_start_init_point``):
 
     python benchmarks/bench_warm_start.py generated/monoped3d --change 0.9 0.99 1.01 1.1
     python benchmarks/bench_warm_start.py generated/monoped3d --settings default
@@ -26,13 +26,13 @@ import absgen
 PUSH = ("warm_start_bound_push", "warm_start_mult_bound_push", "warm_start_slack_bound_push")
 SETTINGS: dict[str, tuple[dict[str, Any], bool | None]] = {
     "default": ({}, None),
-    "primal-dual, pushes 1e-9": ({"warm_start_init_point": "yes", **dict.fromkeys(PUSH, 1e-9)}, True),
-    "primal-dual, pushes 1e-3": ({"warm_start_init_point": "yes", **dict.fromkeys(PUSH, 1e-3)}, True),
-    "primal, adaptive barrier": ({"mu_strategy": "adaptive"}, False),
-    "primal, adaptive, bound_push 1e-3": ({"mu_strategy": "adaptive", "bound_push": 1e-3, "bound_frac": 1e-3}, False),
-    "primal, monotone barrier": ({"mu_strategy": "monotone"}, False),
+    "primal-dual, pushes 1e-9": (dict.fromkeys(PUSH, 1e-9), True),
+    "primal-dual, pushes 1e-3": (dict.fromkeys(PUSH, 1e-3), True),
+    "primal": ({}, False),
 }
-"""name → (options, warm_start argument of Solver.solve: None is absgen's default for a Result)."""
+"""name → (options over absgen's, warm_start argument of Solver.solve: None is absgen's default
+for a Result: runtime.options.primal_only_warm_start and NEIGHBOUR_WARM_START_OPTIONS). Every
+start gets the model's barrier (the adaptive one for a spatial model) under these."""
 
 
 def main() -> None:

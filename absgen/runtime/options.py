@@ -34,7 +34,31 @@ WARM_START_OPTIONS: dict[str, Any] = {
     "warm_start_slack_bound_push": 1e-9,
     "warm_start_mult_bound_push": 1e-9,
 }
-"""Ipopt options for a start from a previous result's primal and dual solution."""
+"""Ipopt options for a start from the primal and dual solution of this same problem (a Result
+solved with the same parameters, or a Start carried over from another formulation): pushes of
+1e-9 keep it where it is, so it converges in a few iterations."""
+
+
+NEIGHBOUR_WARM_START_OPTIONS: dict[str, Any] = {**WARM_START_OPTIONS, **dict.fromkeys(
+    ("warm_start_bound_push", "warm_start_slack_bound_push", "warm_start_mult_bound_push"), 1e-3)}
+"""Ipopt options for a start from the primal and dual solution of a neighbouring problem (a Result
+solved with other parameters) of a planar model: pushes of 1e-3, Ipopt's default. Against 1e-9,
+the same iterations on the pendulum (6-16 against 46-62 cold for ±1-10 % of its final angle) and
+2-4x fewer on the planar legged models after a change of their start height (hop2d 104 against
+391 at +1 %, monoped2d 67 against 215), whose start sat a hair from its bounds and crawled
+(benchmarks/bench_warm_start.py, docs/benchmarks.md "Warm starts"). A spatial model's neighbour
+starts from x alone (primal_only_warm_start)."""
+
+
+def primal_only_warm_start(layout: Mapping[str, Any], same_params: bool) -> bool:
+    """Whether a warm start from a Result keeps only its x (Ipopt then starts as from any guess):
+    for a spatial model (dimension 3) whose parameters changed. Its contact problems made the
+    multipliers of a neighbouring problem a trap: from the drop test's solution, a 1-10 % change
+    of the drop height took 5-728 iterations with them, erratically (225 at +10 %, 456 at -1 %,
+    one failure), against 69-114 cold, and 25-52 from x alone, never more than cold
+    (docs/benchmarks.md, "Warm starts"). With the same parameters the multipliers are the ones
+    the solve converges to, and are kept."""
+    return layout.get("dimension") == 3 and not same_params
 
 
 SPATIAL_OPTIONS: dict[str, Any] = {"mu_strategy": "adaptive"}

@@ -52,9 +52,11 @@ from .memory import check_solve_memory
 from .options import (
     DEFAULT_OPTIONS,
     SPATIAL_OPTIONS,
+    NEIGHBOUR_WARM_START_OPTIONS,
     WARM_START_OPTIONS,
     checked_option,
     ipopt_options,
+    primal_only_warm_start,
 )
 from .progress import Iteration, Progress
 from .result import Result, Start, is_result, is_start
@@ -217,7 +219,8 @@ class Solver(Guesses):
         """Solve once.
 
         guess: None (straight line), a Result of this same problem (warm start from its primal
-        and dual solution unless warm_start=False), a Start from ``guess_from`` (another
+        and dual solution unless warm_start=False; by default from x alone for a spatial model
+        whose parameters differ from the result's, primal_only_warm_start), a Start from ``guess_from`` (another
         formulation's result carried over), a dict of per-node blocks (others from the straight
         line), or a full x vector (n_x). options: Ipopt options (name → str, int, float or bool;
         True/False mean "yes"/"no"), checked against the linked Ipopt's own option list,
@@ -239,14 +242,24 @@ class Solver(Guesses):
         if options is not None and not isinstance(options, Mapping):
             raise TypeError(f"options: expected a mapping of Ipopt option name to value, e.g. "
                             f"{{'max_iter': 100}}, got {describe(options)}")
-        warm = WARM_START_OPTIONS if lam_g0 is not None else self._cold_options()
-        merged = self._checked_options({**DEFAULT_OPTIONS, **warm, **self.task_options(), **(options or {})})
+        merged = self._checked_options({**DEFAULT_OPTIONS, **self._start_options(guess, p, lam_g0 is not None),
+                                        **self.task_options(), **(options or {})})
         self._set_options(merged)
         self._set_params(p)
         with Progress(self, progress) as watch:
             self._fn["solve"](self._handle, self._in(x0), self._in(lam_g0), self._in(lam_x0))
         watch.reraise()
         return self._result(p, iterated=watch.reported > 0)
+
+    def _start_options(self, guess: Any, p: np.ndarray, warm: bool) -> dict[str, Any]:
+        """Absgen's options for this start: the model's barrier (_cold_options, which a spatial
+        model needs warm as well as cold: the monotone barrier from mu = 0.1 lost its way from a
+        warm start too) and, with multipliers, WARM_START_OPTIONS for this same problem or
+        NEIGHBOUR_WARM_START_OPTIONS for a Result solved with other parameters."""
+        if not warm:
+            return self._cold_options()
+        neighbour = is_result(guess) and not _same_params(guess, p)
+        return {**self._cold_options(), **(NEIGHBOUR_WARM_START_OPTIONS if neighbour else WARM_START_OPTIONS)}
 
     def _cold_options(self) -> dict[str, Any]:
         """Defaults of a start without multipliers: the layout's "ipopt" "cold_start" options
@@ -322,6 +335,8 @@ class Solver(Guesses):
         if is_result(guess) or is_start(guess):
             self._check_same_problem(guess)
             x = vector(guess.x, n_x, "guess.x", locate=self._x_place)
+            if warm_start is None and is_result(guess):
+                warm_start = not primal_only_warm_start(self.layout, _same_params(guess, p))
             if warm_start is False:
                 return x, None, None
             return (x, vector(guess.lam_g, n_g, "guess.lam_g", locate=self._g_place),
@@ -413,6 +428,12 @@ _C_FUNCTIONS = ("create", "create_mesh", "intervals", "nodes", "nx", "ng", "nnz_
                 "get_solution", "get_stats", "status_string", "eval", "kinematics",
                 "q_of_joints", "joints_of_q", "joint_jacobian", "dynamics_terms",
                 "jacobian_structure", "hessian_structure", "eval_jacobian", "eval_hessian")
+
+
+def _same_params(result: Any, p: np.ndarray) -> bool:
+    """Whether ``result`` was solved with exactly the parameter vector ``p``."""
+    params = np.asarray(getattr(result, "params", ()), dtype=float)
+    return params.shape == p.shape and bool(np.array_equal(params, p))
 
 
 _LOADED: dict[str, str] = {}
