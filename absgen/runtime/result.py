@@ -234,9 +234,10 @@ def _audit_module() -> Any:
 
 @dataclass(frozen=True)
 class Start:
-    """A starting point for ``Solver.solve(guess=...)`` carried over from another formulation's
-    result by ``Solver.guess_from``: x, and multipliers lam_g, lam_x (warm start), plus which
-    blocks were carried over and which were reset to zero (``carried`` / ``reset``: names)."""
+    """A starting point for ``Solver.solve(guess=...)``: carried over from another formulation's
+    result by ``Solver.guess_from``, or moved forward in time by ``Solver.shifted``. x, and
+    multipliers lam_g, lam_x (warm start), plus which blocks were carried over and which were
+    reset to zero (``carried`` / ``reset``: names)."""
 
     layout: dict[str, Any]
     x: np.ndarray
@@ -246,6 +247,9 @@ class Start:
     reset: tuple[str, ...]
     solver: Any = field(default=None, repr=False, compare=False)
     """The Solver of ``layout`` (its joint-space maps), so a Start can be carried over again."""
+    neighbour: bool = False
+    """True when the Start is a guess for a neighbouring problem (other parameters: a shifted
+    start, ``Solver.shifted``), whose multipliers are only near the ones it converges to."""
 
 
 def is_result(obj: Any) -> bool:

@@ -60,6 +60,7 @@ from .options import (
 )
 from .progress import Iteration, Progress
 from .result import Result, Start, is_result, is_start
+from .shift import shifted_start
 from .values import check_order, check_range, describe, vector
 
 ERROR_INPUT = -1003
@@ -258,7 +259,7 @@ class Solver(Guesses):
         NEIGHBOUR_WARM_START_OPTIONS for a Result solved with other parameters."""
         if not warm:
             return self._cold_options()
-        neighbour = is_result(guess) and not _same_params(guess, p)
+        neighbour = not _same_params(guess, p)
         return {**self._cold_options(), **(NEIGHBOUR_WARM_START_OPTIONS if neighbour else WARM_START_OPTIONS)}
 
     def _cold_options(self) -> dict[str, Any]:
@@ -306,6 +307,17 @@ class Solver(Guesses):
                              "Result.load(path, solver=absgen.load(FOLDER)) or set result.solver")
         return carry_over(result.layout, self, result.x, result.lam_g, result.lam_x, source)
 
+    def shifted(self, result: Any, intervals: int = 1) -> Start:
+        """A solution of this problem moved ``intervals`` intervals forward, the last points
+        held (absgen.runtime.shift): the receding-horizon guess once a controller has applied
+        that much of it. Solve the next problem from it (``guess=solver.shifted(res)``, with
+        q_init and v_init at the new start); it is a neighbour's start, so a spatial model
+        keeps its x only (primal_only_warm_start)."""
+        if not is_result(result) and not is_start(result):
+            raise TypeError(f"shifted: expected a Result, got {describe(result)}")
+        self._check_same_problem(result)
+        return shifted_start(self.layout, result.x, result.lam_g, result.lam_x, intervals, self)
+
     # ---------------------------------------------------------------- internals
 
     def _set_params(self, p: np.ndarray) -> None:
@@ -335,7 +347,7 @@ class Solver(Guesses):
         if is_result(guess) or is_start(guess):
             self._check_same_problem(guess)
             x = vector(guess.x, n_x, "guess.x", locate=self._x_place)
-            if warm_start is None and is_result(guess):
+            if warm_start is None:
                 warm_start = not primal_only_warm_start(self.layout, _same_params(guess, p))
             if warm_start is False:
                 return x, None, None
@@ -430,9 +442,12 @@ _C_FUNCTIONS = ("create", "create_mesh", "intervals", "nodes", "nx", "ng", "nnz_
                 "jacobian_structure", "hessian_structure", "eval_jacobian", "eval_hessian")
 
 
-def _same_params(result: Any, p: np.ndarray) -> bool:
-    """Whether ``result`` was solved with exactly the parameter vector ``p``."""
-    params = np.asarray(getattr(result, "params", ()), dtype=float)
+def _same_params(guess: Any, p: np.ndarray) -> bool:
+    """Whether ``guess`` is a solution of the problem with exactly the parameter vector ``p``: a
+    Result solved with p, or a Start of this same problem (not a ``neighbour`` one)."""
+    if is_start(guess):
+        return not getattr(guess, "neighbour", False)
+    params = np.asarray(getattr(guess, "params", ()), dtype=float)
     return params.shape == p.shape and bool(np.array_equal(params, p))
 
 
