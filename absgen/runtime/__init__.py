@@ -8,7 +8,9 @@ folder holds a copy of this whole package (``_absgen_runtime/``), so it imports 
 - ``guesses``: straight-line, random and per-block starting points;
 - ``result``: ``Result`` and ``Start``, saved and loaded; ``result_file``: a result file read as data;
   ``files``: the one reader of a handed-over file (the model loader uses it too);
-- ``carry``: a solution carried over between formulations (``Solver.guess_from``);
+- ``carry``: a solution carried over between formulations (``Solver.guess_from``); ``shift``: one
+  moved forward in time for receding-horizon use (``Solver.shifted``);
+- ``violations``: the constraint rows a solution leaves violated (``Result.violated_rows``);
 - ``options``: Ipopt options, the linked Ipopt's option table and the check every option meets;
 - ``folder``: layout.json, build.json's checksums, the library's ELF structure and the compiled sizes,
   checked before loading; ``memory``: a mesh's solve memory, estimated before allocating;
