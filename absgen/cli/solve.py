@@ -319,6 +319,8 @@ def print_results(results: list[tuple[Any, Any]]) -> None:
     rows = [
         ("status", lambda s, r: r.status_name),
         ("objective", lambda s, r: f"{r.objective:.6g}"),
+        ("objective terms", lambda s, r: ", ".join(t.describe() for t in r.objective_terms())
+         if hasattr(r, "objective_terms") else "(rebuild the folder to see them)"),
         ("iterations", lambda s, r: str(r.iterations)),
         ("solve time", lambda s, r: f"{1e3 * r.solve_time:.1f} ms"),
         ("time per iteration", lambda s, r: f"{1e3 * r.solve_time / max(r.iterations, 1):.2f} ms"),

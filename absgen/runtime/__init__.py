@@ -11,6 +11,7 @@ folder holds a copy of this whole package (``_absgen_runtime/``), so it imports 
 - ``carry``: a solution carried over between formulations (``Solver.guess_from``); ``shift``: one
   moved forward in time for receding-horizon use (``Solver.shifted``);
 - ``violations``: the constraint rows a solution leaves violated (``Result.violated_rows``);
+- ``objective``: the objective's terms as a person reads them (``Result.objective_terms``);
 - ``options``: Ipopt options, the linked Ipopt's option table and the check every option meets;
 - ``folder``: layout.json, build.json's checksums, the library's ELF structure and the compiled sizes,
   checked before loading; ``memory``: a mesh's solve memory, estimated before allocating;

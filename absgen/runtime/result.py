@@ -23,6 +23,7 @@ from .result_file import (
     json_entry,
     read_result_entries,
 )
+from .objective import Term, objective_terms
 from .violations import DEFAULT_TOLERANCE, Violation, violated_rows
 
 if TYPE_CHECKING:
@@ -145,6 +146,12 @@ class Result:
         block = find(self.layout["constraints"], name, "constraint block")
         rows = self.g[block["offset"]:block["offset"] + block["count"] * block["rows"]]
         return rows.reshape(block["count"], block["rows"])
+
+    def objective_terms(self) -> list[Term]:
+        """The objective split into its terms (effort, time, penalty: absgen.runtime.objective),
+        each evaluated with its weight alone, and shown as 0 with a note where Ipopt's bound
+        relaxation took a term that cannot be negative a little below 0. Needs the result's solver."""
+        return objective_terms(self, self._maps())
 
     def violated_rows(self, tolerance: float = DEFAULT_TOLERANCE, limit: int | None = 10) -> list[Violation]:
         """The constraint rows this solution leaves outside their bounds by more than
