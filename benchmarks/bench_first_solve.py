@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import os
 import resource
+import shlex
 import statistics
 import subprocess
 import sys
@@ -42,7 +43,10 @@ def one_run(tree: Path, model: Path, formulation: str, cold_templates: bool, tem
                    "--out", str(Path(scratch) / "out"), "-q", "--no-audit"]
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         start = time.perf_counter()
-        subprocess.run(command, env=env, check=True, stdout=subprocess.DEVNULL, cwd=scratch)
+        run = subprocess.run(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                             cwd=scratch, check=False)
+        if run.returncode != 0:
+            raise SystemExit(f"{shlex.join(command)} failed ({run.returncode}):\n{run.stderr}")
         wall = time.perf_counter() - start
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
