@@ -10,6 +10,7 @@ folder holds a copy of this whole package (``_absgen_runtime/``), so it imports 
   ``files``: the one reader of a handed-over file (the model loader uses it too);
 - ``carry``: a solution carried over between formulations (``Solver.guess_from``); ``shift``: one
   moved forward in time for receding-horizon use (``Solver.shifted``);
+- ``warm``: how a solve starts from a previous solution (the warm-start policy);
 - ``violations``: the constraint rows a solution leaves violated (``Result.violated_rows``);
 - ``objective``: the objective's terms as a person reads them (``Result.objective_terms``);
 - ``options``: Ipopt options, the linked Ipopt's option table and the check every option meets;

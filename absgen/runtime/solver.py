@@ -32,6 +32,7 @@ import numpy as np
 
 from . import mesh as _mesh
 from . import tuning as _tuning
+from . import warm as _warm
 from .blocks import (
     bounds_array,
     constraint_bounds,
@@ -52,11 +53,8 @@ from .memory import check_solve_memory
 from .options import (
     DEFAULT_OPTIONS,
     SPATIAL_OPTIONS,
-    NEIGHBOUR_WARM_START_OPTIONS,
-    WARM_START_OPTIONS,
     checked_option,
     ipopt_options,
-    primal_only_warm_start,
 )
 from .progress import Iteration, Progress
 from .result import Result, Start, is_result, is_start
@@ -220,10 +218,12 @@ class Solver(Guesses):
         """Solve once.
 
         guess: None (straight line), a Result of this same problem (warm start from its primal
-        and dual solution unless warm_start=False; by default from x alone for a spatial model
-        whose parameters differ from the result's, primal_only_warm_start), a Start from ``guess_from`` (another
-        formulation's result carried over), a dict of per-node blocks (others from the straight
-        line), or a full x vector (n_x). options: Ipopt options (name → str, int, float or bool;
+        and dual solution unless warm_start=False; by default, absgen.runtime.warm: from x alone
+        for a spatial model whose parameters differ from the result's, and from the straight
+        line after all if that warm start has not converged in as many iterations as the
+        result's own solve took, both solves counted in the Result), a Start from
+        ``guess_from`` (another formulation's result carried over) or ``shifted``, a dict of
+        per-node blocks (others from the straight line), or a full x vector (n_x). options: Ipopt options (name → str, int, float or bool;
         True/False mean "yes"/"no"), checked against the linked Ipopt's own option list,
         over the task's own (layout "ipopt": the model file's task.ipopt, and on a cold start of
         a spatial model the adaptive barrier, SPATIAL_OPTIONS) over DEFAULT_OPTIONS.
@@ -243,24 +243,27 @@ class Solver(Guesses):
         if options is not None and not isinstance(options, Mapping):
             raise TypeError(f"options: expected a mapping of Ipopt option name to value, e.g. "
                             f"{{'max_iter': 100}}, got {describe(options)}")
-        merged = self._checked_options({**DEFAULT_OPTIONS, **self._start_options(guess, p, lam_g0 is not None),
-                                        **self.task_options(), **(options or {})})
-        self._set_options(merged)
+        asked = {**self.task_options(), **(options or {})}
+        start = _warm.start_options(self._cold_options(), guess, p, lam_g0 is not None)
+        budget = _warm.fallback_budget(guess, p, warm_start, _warm.max_iter_of({**start, **asked}))
+        first = self._run(x0, lam_g0, lam_x0, p, {**start, **asked, **({"max_iter": budget} if budget else {})},
+                          progress)
+        if budget is None or first.status != _warm.MAX_ITERATIONS_EXCEEDED:
+            return first
+        rest = _warm.max_iter_of({**start, **asked}) - budget
+        again = self._run(self._straight_line(p), None, None, p,
+                          {**self._cold_options(), **asked, "max_iter": rest}, progress)
+        return _warm.combined(first, again)
+
+    def _run(self, x0: np.ndarray, lam_g0: np.ndarray | None, lam_x0: np.ndarray | None, p: np.ndarray,
+             options: Mapping[str, Any], progress: Callable[[Iteration], object] | None) -> Result:
+        """One Ipopt solve from (x0, multipliers) with ``options`` over DEFAULT_OPTIONS."""
+        self._set_options(self._checked_options({**DEFAULT_OPTIONS, **options}))
         self._set_params(p)
         with Progress(self, progress) as watch:
             self._fn["solve"](self._handle, self._in(x0), self._in(lam_g0), self._in(lam_x0))
         watch.reraise()
         return self._result(p, iterated=watch.reported > 0)
-
-    def _start_options(self, guess: Any, p: np.ndarray, warm: bool) -> dict[str, Any]:
-        """Absgen's options for this start: the model's barrier (_cold_options, which a spatial
-        model needs warm as well as cold: the monotone barrier from mu = 0.1 lost its way from a
-        warm start too) and, with multipliers, WARM_START_OPTIONS for this same problem or
-        NEIGHBOUR_WARM_START_OPTIONS for a Result solved with other parameters."""
-        if not warm:
-            return self._cold_options()
-        neighbour = not _same_params(guess, p)
-        return {**self._cold_options(), **(NEIGHBOUR_WARM_START_OPTIONS if neighbour else WARM_START_OPTIONS)}
 
     def _cold_options(self) -> dict[str, Any]:
         """Defaults of a start without multipliers: the layout's "ipopt" "cold_start" options
@@ -347,9 +350,7 @@ class Solver(Guesses):
         if is_result(guess) or is_start(guess):
             self._check_same_problem(guess)
             x = vector(guess.x, n_x, "guess.x", locate=self._x_place)
-            if warm_start is None:
-                warm_start = not primal_only_warm_start(self.layout, _same_params(guess, p))
-            if warm_start is False:
+            if not _warm.keeps_multipliers(self.layout, guess, p, warm_start):
                 return x, None, None
             return (x, vector(guess.lam_g, n_g, "guess.lam_g", locate=self._g_place),
                     vector(guess.lam_x, n_x, "guess.lam_x", locate=self._x_place))
@@ -440,15 +441,6 @@ _C_FUNCTIONS = ("create", "create_mesh", "intervals", "nodes", "nx", "ng", "nnz_
                 "get_solution", "get_stats", "status_string", "eval", "kinematics",
                 "q_of_joints", "joints_of_q", "joint_jacobian", "dynamics_terms",
                 "jacobian_structure", "hessian_structure", "eval_jacobian", "eval_hessian")
-
-
-def _same_params(guess: Any, p: np.ndarray) -> bool:
-    """Whether ``guess`` is a solution of the problem with exactly the parameter vector ``p``: a
-    Result solved with p, or a Start of this same problem (not a ``neighbour`` one)."""
-    if is_start(guess):
-        return not getattr(guess, "neighbour", False)
-    params = np.asarray(getattr(guess, "params", ()), dtype=float)
-    return params.shape == p.shape and bool(np.array_equal(params, p))
 
 
 _LOADED: dict[str, str] = {}

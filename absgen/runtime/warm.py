@@ -1,0 +1,82 @@
+"""How a solve starts from a previous solution: absgen's warm-start policy, measured on the drop
+tests, the pendulum and the planar legged models (docs/benchmarks.md, "Warm starts").
+
+- The solution of this same problem (a Result solved with the same parameters, or a Start
+  carried over between formulations) keeps its multipliers, with pushes of 1e-9.
+- A neighbour's (a Result solved with other parameters, a shifted Start) keeps them with pushes of
+  1e-3 in the plane, and is used by its x alone in space (options.primal_only_warm_start).
+- Every start keeps the model's barrier (the cold-start options).
+- A default warm start from a neighbour that has not converged after as many iterations as that
+  neighbour's own solve took starts again from the straight line (the rest of max_iter): the
+  pendulum's swing to 1.1π from its swing to π took 1,414 iterations warm, 78 cold.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from .options import NEIGHBOUR_WARM_START_OPTIONS, WARM_START_OPTIONS, primal_only_warm_start
+from .result import Result, is_start
+
+MAX_ITERATIONS_EXCEEDED = -1
+"""Ipopt's status Maximum_Iterations_Exceeded."""
+IPOPT_MAX_ITER = 3000
+"""Ipopt's default max_iter."""
+MIN_BUDGET = 20
+"""The fewest iterations a warm start gets before the straight line is tried."""
+
+
+def same_params(guess: Any, p: np.ndarray) -> bool:
+    """Whether ``guess`` is a solution of the problem with exactly the parameter vector ``p``: a
+    Result solved with p, or a Start of this same problem (not a ``neighbour`` one)."""
+    if is_start(guess):
+        return not getattr(guess, "neighbour", False)
+    params = np.asarray(getattr(guess, "params", ()), dtype=float)
+    return params.shape == p.shape and bool(np.array_equal(params, p))
+
+
+def keeps_multipliers(layout: Mapping[str, Any], guess: Any, p: np.ndarray, warm_start: bool | None) -> bool:
+    """Whether a Result or Start guess passes its multipliers (warm_start None: the policy)."""
+    if warm_start is not None:
+        return warm_start
+    return not primal_only_warm_start(layout, same_params(guess, p))
+
+
+def start_options(cold: Mapping[str, Any], guess: Any, p: np.ndarray, multipliers: bool) -> dict[str, Any]:
+    """absgen's options for this start: the model's barrier (``cold``, the cold-start options, which
+    a spatial model needs warm as well as cold: the monotone barrier from mu = 0.1 lost its way
+    from a warm start too) and, with multipliers, WARM_START_OPTIONS for this same problem or
+    NEIGHBOUR_WARM_START_OPTIONS for a neighbour's solution."""
+    if not multipliers:
+        return dict(cold)
+    return {**cold, **(WARM_START_OPTIONS if same_params(guess, p) else NEIGHBOUR_WARM_START_OPTIONS)}
+
+
+def fallback_budget(guess: Any, p: np.ndarray, warm_start: bool | None, max_iter: int) -> int | None:
+    """The iterations a default warm start (warm_start None) from a neighbour's Result may take
+    before the solve starts again from the straight line: the neighbour's own iteration count, at
+    least MIN_BUDGET, when that leaves room within ``max_iter``; else None (no fallback)."""
+    iterations = getattr(guess, "iterations", None)
+    if warm_start is not None or is_start(guess) or not isinstance(iterations, int) or same_params(guess, p):
+        return None
+    budget = max(MIN_BUDGET, iterations)
+    return budget if budget < max_iter else None
+
+
+def max_iter_of(options: Mapping[str, Any]) -> int:
+    """The max_iter that ``options`` (absgen's, the task's and the caller's, merged) set."""
+    value = options.get("max_iter", IPOPT_MAX_ITER)
+    return int(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else IPOPT_MAX_ITER
+
+
+def combined(warm: Result, cold: Result) -> Result:
+    """The straight-line solve after a warm start gave up, counting both: its solution and status,
+    the iterations, times and evaluations of the two."""
+    evaluations = {k: warm.evaluations.get(k, 0) + cold.evaluations.get(k, 0) for k in cold.evaluations}
+    return dataclasses.replace(cold, iterations=warm.iterations + cold.iterations,
+                               solve_time=warm.solve_time + cold.solve_time,
+                               eval_time=warm.eval_time + cold.eval_time, evaluations=evaluations)
