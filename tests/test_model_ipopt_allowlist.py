@@ -189,7 +189,7 @@ def _layout_with(role: str, name: str, kind: str, value: object) -> dict:
 
 
 @pytest.mark.parametrize("case", list(REFUSED))
-@pytest.mark.parametrize("role", ["task", "cold_start"])
+@pytest.mark.parametrize("role", ["task", "cold_start", "warm_start"])
 def test_the_layout_reader_refuses_each_class(case: str, role: str) -> None:
     name, value, reason = REFUSED[case]
     kind = "str" if isinstance(value, str) else "num" if name == "tol" else "int"
@@ -199,7 +199,7 @@ def test_the_layout_reader_refuses_each_class(case: str, role: str) -> None:
 
 
 @pytest.mark.parametrize("ipopt, expected", [
-    ([], "must map cold_start and task"),
+    ([], "must map cold_start, warm_start and task"),
     ({"task": {"output_file": "x"}}, "ipopt.task must be a list"),
     ({"task": [["output_file", "x"]]}, 'expected {"name", "type", "value"} entries'),
     ({"task": [{"name": "max_iter", "type": "str", "value": 3}]}, "'max_iter': expected a string"),
@@ -207,7 +207,7 @@ def test_the_layout_reader_refuses_each_class(case: str, role: str) -> None:
     ({"task": [{"name": "max_iter", "type": "bool", "value": 3}]}, "has type 'bool'"),
     ({"task": [{"name": 7, "type": "int", "value": 3}]}, "keys must be Ipopt option names"),
     ({"task": [{"name": "tol", "type": "num", "value": float("inf")}]}, "expected a finite number"),
-    ({"extra": []}, "must map cold_start and task"),
+    ({"extra": []}, "must map cold_start, warm_start and task"),
 ])
 def test_the_layout_reader_refuses_malformed_presets(ipopt: object, expected: str) -> None:
     with pytest.raises(DamagedFolderError, match="rebuild") as refused:

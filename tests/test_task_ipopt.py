@@ -26,6 +26,11 @@ PENDULUM2 = (ROOT / "examples" / "pendulum2.yaml").read_text(encoding="utf-8")
 LEG3D = SPATIAL_LEG.replace("nodes: 10", "nodes: 4")
 """helpers.LEG3D at 4 nodes: the smallest spatial build with a floating base and a contact."""
 
+WARM_PRESETS = [{"name": "warm_start_init_point", "type": "str", "value": "yes"},
+                *({"name": n, "type": "num", "value": 1e-9} for n in
+                  ("warm_start_bound_push", "warm_start_slack_bound_push", "warm_start_mult_bound_push"))]
+"""The warm-start presets of a model without a barrier of its own (runtime WARM_START_OPTIONS)."""
+
 
 def _with_task_options(text: str, block: str) -> str:
     """``text`` with ``task: ipopt:`` set to the YAML lines of ``block``."""
@@ -56,14 +61,15 @@ def test_the_task_options_are_applied_by_the_c_driver_under_the_callers(tmp_path
     model = parse_model(_with_task_options(PENDULUM2, "    max_iter: 3\n"))
     folder = build(model, out=tmp_path).path
     layout = json.loads((folder / "layout.json").read_text())
-    assert layout["ipopt"] == {"cold_start": [], "task": [{"name": "max_iter", "type": "int", "value": 3}]}
+    assert layout["ipopt"] == {"cold_start": [], "warm_start": WARM_PRESETS,
+                               "task": [{"name": "max_iter", "type": "int", "value": 3}]}
     solver = load(folder)
     assert _raw_solve(solver, {"print_level": 0}) == (-1, 3)  # Maximum_Iterations_Exceeded after 3
     assert _raw_solve(solver, {"print_level": 0, "max_iter": 5}) == (-1, 5)  # the handle's own wins
     assert solver.solve().iterations == 3
     assert solver.solve(options={"max_iter": 4}).iterations == 4
-    assert "ipopt" not in json.loads(
-        (build(parse_model(PENDULUM2), out=tmp_path / "plain").path / "layout.json").read_text())
+    assert json.loads((build(parse_model(PENDULUM2), out=tmp_path / "plain").path / "layout.json").read_text())[
+        "ipopt"] == {"cold_start": [], "warm_start": WARM_PRESETS, "task": []}
 
 
 def _user_options(solver, tmp_path: Path, warm: bool) -> str:
@@ -82,11 +88,15 @@ def test_a_spatial_cold_start_gets_the_adaptive_barrier_in_c_unless_its_task_say
     adaptive = load(build(parse_model(LEG3D), out=tmp_path / "a").path)
     cold, warm = _user_options(adaptive, tmp_path, False), _user_options(adaptive, tmp_path, True)
     assert "mu_strategy = adaptive" in " ".join(cold.split())
-    assert "mu_strategy" not in warm
+    assert "warm_start_init_point" not in cold
+    # a warm start keeps the barrier and starts where the multipliers are (WARM_START_OPTIONS)
+    assert "mu_strategy = adaptive" in " ".join(warm.split())
+    assert "warm_start_init_point = yes" in " ".join(warm.split())
+    assert "warm_start_bound_push = 1e-09" in " ".join(warm.split())
     # the task's own choice replaces the cold-start default (and the driver lists it first)
     files = codegen.generated_files(transcribe(parse_model(_with_task_options(LEG3D, "    mu_strategy: monotone\n"))))
     assert json.loads(files["layout.json"])["ipopt"] == {
-        "cold_start": [], "task": [{"name": "mu_strategy", "type": "str", "value": "monotone"}]}
+        "cold_start": [], "warm_start": WARM_PRESETS, "task": [{"name": "mu_strategy", "type": "str", "value": "monotone"}]}
     driver = files["leg3d_solver.c"].decode()
     assert 'TASK_OPTIONS[1] = {\n    {"mu_strategy", OPTION_STR, "monotone", 0.0, 0}\n};' in driver
     assert "COLD_START_OPTIONS" not in driver

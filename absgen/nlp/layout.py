@@ -18,7 +18,7 @@ from absgen._version import __version__
 from absgen.nlp import collocation
 from absgen.model.ipopt_options import casadi_ipopt_options, iter_kinds
 from absgen.nlp.problem import ConstraintBlock, CostBlock, Problem
-from absgen.runtime import SPATIAL_OPTIONS, checked_model_option
+from absgen.runtime import SPATIAL_OPTIONS, WARM_START_OPTIONS, checked_model_option
 from absgen.nlp.schemes import DEFAULT_SCHEME
 
 LAYOUT_FORMAT = 2
@@ -142,12 +142,13 @@ def layout_of(problem: Problem, functions: dict[str, dict[str, ca.Function]]) ->
 
 
 def ipopt_entry(problem: Problem) -> dict[str, Any]:
-    """``{"ipopt": {"cold_start": [...], "task": [...]}}``, each a list of {"name", "type"
-    ("str", "int", "num"), "value"}: the default Ipopt options the Python module and the C
-    driver apply, the cold-start ones (the runtime's SPATIAL_OPTIONS, spatial models only; why:
-    its docstring) under the task's
-    (``Task.ipopt_options``, every solve), both under the caller's. An option the task sets is
-    not repeated as a cold-start one. {} when there are none, so planar layouts keep their bytes.
+    """``{"ipopt": {"cold_start": [...], "warm_start": [...], "task": [...]}}``, each a list of
+    {"name", "type" ("str", "int", "num"), "value"}: the default Ipopt options the Python module
+    and the C driver apply, those of a start without multipliers (cold_start: the runtime's
+    SPATIAL_OPTIONS, spatial models only; why: its docstring) or with them (warm_start: the same
+    barrier, and the runtime's WARM_START_OPTIONS: from this problem's own solution, kept where
+    it is), under the task's (``Task.ipopt_options``, every solve), all under the caller's. An
+    option the task sets is not repeated as a start one.
 
     The task's options are checked again here against the allow-list of options a model file may
     carry (``absgen.runtime.checked_model_option``), because this entry is also the C driver's
@@ -157,9 +158,13 @@ def ipopt_entry(problem: Problem) -> dict[str, Any]:
     code, trusted as code is."""
     task = [{"name": n, "type": k, "value": v} for n, k, v in iter_kinds(allowed_task_options(problem))]
     given = {o["name"] for o in task}
-    cold = [{"name": n, "type": k, "value": v} for n, k, v in iter_kinds(tuple(SPATIAL_OPTIONS.items()))
-            if problem.model.dimension == 3 and n not in given]
-    return {"ipopt": {"cold_start": cold, "task": task}} if cold or task else {}
+    barrier = tuple(SPATIAL_OPTIONS.items()) if problem.model.dimension == 3 else ()
+
+    def presets(options: tuple[tuple[str, Any], ...]) -> list[dict[str, Any]]:
+        return [{"name": n, "type": k, "value": v} for n, k, v in iter_kinds(options) if n not in given]
+
+    return {"ipopt": {"cold_start": presets(barrier),
+                      "warm_start": presets((*barrier, *WARM_START_OPTIONS.items())), "task": task}}
 
 
 def allowed_task_options(problem: Problem) -> tuple[tuple[str, str | int | float], ...]:

@@ -190,17 +190,22 @@ def _check_compiled_layout(lib: Any, layout: Mapping[str, Any], prefix: str) -> 
     check_layout_options(layout, where)
 
 
+PRESET_ROLES = ("cold_start", "warm_start", "task")
+"""The preset lists of a layout's "ipopt" entry: a start without multipliers, with them, and every
+solve (the task's). A layout written before 2026-12-22 has no warm_start."""
+
+
 def check_layout_options(layout: Mapping[str, Any], where: str) -> None:
-    """A layout's preset Ipopt options ("ipopt" → "cold_start" and "task": the ones every solve
-    starts from) must be ones a model file may set (MODEL_FILE_OPTIONS), each a {"name", "type",
+    """A layout's preset Ipopt options ("ipopt" → PRESET_ROLES: the ones every solve starts from) must be ones a model file may set (MODEL_FILE_OPTIONS), each a {"name", "type",
     "value"} whose value is of its type: a layout.json edited to carry ``output_file`` or
     ``hsllib`` is refused when the folder loads, whatever build.json's checksums say (they can be
     recomputed by whoever edited the file). Ranges are checked again against the linked Ipopt's
     own table when a solve starts (Solver._checked_options)."""
     presets = layout.get("ipopt", {})
-    if not isinstance(presets, Mapping) or set(presets) - {"cold_start", "task"}:
-        raise DamagedFolderError(f"{where}: \"ipopt\" must map cold_start and task to option lists; rebuild the folder")
-    for role in ("cold_start", "task"):
+    if not isinstance(presets, Mapping) or set(presets) - set(PRESET_ROLES):
+        raise DamagedFolderError(f"{where}: \"ipopt\" must map cold_start, warm_start and task to option "
+                                 "lists; rebuild the folder")
+    for role in PRESET_ROLES:
         entries = presets.get(role, [])
         if not isinstance(entries, list):
             raise DamagedFolderError(f"{where}: ipopt.{role} must be a list of options; rebuild the folder")

@@ -53,6 +53,7 @@ from .memory import check_solve_memory
 from .options import (
     DEFAULT_OPTIONS,
     SPATIAL_OPTIONS,
+    WARM_START_OPTIONS,
     checked_option,
     ipopt_options,
 )
@@ -244,7 +245,7 @@ class Solver(Guesses):
             raise TypeError(f"options: expected a mapping of Ipopt option name to value, e.g. "
                             f"{{'max_iter': 100}}, got {describe(options)}")
         asked = {**self.task_options(), **(options or {})}
-        start = _warm.start_options(self._cold_options(), guess, p, lam_g0 is not None)
+        start = _warm.start_options(self._cold_options(), self._warm_options(), guess, p, lam_g0 is not None)
         budget = _warm.fallback_budget(guess, p, warm_start, _warm.max_iter_of({**start, **asked}))
         first = self._run(x0, lam_g0, lam_x0, p, {**start, **asked, **({"max_iter": budget} if budget else {})},
                           progress)
@@ -264,6 +265,15 @@ class Solver(Guesses):
             self._fn["solve"](self._handle, self._in(x0), self._in(lam_g0), self._in(lam_x0))
         watch.reraise()
         return self._result(p, iterated=watch.reported > 0)
+
+    def _warm_options(self) -> dict[str, Any]:
+        """Defaults of a start from this problem's own primal-dual solution: the layout's "ipopt"
+        "warm_start" options (the model's barrier and WARM_START_OPTIONS; the same in the C
+        driver), or for a layout written before that entry the cold-start ones and WARM_START_OPTIONS."""
+        entry = self.layout.get("ipopt", {}).get("warm_start")
+        if entry is None:
+            return {**self._cold_options(), **WARM_START_OPTIONS}
+        return {o["name"]: o["value"] for o in entry}
 
     def _cold_options(self) -> dict[str, Any]:
         """Defaults of a start without multipliers: the layout's "ipopt" "cold_start" options

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from .options import NEIGHBOUR_WARM_START_OPTIONS, WARM_START_OPTIONS, primal_only_warm_start
+from .options import NEIGHBOUR_WARM_START_OPTIONS, primal_only_warm_start
 from .result import Result, is_start
 
 MAX_ITERATIONS_EXCEEDED = -1
@@ -46,14 +46,16 @@ def keeps_multipliers(layout: Mapping[str, Any], guess: Any, p: np.ndarray, warm
     return not primal_only_warm_start(layout, same_params(guess, p))
 
 
-def start_options(cold: Mapping[str, Any], guess: Any, p: np.ndarray, multipliers: bool) -> dict[str, Any]:
-    """absgen's options for this start: the model's barrier (``cold``, the cold-start options, which
-    a spatial model needs warm as well as cold: the monotone barrier from mu = 0.1 lost its way
-    from a warm start too) and, with multipliers, WARM_START_OPTIONS for this same problem or
-    NEIGHBOUR_WARM_START_OPTIONS for a neighbour's solution."""
+def start_options(cold: Mapping[str, Any], warm: Mapping[str, Any], guess: Any, p: np.ndarray,
+                  multipliers: bool) -> dict[str, Any]:
+    """absgen's options for this start: without multipliers ``cold`` (the layout's cold-start
+    options: a spatial model's barrier); with them ``warm`` (the layout's warm-start options: the
+    same barrier, which a spatial model needs warm as well as cold, the monotone one from mu = 0.1
+    lost its way, and WARM_START_OPTIONS), with NEIGHBOUR_WARM_START_OPTIONS' pushes for a
+    neighbour's solution."""
     if not multipliers:
         return dict(cold)
-    return {**cold, **(WARM_START_OPTIONS if same_params(guess, p) else NEIGHBOUR_WARM_START_OPTIONS)}
+    return {**warm, **({} if same_params(guess, p) else NEIGHBOUR_WARM_START_OPTIONS)}
 
 
 def fallback_budget(guess: Any, p: np.ndarray, warm_start: bool | None, max_iter: int) -> int | None:

@@ -137,6 +137,16 @@ typedef struct {
     int integer;
 } option;
 
+/* A default option of the generated solver (layout.json "ipopt"); char* because Ipopt's C
+ * interface takes char*, and a string literal may initialise one. */
+typedef struct {
+    char* key;
+    enum option_type type;
+    char* str;
+    double num;
+    int integer;
+} preset_option;
+
 struct pendulum2_solver {
     double p[PENDULUM2_NP];
     double p_step[PENDULUM2_NP];  /* p with h replaced by an instance's interval step */
@@ -689,12 +699,32 @@ static bool add_option(IpoptProblem problem, char* key, enum option_type type, c
     return AddIpoptIntOption(problem, key, integer) || AddIpoptNumOption(problem, key, (double)integer);
 }
 
-/* Options in the order they were set, so a later setting of the same key wins; cold (no
- * multipliers given) selects no defaults in this model. */
+/* Warm-start defaults (a solve given multipliers): the same barrier, and the start kept where it
+ * is (pushes of 1e-9: for this problem's own solution; docs/c-api.md says what suits a
+ * neighbour's); layout.json "ipopt". */
+static const preset_option WARM_START_OPTIONS[4] = {
+    {"warm_start_init_point", OPTION_STR, "yes", 0.0, 0},
+    {"warm_start_bound_push", OPTION_NUM, NULL, 1e-09, 0},
+    {"warm_start_slack_bound_push", OPTION_NUM, NULL, 1e-09, 0},
+    {"warm_start_mult_bound_push", OPTION_NUM, NULL, 1e-09, 0}
+};
+
+/* Adds the n default options of a preset table, in order. */
+static bool add_presets(IpoptProblem problem, const preset_option* presets, int n) {
+    int i;
+    bool ok = true;
+    for (i = 0; i < n && ok; ++i) {
+        ok = add_option(problem, presets[i].key, presets[i].type, presets[i].str, presets[i].num, presets[i].integer);
+    }
+    return ok;
+}
+
+/* The options of one solve, later ones winning: on a warm start WARM_START_OPTIONS, then the
+ * handle's own (set_option_*) in the order they were set. */
 static int apply_options(const pendulum2_solver* s, IpoptProblem problem, int cold) {
     int i;
     bool ok = true;
-    (void)cold;
+    if (!cold) ok = add_presets(problem, WARM_START_OPTIONS, 4);
     for (i = 0; i < s->n_options && ok; ++i) {
         const option* o = &s->options[i];
         ok = add_option(problem, o->key, o->type, o->str, o->num, o->integer);
