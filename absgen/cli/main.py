@@ -1,9 +1,9 @@
-"""The ``absgen`` command line: check, build, solve, sweep, plot, schema (and compare, see analysis).
+"""The ``absgen`` command line: check, build, solve, sweep, plot, schema, urdf (and compare, see analysis).
 
 User mistakes (a bad model file, folder, parameter, option or output path) end with a message
 and exit status 1, never a traceback; a failed compilation ends with exit status 2, a solve that
 did not converge with 3. The commands live in this package's build, solve, refine,
-sweep, plot and compare modules; what they share is in common.
+sweep, plot, urdf and compare modules; what they share is in common.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from absgen.cli.common import EXIT_USER, AbsgenGroup, UsageProblem, load_model_f
 from absgen.cli.plot import plot
 from absgen.cli.solve import solve
 from absgen.cli.sweep import sweep_command
+from absgen.cli.urdf import urdf_command
 
 
 @click.group(cls=AbsgenGroup, context_settings={"help_option_names": ["-h", "--help"]})
@@ -77,6 +78,7 @@ main.add_command(build_command)
 main.add_command(solve)
 main.add_command(plot)
 main.add_command(sweep_command)
+main.add_command(urdf_command)
 
 
 def _register_compare() -> None:

@@ -42,6 +42,7 @@ from .ipopt_options import checked_task_options
 from .limits import size_issues
 from .raw import _count, _is_number, _show
 from .reading import plain, read_model_file, read_yaml
+from .robot_file import expand_robot
 from .spatial_checks import geometry_issues
 from .types import Model
 
@@ -64,20 +65,29 @@ def load_model(path: str | Path) -> Model:
     """Read, validate and build the model in ``path``; raises ModelError listing every mistake.
 
     Only a regular file of at most 1 MiB of UTF-8 is read (see ``absgen.model.reading``)."""
-    return parse_model(read_model_file(path), source=str(path))
+    return parse_model(read_model_file(path), source=str(path), base=Path(path).parent)
 
 
-def parse_model(text: str, source: str = "<string>") -> Model:
+def parse_model(text: str, source: str = "<string>", base: str | Path | None = None) -> Model:
     """Validate and build a model from YAML ``text``; ``source`` names it in error messages.
 
+    A file with ``robot: {urdf: ...}`` takes its bodies and joints from the URDF
+    (``absgen.model.robot_file``; paths relative to ``base``, default the current folder).
     Besides the format's own rules, the model must be small enough to build on this machine
     (``absgen.model.limits``: node, body and joint counts and the estimated build cost)."""
     tree = read_yaml(text, source)
     data = plain(tree)
+    inputs: tuple[tuple[str, str], ...] = ()
+    if isinstance(data, dict) and "robot" in data:
+        data, urdf, robot_issues = expand_robot(data, source, Path(base) if base is not None else Path.cwd())
+        if robot_issues or urdf is None:
+            raise ModelError(_locate(robot_issues, tree, source))
+        inputs = ((Path(urdf.path).name, urdf.sha256),)
+        tree = _robot_tree(tree)
     issues = [*_schema_issues(data), *semantic_issues(data), *geometry_issues(data)]
     if issues:
         raise ModelError(_locate(issues, tree, source))
-    model = build_model(data, source)
+    model = dataclasses.replace(build_model(data, source), inputs=inputs)
     too_large = list(size_issues(model))
     if too_large:
         raise ModelError(_locate(too_large, tree, source))
@@ -85,6 +95,18 @@ def parse_model(text: str, source: str = "<string>") -> Model:
     if refused:
         raise ModelError(_locate(refused, tree, source))
     return dataclasses.replace(model, task=dataclasses.replace(model.task, ipopt_options=options))
+
+
+def _robot_tree(tree: Any) -> Any:
+    """The tree problems are located in for a robot file: its own, where a URDF body or joint
+    field (absent from the YAML) falls back to the line of ``robot``."""
+    if isinstance(tree, CommentedMap) and "robot" in tree:
+        for key in ("bodies", "joints"):
+            if key not in tree:
+                tree = copy.copy(tree)
+                tree[key] = CommentedMap()
+                tree.lc.add_kv_line_col(key, tree.lc.key("robot"))
+    return tree
 
 
 # --------------------------------------------------------------------------------------------

@@ -299,7 +299,8 @@ class Model:
     absolute coordinates are laid out by ``absgen.physics.coordinates``), so for a model of revolute
     joints only, joint i owns coordinate i. A floating base is always joints[0] (coordinates
     0..2, 0..5 in space). contacts are in file order. dimension 3 (spatial) models come from
-    ``dimension: 3`` files (docs/model-format.md, "3D models") or are built in Python.
+    ``dimension: 3`` files (docs/model-format.md, "3D models"), from a URDF (docs/urdf.md) or are
+    built in Python.
     """
 
     name: str
@@ -311,6 +312,10 @@ class Model:
     task: Task
     contacts: tuple[Contact, ...] = ()
     source: str | None = field(default=None, compare=False)
+    inputs: tuple[tuple[str, str], ...] = field(default=(), compare=False)
+    """(file name, SHA-256 of its bytes) of every file the model was read from besides the model
+    file itself (a URDF, ``absgen.model.robot_file``); they enter the build's layout.json, so a
+    changed URDF is a different build."""
 
     def __post_init__(self) -> None:
         """Internal invariants: every joint is of the model's dimension, and a spatial body's

@@ -85,6 +85,7 @@ def layout_of(problem: Problem, functions: dict[str, dict[str, ca.Function]]) ->
         "absgen_version": __version__,
         "name": problem.name,
         "model": model.name,
+        **({"inputs": [{"file": f, "sha256": h} for f, h in model.inputs]} if model.inputs else {}),
         "dimension": model.dimension,
         "formulation": problem.formulation,
         "N": problem.N,
