@@ -1,0 +1,68 @@
+#!/usr/bin/env python3
+"""Time loading and checking URDF robots of example-robot-data (issue 20's target: ≤ 2 s).
+
+For each robot a model file naming its URDF (the feet as contacts, a drop from rest; written to
+a temporary folder, the URDF itself is read where the package installed it) is checked three ways:
+
+* ``absgen check`` in a fresh process (wall time of the whole command: Python start, imports of
+  casadi, yourdfpy and lxml, reading and mapping the URDF, every check of the model file);
+* ``load_model`` in this process, first call (imports already done: the URDF reading and checks);
+* the median of ``--repeats`` further ``load_model`` calls (warm).
+
+Run ``python benchmarks/bench_urdf.py [--robots solo12,anymal_c] [--repeats 5]``; docs/benchmarks.md
+("URDF robots") records a run. Needs example-robot-data and yourdfpy (the test extra).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "tests"))
+sys.path.insert(0, str(REPO))
+
+from urdf_robots import ROBOTS, model_text, robot_path  # noqa: E402
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robots", default="solo12,anymal_b,anymal_c",
+                        help=f"comma-separated, from {', '.join(ROBOTS)}")
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args()
+    from absgen.model import load_model
+
+    print(f"{'robot':<12} {'bodies':>6} {'coords':>6} {'absgen check (s)':>17} {'first load (s)':>15} "
+          f"{'warm load (s)':>14}")
+    with tempfile.TemporaryDirectory() as folder:
+        for name in args.robots.split(","):
+            if robot_path(name) is None:
+                sys.exit(f"{name}: example-robot-data is not installed (pip install example-robot-data)")
+            path = Path(folder) / f"{name}.yaml"
+            path.write_text(model_text(name))
+            env = {**os.environ, "PYTHONPATH": str(REPO)}
+            started = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "absgen.cli", "check", str(path)], check=True, env=env,
+                           capture_output=True)
+            command = time.perf_counter() - started
+            started = time.perf_counter()
+            model = load_model(path)
+            first = time.perf_counter() - started
+            warm = []
+            for _ in range(args.repeats):
+                started = time.perf_counter()
+                load_model(path)
+                warm.append(time.perf_counter() - started)
+            print(f"{name:<12} {len(model.bodies):>6} {model.n_coordinates:>6} {command:>17.2f} {first:>15.3f} "
+                  f"{statistics.median(warm):>14.3f}")
+
+
+if __name__ == "__main__":
+    main()
