@@ -171,6 +171,10 @@ def test_mistakes_in_the_yaml_name_their_line(tmp_path, yaml: str, expected: str
      "odd.urdf:1: a URDF with a DOCTYPE or entities is refused"),
     (('<robot name="odd-bot">', '<robot name="odd-bot"'), "not well-formed XML"),
     (('<mass value="0.3"/>', '<mass value="0.0"/>'), "link wheel: a moving link needs a mass > 0"),
+    (('xyz="0.1 0.05 -0.02"', 'xyz="nan 0.05 -0.02"'), "joint shoulder: its origin, axis or limit holds a number"),
+    (('<mass value="3.0"/>', '<mass value="inf"/>'), "link trunk: <inertial> holds a number that is not finite"),
+    (('<axis xyz="0.3 0.5 -0.8"/>', '<axis xyz="0 0 0"/>'), "joint shoulder: axis [0.0, 0.0, 0.0] is not a direction"),
+    (('xyz="0.1 0.05 -0.02"', 'xyz="a b c"'), "yourdfpy cannot read the URDF: could not convert"),
 ])
 def test_what_a_urdf_may_not_hold_is_refused_with_its_line(tmp_path, change, expected: str) -> None:
     urdf = ROBOT.replace(*change)
@@ -179,7 +183,7 @@ def test_what_a_urdf_may_not_hold_is_refused_with_its_line(tmp_path, change, exp
         load_model(_write(tmp_path, urdf))
     message = str(caught.value)
     assert expected in message and "odd.urdf" in message
-    if "joint " in expected:  # the joint's own line
+    if expected.startswith("joint "):  # the joint's own line
         line = next(i for i, text in enumerate(urdf.splitlines(), 1) if f'name="{expected.split()[1].rstrip(":")}"' in text)
         assert f"odd.urdf:{line}:" in message
 
@@ -197,10 +201,11 @@ def test_package_uris_resolve_through_the_search_path(tmp_path) -> None:
 
 
 def test_the_urdf_bytes_enter_the_build_hash(tmp_path) -> None:
-    path = _write(tmp_path)
+    urdf = ROBOT.replace('<joint name="shoulder" type="revolute">', '<joint name="shoulder" type="fixed">')
+    path = _write(tmp_path, urdf, floating=False)  # one moving joint (spin): quick to generate
     layout = json.loads(generated_files(transcribe(load_model(path), "relative"))["layout.json"])
     assert layout["inputs"] == [{"file": "odd.urdf", "sha256": load_model(path).inputs[0][1]}]
-    (tmp_path / "odd.urdf").write_text(ROBOT + "<!-- the same robot -->\n")
+    (tmp_path / "odd.urdf").write_text(urdf + "<!-- the same robot -->\n")
     changed = json.loads(generated_files(transcribe(load_model(path), "relative"))["layout.json"])
     assert changed["inputs"][0]["sha256"] != layout["inputs"][0]["sha256"]
 
@@ -225,20 +230,15 @@ def test_absgen_urdf_writes_a_model_file_that_loads(tmp_path) -> None:
     assert unknown.exit_code == 1 and "no link 'hand'" in unknown.output
 
 
-def test_a_planar_double_pendulum_urdf_has_the_2d_models_dynamics() -> None:
-    """The double pendulum swings about x: its 3D model from the URDF, turned so the axes are
-    absgen's planar +y, has the mass matrix and gravity of the 2D model built from the same
-    numbers, and the same bias: the same equations of motion in the same coordinates, so any
-    task on them has the same optimum in both."""
-    if robot_path("double_pendulum") is None:
-        pytest.skip("example-robot-data is not installed")
-    model3 = parse_model(model_text("double_pendulum"), "dp.yaml")
+def _planar_text(model3) -> str:
+    """The 2D model file of the URDF double pendulum's numbers: its (y, z) plane turned onto
+    absgen's (x, z) plane (x_2d = −y_3d), Ixx as the planar inertia."""
     a, b = model3.bodies
     j1, j2 = model3.joints
-    # planar: rotate the URDF's (y, z) plane onto absgen's (x, z) plane: x_2d = −y_3d.
+
     def planar(p):
         return [-p[1], p[2]]
-    text = f"""name: dp2d
+    return f"""name: dp2
 dimension: 2
 formulation: relative
 bodies:
@@ -249,10 +249,49 @@ joints:
   joint2: {{parent: link1, child: link2, parent_point: {planar(j2.parent_point)}}}
 task: {{nodes: 5, time_step: 0.1, initial: {{q: [0, 0]}}, final: {{q: free, v: free}}}}
 """
+
+
+def test_a_planar_double_pendulum_urdf_has_the_2d_models_dynamics() -> None:
+    """The double pendulum swings about x: its 3D model from the URDF, turned so the axes are
+    absgen's planar +y, has the mass matrix and gravity of the 2D model built from the same
+    numbers, and the same bias: the same equations of motion in the same coordinates, so any
+    task on them has the same optimum in both."""
+    if robot_path("double_pendulum") is None:
+        pytest.skip("example-robot-data is not installed")
+    model3 = parse_model(model_text("double_pendulum"), "dp.yaml")
     # The products of inertia (1e-9 here) and the offsets along x do not enter a rotation about x.
+    text = _planar_text(model3)
     model2 = parse_model(text, "dp2d.yaml")
     f2, f3 = derive(model2, "relative").functions(), derive(model3, "relative").functions()
     for q, v in np.random.default_rng(0).uniform(-2, 2, (20, 2, 2)):
         np.testing.assert_allclose(np.array(f3["mass_matrix"](q)), np.array(f2["mass_matrix"](q)), atol=1e-12)
         np.testing.assert_allclose(np.array(f3["bias"](q, v)), np.array(f2["bias"](q, v)), atol=1e-12)
         np.testing.assert_allclose(np.array(f3["gravity"](q)), np.array(f2["gravity"](q)), atol=1e-12)
+
+
+@pytest.mark.slow
+@pytest.mark.compile
+@pytest.mark.solve
+def test_the_double_pendulum_urdf_has_the_2d_models_optimum(tmp_path) -> None:
+    """Built and solved (relative formulation, the same swing-up, the same Ipopt options): the 3D
+    model of the URDF and the 2D model made from its numbers reach the same optimum, motion and
+    objective to round-off (each from its own straight-line guess)."""
+    if robot_path("double_pendulum") is None:
+        pytest.skip("example-robot-data is not installed")
+    import absgen
+    from absgen.build.pipeline import build
+
+    task = ("task: {nodes: 30, time_step: 0.05, torque_limit: 1.0, initial: {q: [0, 0], v: rest},\n"
+            "       final: {q: [3.141592653589793, 0], v: rest}}\n")
+    text3 = model_text("double_pendulum").split("contacts:")[0].replace("name: double_pendulum", "name: dp3") + task
+    model3 = parse_model(text3, "dp3.yaml")
+    (tmp_path / "dp3.yaml").write_text(text3)
+    (tmp_path / "dp2.yaml").write_text(_planar_text(model3).split("task:")[0] + task)
+    results = []
+    for name in ("dp2", "dp3"):
+        report = build(tmp_path / f"{name}.yaml", formulation="relative", out=tmp_path / "gen", name=name)
+        results.append(absgen.load(report.path).solve(options={"mu_strategy": "monotone"}))
+    planar, spatial = results
+    assert planar.status_name == spatial.status_name == "Solve_Succeeded"
+    assert spatial.objective == pytest.approx(planar.objective, rel=1e-9)
+    np.testing.assert_allclose(spatial.joint_angles, planar.joint_angles, atol=1e-9)

@@ -195,6 +195,7 @@ def _map(robot: Any, root: Any, source: str, sha256: str, floating_base: bool) -
         if joint.type not in MOVING and joint.type != "fixed":
             raise _error(source, where, f"joint {joint.name}: unknown joint type {joint.type!r}")
         parent_joint[joint.child] = joint
+    _check_numbers(robot, source, link_lines, joint_lines)
     roots = [name for name in links if name not in parent_joint]
     if len(roots) != 1:
         raise _error(source, None, f"expected one root link, found {len(roots)}: {', '.join(roots) or 'none'} "
@@ -342,6 +343,29 @@ class _Mapper:
         tip = max(candidates, key=lambda p: float(np.linalg.norm(p)))
         length = float(np.linalg.norm(tip))
         return tip if length >= MIN_LINK_LENGTH else tip * (MIN_LINK_LENGTH / length)
+
+
+def _check_numbers(robot: Any, source: str, link_lines: dict[str, int], joint_lines: dict[str, int]) -> None:
+    """ModelError for a NaN anywhere, or an infinity outside a joint limit (where it means none)."""
+    for link in robot.links:
+        inertial = link.inertial
+        if inertial is None:
+            continue
+        values = [inertial.mass or 0.0, *_flat(inertial.origin), *_flat(inertial.inertia)]
+        if not all(math.isfinite(v) for v in values):
+            raise _error(source, link_lines.get(link.name), f"link {link.name}: <inertial> holds a number that is "
+                                                            f"not finite; give finite mass, origin and inertia")
+    for joint in robot.joints:
+        limit = joint.limit
+        limits = [] if limit is None else [limit.lower, limit.upper, limit.effort, limit.velocity]
+        if not all(math.isfinite(v) for v in [*_flat(joint.origin), *_flat(joint.axis)]) or \
+                any(v is not None and math.isnan(v) for v in limits):
+            raise _error(source, joint_lines.get(joint.name), f"joint {joint.name}: its origin, axis or limit holds a "
+                                                              f"number that is not finite (or not a number)")
+
+
+def _flat(values: Any) -> list[float]:
+    return [] if values is None else [float(v) for v in np.asarray(values, dtype=float).ravel()]
 
 
 def _range(kind: str, lower: float | None, upper: float | None) -> list[float] | None:
