@@ -295,3 +295,48 @@ def test_the_double_pendulum_urdf_has_the_2d_models_optimum(tmp_path) -> None:
     assert planar.status_name == spatial.status_name == "Solve_Succeeded"
     assert spatial.objective == pytest.approx(planar.objective, rel=1e-9)
     np.testing.assert_allclose(spatial.joint_angles, planar.joint_angles, atol=1e-9)
+
+
+def test_the_absolute_formulation_of_a_hand_written_urdf_is_the_same_motion(tmp_path) -> None:
+    """Oblique axis, prismatic and continuous joints, rotated joint frames: at the absolute q of
+    a joint-space state the constraints hold and Zᵀ M_abs Z = M (Z = ∂q_abs/∂q)."""
+    from absgen.physics.coordinates import q_of_joints
+
+    model = load_model(_write(tmp_path))
+    rel, ab = derive(model, "relative"), derive(model, "absolute")
+    joints, rates = ca.SX.sym("j", model.n_coordinates), ca.SX.sym("r", model.n_coordinates)
+    to_absolute = q_of_joints(model, "absolute")
+    q_abs = to_absolute(joints, rates)[0]
+    Z = ca.Function("Z", [joints], [ca.jacobian(q_abs, joints)])
+    phi = ca.Function("phi", [ab.q], [ab.phi])
+    M_rel, M_abs = rel.functions()["mass_matrix"], ab.functions()["mass_matrix"]
+    for q in np.random.default_rng(5).uniform(-1, 1, (10, model.n_coordinates)):
+        qa = np.array(to_absolute(q, np.zeros_like(q))[0]).ravel()
+        assert np.abs(np.array(phi(qa))).max() < 1e-12
+        Zq = np.array(Z(q))
+        np.testing.assert_allclose(Zq.T @ np.array(M_abs(qa)) @ Zq, np.array(M_rel(q)), atol=1e-12)
+
+
+def test_package_uris_also_search_ros_package_path_and_installed_packages(tmp_path, monkeypatch) -> None:
+    (tmp_path / "ros" / "odd_description").mkdir(parents=True)
+    (tmp_path / "ros" / "odd_description" / "odd.urdf").write_text(ROBOT)
+    monkeypatch.setenv("ROS_PACKAGE_PATH", str(tmp_path / "ros"))
+    text = ("name: odd\nformulation: relative\nrobot: {urdf: 'package://odd_description/odd.urdf', "
+            "floating_base: true}\n" + TASK)
+    assert len(parse_model(text, "odd.yaml", base=tmp_path).bodies) == 4
+    if robot_path("solo12") is None:
+        pytest.skip("example-robot-data is not installed")
+    solo = text.replace("package://odd_description/odd.urdf",
+                        "package://example-robot-data/robots/solo_description/robots/solo12.urdf")
+    assert len(parse_model(solo, "solo.yaml", base=tmp_path).bodies) == 13
+
+
+def test_absgen_urdf_names_an_installed_package_by_its_uri(tmp_path) -> None:
+    if robot_path("solo12") is None:
+        pytest.skip("example-robot-data is not installed")
+    result = CliRunner().invoke(main, ["urdf", str(robot_path("solo12")), "--contacts", "FL_FOOT,FR_FOOT",
+                                       "--out", str(tmp_path / "solo.yaml")])
+    assert result.exit_code == 0, result.output
+    text = (tmp_path / "solo.yaml").read_text()
+    assert "urdf: 'package://example-robot-data/robots/solo_description/robots/solo12.urdf'" in text
+    assert [c.name for c in load_model(tmp_path / "solo.yaml").contacts] == ["fl_foot", "fr_foot"]

@@ -1,6 +1,9 @@
 """``absgen urdf ROBOT.urdf``: a starting model file that names the URDF and lists what it holds.
 
-The file written loads as it is (``absgen check``): the URDF's moving links become bodies, its
+The file written loads as it is (``absgen check``); it names the URDF by a path relative to
+the file, or as ``package://...`` when the URDF lies in a folder searched by default
+(``absgen.model.robot_file.default_package_path``: ROS_PACKAGE_PATH, pip-installed cmeel packages
+such as example-robot-data), so the file works in any environment that has the package: the URDF's moving links become bodies, its
 fixed links frames (usable as contacts with ``link:``), and the task is a drop test from rest,
 the lowest link origin 0.1 m above the ground for a floating robot. Every link and joint is
 listed in comments, with the joint limits read, for the user to edit (docs/urdf.md).
@@ -79,10 +82,16 @@ def urdf_command(urdf: str, contacts: str, out_path: str | None, name: str | Non
 
 def model_text(robot, name: str, contacts: list[str], formulation: str, folder: Path | None) -> str:
     """The model file's text (see the module docstring)."""
+    from absgen.model.robot_file import default_package_path
+
     path = Path(robot.path).resolve()
     shown = os.path.relpath(path, folder) if folder is not None else str(path)
-    if Path(shown).parts[:3] == ("..",) * 3:  # far away (another tree, site-packages): absolute
+    if Path(shown).parts[:3] == ("..",) * 3:  # far away (another tree): absolute
         shown = str(path)
+    for share in default_package_path():  # an installed package (example-robot-data): portable
+        if path.is_relative_to(share.resolve()):
+            shown = "package://" + path.relative_to(share.resolve()).as_posix()
+            break
     floating = any(j["type"] == "floating" for j in robot.joints.values())
     n = sum(6 if j["type"] == "floating" else 1 for j in robot.joints.values())
     lines = [f"# Written by `absgen urdf` from {path.name} (robot {robot.robot_name!r}); edit it, see docs/urdf.md.",

@@ -13,13 +13,19 @@ like any other. What the YAML adds (docs/urdf.md):
   and ``bodies`` is refused (they come from the URDF).
 
 Paths are relative to the model file's folder. ``package://NAME/REST`` is looked up as
-``DIR/NAME/REST`` in each ``package_path`` folder in turn; only the one URDF named is opened.
+``DIR/NAME/REST`` in each ``package_path`` folder in turn, then in the folders of the
+``ROS_PACKAGE_PATH`` environment variable and in ``cmeel.prefix/share`` of every site-packages
+folder (where pip installs example-robot-data: ``package://example-robot-data/robots/...``);
+only the one URDF named is opened.
 """
 
 from __future__ import annotations
 
 import copy
 import math
+import os
+import site
+import sysconfig
 from pathlib import Path
 from typing import Any
 
@@ -98,15 +104,28 @@ def resolve(uri: str, package_path: list[str], base: Path) -> tuple[Path | None,
     parts = rest.split("/")
     if len(parts) < 2 or any(p in ("", ".", "..") for p in parts):
         return None, f"{uri!r}: expected package://PACKAGE/PATH without '..'"
-    if not package_path:
-        return None, f"{uri!r}: a package:// URI needs robot.package_path, the folders that hold package {parts[0]!r}"
+    folders = [base / Path(folder).expanduser() for folder in package_path] + default_package_path()
     tried = []
-    for folder in package_path:
-        candidate = base / Path(folder).expanduser() / Path(*parts)
+    for folder in folders:
+        candidate = folder / Path(*parts)
         tried.append(str(candidate))
         if candidate.is_file():
             return candidate, ""
-    return None, f"{uri!r}: package {parts[0]!r} has no such file in robot.package_path (tried {', '.join(tried)})"
+    return None, (f"{uri!r}: package {parts[0]!r} has no such file in robot.package_path, ROS_PACKAGE_PATH or "
+                  f"an installed cmeel.prefix/share (tried {', '.join(tried) or 'nothing'}); add its folder to "
+                  f"robot.package_path")
+
+
+def default_package_path() -> list[Path]:
+    """The folders searched after ``robot.package_path``: ROS_PACKAGE_PATH's, then every
+    site-packages folder's ``cmeel.prefix/share`` that exists (pip-installed robot packages)."""
+    folders = [Path(p) for p in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p]
+    sites = [sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"], *site.getsitepackages()]
+    for folder in dict.fromkeys(sites):
+        share = Path(folder) / "cmeel.prefix" / "share"
+        if share.is_dir():
+            folders.append(share)
+    return folders
 
 
 def _joints(urdf: UrdfRobot, overrides: Any) -> tuple[dict[str, dict[str, Any]], list[Issue]]:
