@@ -175,6 +175,7 @@ def test_mistakes_in_the_yaml_name_their_line(tmp_path, yaml: str, expected: str
     (('<mass value="3.0"/>', '<mass value="inf"/>'), "link trunk: <inertial> holds a number that is not finite"),
     (('<axis xyz="0.3 0.5 -0.8"/>', '<axis xyz="0 0 0"/>'), "joint shoulder: axis [0.0, 0.0, 0.0] is not a direction"),
     (('xyz="0.1 0.05 -0.02"', 'xyz="a b c"'), "yourdfpy cannot read the URDF: could not convert"),
+    (('"trunk"', '"world"'), "odd.urdf:3: the root link is called 'world'"),
 ])
 def test_what_a_urdf_may_not_hold_is_refused_with_its_line(tmp_path, change, expected: str) -> None:
     urdf = ROBOT.replace(*change)

@@ -238,8 +238,12 @@ class _Mapper:
         stack: list[tuple[str, str | None, np.ndarray]] = []
         if floating_base:
             name = self.rename[root]
+            if name == "world":
+                raise _error(self.source, self.link_lines.get(root), "the root link is called 'world': the URDF "
+                                                                     "welds the robot to the world; use floating_base: false")
             self._new_body(name)
-            base = "base" if "base" not in self.joint_names.values() else "root"
+            taken = set(self.joint_names.values())
+            base = next(n for n in ("base", "root", "floating_base", "base_joint") if n not in taken)
             self.joints[base] = {"type": "floating", "parent": "world", "child": name}
             stack.append((root, name, np.eye(4)))
         else:
