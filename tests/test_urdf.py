@@ -341,3 +341,15 @@ def test_absgen_urdf_names_an_installed_package_by_its_uri(tmp_path) -> None:
     text = (tmp_path / "solo.yaml").read_text()
     assert "urdf: 'package://example-robot-data/robots/solo_description/robots/solo12.urdf'" in text
     assert [c.name for c in load_model(tmp_path / "solo.yaml").contacts] == ["fl_foot", "fr_foot"]
+
+
+@pytest.mark.parametrize("name", ["solo12_drop", "anymal_c_drop", "bolt_drop"])
+def test_the_urdf_examples_load(name: str) -> None:
+    """examples/urdf/ name the package's URDFs by package:// URI (docs/urdf.md has their solves)."""
+    if robot_path("solo12") is None:
+        pytest.skip("example-robot-data is not installed")
+    from pathlib import Path
+
+    model = load_model(Path(__file__).resolve().parent.parent / "examples" / "urdf" / f"{name}.yaml")
+    assert model.inputs and model.floating_base is not None
+    assert len(model.task.initial.q) == model.n_coordinates
