@@ -353,3 +353,14 @@ def test_the_urdf_examples_load(name: str) -> None:
     model = load_model(Path(__file__).resolve().parent.parent / "examples" / "urdf" / f"{name}.yaml")
     assert model.inputs and model.floating_base is not None
     assert len(model.task.initial.q) == model.n_coordinates
+
+
+def test_a_problem_in_what_came_from_the_urdf_names_the_robot_line(tmp_path) -> None:
+    """An inertia that breaks the triangle inequalities (positive definite, so the URDF reader
+    takes it) is caught by the 3D checks, at the line of `robot:` and the body's field."""
+    urdf = ROBOT.replace('iyy="0.03" iyz="0.003" izz="0.025"/></inertial>\n  </link>\n  <link name="arm">',
+                         'iyy="0.03" iyz="0.003" izz="0.2"/></inertial>\n  </link>\n  <link name="arm">', 1)
+    assert urdf != ROBOT
+    with pytest.raises(ModelError) as caught:
+        load_model(_write(tmp_path, urdf))
+    assert "odd.yaml:3: bodies.trunk.inertia" in str(caught.value)

@@ -98,12 +98,12 @@ def parse_model(text: str, source: str = "<string>", base: str | Path | None = N
 
 
 def _robot_tree(tree: Any) -> Any:
-    """The tree problems are located in for a robot file: its own, where a URDF body or joint
-    field (absent from the YAML) falls back to the line of ``robot``."""
+    """The tree problems are located in for a robot file: its own (changed in place: it is this
+    load's), where a URDF body or joint field absent from the YAML falls back to the line of
+    ``robot``."""
     if isinstance(tree, CommentedMap) and "robot" in tree:
         for key in ("bodies", "joints"):
             if key not in tree:
-                tree = copy.copy(tree)
                 tree[key] = CommentedMap()
                 tree.lc.add_kv_line_col(key, tree.lc.key("robot"))
     return tree
