@@ -343,7 +343,7 @@ def test_absgen_urdf_names_an_installed_package_by_its_uri(tmp_path) -> None:
     assert [c.name for c in load_model(tmp_path / "solo.yaml").contacts] == ["fl_foot", "fr_foot"]
 
 
-@pytest.mark.parametrize("name", ["solo12_drop", "anymal_c_drop", "bolt_drop"])
+@pytest.mark.parametrize("name", ["solo12_drop", "solo12_forward", "anymal_c_drop", "bolt_drop"])
 def test_the_urdf_examples_load(name: str) -> None:
     """examples/urdf/ name the package's URDFs by package:// URI (docs/urdf.md has their solves)."""
     if robot_path("solo12") is None:
