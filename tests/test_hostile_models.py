@@ -525,6 +525,8 @@ def _from_schema(node: dict[str, Any]) -> st.SearchStrategy[Any]:
         return st.text(max_size=12)
     if kind == "boolean":
         return st.booleans()
+    if kind == "null":  # e.g. a body's roll_limit: null (no bound)
+        return st.none()
     raise AssertionError(f"schema part the generator does not know: {node}")
 
 

@@ -180,7 +180,8 @@ def test_range_of_motion_is_rows_in_absolute_and_bounds_in_relative() -> None:
     lower, upper = np.array(relative.lower[qb.slice]), np.array(relative.upper[qb.slice])
     np.testing.assert_array_equal(lower[6:], [-0.5, -math.pi / 2, 0.0])
     np.testing.assert_array_equal(upper[6:], [0.5, math.pi / 2, math.pi])
-    assert np.all(np.isinf(lower[:6]))
+    # the base is free but for its roll, bounded by the default roll limit (tests/test_roll_limit.py)
+    np.testing.assert_array_equal(lower[:6], [-math.inf] * 4 + [-1.3, -math.inf])
 
 
 def test_torque_speed_rows_use_each_coordinates_rate() -> None:

@@ -143,7 +143,9 @@ def test_limits_are_relative_bounds_with_the_issues_values(drop: dict[str, Probl
     upper = dict(zip(qb.names, relative.upper[qb.slice]))
     for name, (lo, hi) in ISSUE_LIMITS.items():
         assert (lower[name], upper[name]) == pytest.approx((lo, hi), abs=1e-15), name
-    assert all(math.isinf(lower[f"base.{c}"]) for c in ("x", "y", "z", "yaw", "roll", "pitch"))
+    assert all(math.isinf(lower[f"base.{c}"]) for c in ("x", "y", "z", "yaw", "pitch"))
+    # the base's roll: the default roll limit (issue 19; tests/test_roll_limit.py)
+    assert (lower["base.roll"], upper["base.roll"]) == (-1.3, 1.3)
 
 
 def test_limits_are_absolute_rows_with_the_issues_values(drop: dict[str, Problem]) -> None:
@@ -240,7 +242,8 @@ def test_the_sprint_base_range_bounds_every_node(formulation: str) -> None:
     """examples/quadruped3d_sprint.yaml's base range is a plain variable bound on the first six
     coordinates at all 50 nodes in both formulations (in absolute coordinates the last three are
     the front segment's world angles, which the floating base's angles are), the standing start
-    lies inside it, and the drop test (examples/quadruped3d.yaml) has no such range."""
+    lies inside it, and the drop test (examples/quadruped3d.yaml) has no such range (only the
+    default roll limit)."""
     problem = transcribe(load_model(EXAMPLES / "quadruped3d_sprint.yaml"), formulation)
     q = problem.node_block("q")
     first_six = ("base.x", "base.y", "base.z") + (
@@ -258,7 +261,9 @@ def test_the_sprint_base_range_bounds_every_node(formulation: str) -> None:
     drop = transcribe(load_model(EXAMPLES / "quadruped3d.yaml"), formulation)
     lbx_drop, ubx_drop, _, _ = drop.bounds()
     base = drop.node_block("q").offset + np.arange(6)   # node 0: the final node has the drop's z >= 0.2
-    assert np.all(lbx_drop[base] == -INF) and np.all(ubx_drop[base] == INF)
+    # free but for the roll, which has the default roll limit (issue 19; tests/test_roll_limit.py)
+    np.testing.assert_array_equal(lbx_drop[base], [-INF] * 4 + [-1.3, -INF])
+    np.testing.assert_array_equal(ubx_drop[base], [INF] * 4 + [1.3, INF])
 
 
 # ------------------------------------------------------------------------------ dynamics

@@ -86,7 +86,9 @@ def consistency(res: Any, tol: float = 1e-6) -> dict[str, float | None]:
     slip velocity), the penalty sum Σ π and its weighted value P, and max_force_off_ground, the
     largest normal force at a node whose contact point is higher than ``tol`` above the ground.
     Spatial models, also: min_abs_cos_roll, the smallest |cos roll| of any ZXY Euler triple at
-    any node (``euler_rolls``; near 0 means near the singularity, ``singularity_warnings``).
+    any node (``euler_rolls``; near 0 means near the singularity, ``singularity_warnings``), and
+    rolls_on_bound, how many (node, triple) pairs rest on their roll bound (``rolls_on_bound``,
+    ``roll_bound_warnings``; 0: the roll limits shape nothing).
     """
     report: dict[str, float | None] = {
         "max_dynamics_residual": float(np.max(np.abs(block_values(res, "dynamics")))),
@@ -99,7 +101,41 @@ def consistency(res: Any, tol: float = 1e-6) -> dict[str, float | None]:
     if rolls:
         q = res["q"]
         report["min_abs_cos_roll"] = float(np.min(np.abs(np.cos(q[:, list(rolls.values())]))))
+        report["rolls_on_bound"] = float(sum(len(nodes) for _, nodes, _ in rolls_on_bound(res)))
     return report
+
+
+ROLL_BOUND_TOLERANCE = 1e-6
+"""A roll counts as resting on its bound when it is within this (rad) of it: Ipopt's iterates stay
+inside their bounds up to its bound relaxation (1e-8 relative), far below this."""
+
+
+def rolls_on_bound(res: Any, tol: float = ROLL_BOUND_TOLERANCE) -> list[tuple[str, np.ndarray, float]]:
+    """(owner, nodes, bound) of every Euler triple (``euler_rolls``) whose roll rests on a finite
+    variable bound of ``res``'s layout (the model's ``roll_limit``, ``DEFAULT_ROLL_LIMIT`` by
+    default, or a floating base's range on roll) at some node: the optimum is then the best
+    motion *with* that bound, and raising the body's ``roll_limit`` in the model file (or setting
+    it to null) may find a better one. [] in the plane and when no roll is bounded."""
+    q = res["q"]
+    lower, upper = res.layout["bounds"]["lower"], res.layout["bounds"]["upper"]
+    offset = next(b["offset"] for b in res.layout["node"] if b["name"] == "q")
+    found = []
+    for owner, i in euler_rolls(res.layout).items():
+        lo, hi = lower[offset + i], upper[offset + i]
+        at_lo = np.zeros(len(q), bool) if lo is None else q[:, i] <= lo + tol
+        at_hi = np.zeros(len(q), bool) if hi is None else q[:, i] >= hi - tol
+        nodes = np.flatnonzero(at_lo | at_hi)
+        if nodes.size:
+            found.append((owner, nodes, float(q[nodes[0], i])))
+    return found
+
+
+def roll_bound_warnings(res: Any, tol: float = ROLL_BOUND_TOLERANCE) -> list[str]:
+    """One line per Euler triple whose roll rests on its bound at some node (``rolls_on_bound``)."""
+    return [f"{owner}: roll {roll:+.4f} rad rests on its bound at {nodes.size} node(s), first node "
+            f"{int(nodes[0])}: the optimum is limited by it (its body's roll_limit in the model "
+            "file, default 1.3 rad, keeps it off the ZXY singularity at ±π/2; raise it or set it "
+            "to null if the motion needs more roll)" for owner, nodes, roll in rolls_on_bound(res, tol)]
 
 
 SINGULARITY_COS = 0.1

@@ -268,9 +268,12 @@ def _report_one(solver: Any, res: Any, save: Path | None) -> None:
 
         err.print(f"consistency of {solver.name}:\n{format_report(consistency(res))}", markup=False)
     if solver.layout.get("dimension") == 3:
-        from absgen.analysis.consistency import singularity_warnings
+        from absgen.analysis.consistency import (
+            roll_bound_warnings,
+            singularity_warnings,
+        )
 
-        for line in singularity_warnings(res):
+        for line in [*singularity_warnings(res), *roll_bound_warnings(res)]:
             err.print(f"warning: {solver.name}: {line}", markup=False)
     if save is not None:
         write_atomically(save, res.save, "--save")

@@ -12,7 +12,6 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-
 from . import geometry
 from .joints import (
     DEFAULT_JOINT_TYPE,
@@ -22,11 +21,12 @@ from .joints import (
 )
 from .raw import FREE, REST, topological_order
 from .types import (
+    DEFAULT_ROLL_LIMIT,
+    DEFAULT_SCHEME,
     IDENTITY,
     STANDARD_GRAVITY,
     WORLD,
     Body,
-    DEFAULT_SCHEME,
     Contact,
     Joint,
     Mat3,
@@ -83,8 +83,9 @@ def _build_body(name: str, spec: Mapping[str, Any], dimension: int) -> Body:
                     tip_point=tip_point)
     matrix, _ = geometry.inertia_tensor(spec, length, tip)
     moments, products = geometry.principal_and_products(matrix)  # type: ignore[arg-type]
+    roll_limit = spec.get("roll_limit", DEFAULT_ROLL_LIMIT)
     return Body(name=name, mass=mass, length=length, com=com, inertia=moments, products=products,
-                tip_point=tip_point)
+                tip_point=tip_point, roll_limit=None if roll_limit is None else float(roll_limit))
 
 
 def _build_joint(name: str, spec: Mapping[str, Any], bodies: Mapping[str, Body],

@@ -210,7 +210,9 @@ def _bound_message(error: jsonschema.ValidationError, path: FieldPath) -> str:
     """'expected a number > 0, got -1.0', with the whole allowed range when there are two bounds:
     'expected a number <= 10000, got 1e+308 (allowed: > 0 and <= 10000)'."""
     violated = f"{_BOUND_OPERATORS[str(error.validator)]} {_number_text(error.validator_value)}"
-    message = f"expected {_type_word(error.schema)} {violated}, got {_show(error.instance)}"
+    declared = error.schema.get("type")
+    numeric = {**error.schema, "type": [t for t in declared if t != "null"]} if isinstance(declared, list) else error.schema
+    message = f"expected {_type_word(numeric)} {violated}, got {_show(error.instance)}"
     bounds = _bounds(error.schema)
     return f"{message} (allowed: {' and '.join(bounds)})" if len(bounds) > 1 else message
 
@@ -296,6 +298,7 @@ _TYPE_WORDS = {
     "boolean": "true or false",
     "array": "a list",
     "object": "a mapping",
+    "null": "null",
 }
 
 
@@ -310,6 +313,17 @@ def _type_word(schema_part: Mapping[str, Any]) -> str:
 
 # --------------------------------------------------------------------------------------------
 # Locating issues in the file
+
+
+def locate(issues: Iterable[Issue], source: str) -> list[ModelProblem]:
+    """``issues`` found on a loaded model (e.g. ``absgen.physics.pose_warnings``) as
+    ModelProblems with the lines of the file ``source`` (``Model.source``), read again; lines
+    None when it cannot be read (a model built from a string or in Python)."""
+    try:
+        tree = read_yaml(read_model_file(source), source)
+    except (ModelError, OSError):
+        tree = None
+    return _locate(issues, tree, source)
 
 
 def _locate(issues: Iterable[Issue], tree: Any, source: str) -> list[ModelProblem]:

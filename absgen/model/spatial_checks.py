@@ -3,7 +3,8 @@
 What ``checks`` does not cover and the schema cannot express:
 
 - bodies: ``length`` or ``tip`` (2D and 3D); in 3D an inertia (``inertia`` or ``radius``, not
-  both) that is symmetric, positive definite and physical (the triangle inequalities);
+  both) that is symmetric, positive definite and physical (the triangle inequalities), and no
+  ``roll_limit`` on a floating base whose joint's ``range`` bounds roll already;
 - joints: non-zero axes, perpendicular Hooke's axes, an orientation that is one form and a
   proper rotation; per-coordinate ``torque_limit`` / ``max_speed`` / ``range`` mappings keyed
   by the joint's coordinates, each speed with a finite torque limit; 3D joint angles' bounds
@@ -79,6 +80,21 @@ def _body_issues(data: dict[str, Any]) -> Iterator[Issue]:
             yield path + ("tip",), f"tip {tip} is at the body's origin; give length, or a tip away from [0, ...]"
         if dimension == 3:
             yield from _inertia_issues(path, spec)
+            yield from _roll_limit_issues(data, name, spec)
+
+
+def _roll_limit_issues(data: dict[str, Any], name: str, spec: Mapping[str, Any]) -> Iterator[Issue]:
+    """A floating base's roll has one bound: its joint's range on roll or its body's roll_limit."""
+    if "roll_limit" not in spec:
+        return
+    for joint, joint_spec in _joint_specs(data).items():
+        kind = _kind(joint_spec, data)
+        bounds = joint_spec.get("range")
+        if (kind is not None and kind.is_floating and joint_spec.get("child") == name
+                and isinstance(bounds, dict) and "roll" in bounds):
+            yield ("bodies", name, "roll_limit"), (
+                f"body {name!r} is the floating base, whose joint {joint!r} already bounds its roll "
+                "(range: {roll: ...}); give one of the two")
 
 
 def _inertia_issues(path: tuple[Any, ...], spec: Mapping[str, Any]) -> Iterator[Issue]:

@@ -43,6 +43,14 @@ FORMULATIONS: tuple[str, ...] = ("absolute", "relative")
 STANDARD_GRAVITY = 9.81
 """m/s², the format's default gravity and the acceleration in ``Model.force_scale``."""
 
+DEFAULT_ROLL_LIMIT = 1.3
+"""rad: |world roll| ≤ this for every body of a spatial model whose world roll is a coordinate
+(every body in absolute coordinates, the floating base in both), unless its ``roll_limit`` says
+otherwise. The ZXY world angles are singular at roll ±π/2 (det E = cos roll, M(q) and the
+joint-constraint Jacobian lose rank there); 1.3 rad keeps |cos roll| ≥ 0.27 and leaves a leg
+or trunk more roll than legged motions use. The margin was measured on the monoped drop test
+from ten seeded starts (docs/benchmarks.md, "Drop tests from ten seeds, issue 19")."""
+
 @dataclass(frozen=True)
 class Body:
     """A rigid link.
@@ -66,6 +74,11 @@ class Body:
     products: Vec3 = (0.0, 0.0, 0.0)
     tip_point: Vec3 | None = None
     """Where the link ends in the body frame, if not at (0, 0, −length) (e.g. a trunk along +x)."""
+    roll_limit: float | None = DEFAULT_ROLL_LIMIT
+    """|world roll| ≤ roll_limit (rad) wherever the body's world roll is a variable of a spatial
+    NLP (every body in absolute coordinates; the floating base's roll in both, unless its joint's
+    range gives one); None: unbounded, the body may reach its Euler singularity at roll ±π/2.
+    Unused in the plane."""
 
     def __post_init__(self) -> None:
         """Internal invariant (the loader checks user input first): a physical, PSD tensor."""

@@ -141,6 +141,7 @@ def _node_blocks(dyn: Dynamics, sizes: dict[str, int]) -> tuple[Block, ...]:
 def _node_bounds(dyn: Dynamics, sizes: dict[str, int]) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """Per-node variable bounds: torque limits on u; joint ranges on q in relative coordinates;
     a floating base's ranges on its q in both (x, z, pitch are the same variables in both);
+    world rolls within ``roll_limits`` where no range bounds them;
     constraint torques within ``constraint_torque_limits``;
     time scale within its range; contact forces and slip ≥ 0; penalties in [0, 1]."""
     model = dyn.coords.model
@@ -152,6 +153,9 @@ def _node_bounds(dyn: Dynamics, sizes: dict[str, int]) -> tuple[tuple[float, ...
         for i, limits in enumerate(_q_bounds(joint, dyn.formulation), start):
             if limits is not None:
                 bounds["q"][0][i], bounds["q"][1][i] = limits
+    for i, limit in roll_limits(dyn).items():
+        if bounds["q"][0][i] == -inf and bounds["q"][1][i] == inf:
+            bounds["q"][0][i], bounds["q"][1][i] = -limit, limit
     limits = [inf if t is None else t for j in model.actuated_joints for t in j.coordinate_torque_limits]
     bounds["u"] = ([-t for t in limits], limits)
     if dyn.nc:
@@ -167,6 +171,28 @@ def _node_bounds(dyn: Dynamics, sizes: dict[str, int]) -> tuple[tuple[float, ...
     lo = [v for name in sizes for v in bounds[name][0]]
     hi = [v for name in sizes for v in bounds[name][1]]
     return tuple(map(float, lo)), tuple(map(float, hi))
+
+
+def roll_limits(dyn: Dynamics) -> dict[int, float]:
+    """Position in q → ``Body.roll_limit`` of every world roll that is a coordinate of a spatial
+    formulation: each body's ``<body>.roll`` in absolute coordinates, the floating base's
+    ``<joint>.roll`` in relative ones (a body whose roll_limit is None has none). The variable
+    bounds apply them where no range bounds that entry already (a floating base's range on
+    roll wins), so no body reaches its ZXY singularity at roll ±π/2 unless the model asks for
+    it (``DEFAULT_ROLL_LIMIT``). {} in the plane."""
+    model = dyn.coords.model
+    if model.dimension != 3:
+        return {}
+    names = dyn.coords.names
+    owners = {joint.child: joint.name for joint in model.joints if joint.kind.is_floating}
+    limits = {}
+    for body in model.bodies:
+        if body.roll_limit is None:
+            continue
+        owner = body.name if dyn.formulation == "absolute" else owners.get(body.name)
+        if owner is not None and f"{owner}.roll" in names and f"{owner}.yaw" in names:
+            limits[names.index(f"{owner}.roll")] = float(body.roll_limit)
+    return limits
 
 
 def _q_bounds(joint: Joint, formulation: str) -> tuple[tuple[float, float] | None, ...]:
