@@ -16,7 +16,14 @@ import click
 
 from absgen._version import __version__
 from absgen.cli.build import build_command
-from absgen.cli.common import EXIT_USER, AbsgenGroup, UsageProblem, load_model_file, out
+from absgen.cli.common import (
+    EXIT_USER,
+    AbsgenGroup,
+    UsageProblem,
+    err,
+    load_model_file,
+    out,
+)
 from absgen.cli.plot import plot
 from absgen.cli.solve import solve
 from absgen.cli.sweep import sweep_command
@@ -47,8 +54,16 @@ def check(models: Sequence[str]) -> None:
     """Validate MODELS (YAML files) without writing anything.
 
     Every problem is reported at once as `file:line: field: what is wrong (allowed: ...)`.
+    A valid file may still get warnings, `file:line: field: warning: ...` (a contact below the
+    ground at the initial pose, a floating base with gravity and no contact, angles that look
+    like degrees, a straight-line start near an Euler singularity); they do not change the
+    exit status.
+
     Exit status 0 when all files are valid, 1 otherwise.
     """
+    from absgen.model.loader import locate
+    from absgen.physics.pose_warnings import model_warnings
+
     failed = 0
     for path in models:
         try:
@@ -61,6 +76,9 @@ def check(models: Sequence[str]) -> None:
                   f"{sum(len(j.coordinate_torque_limits) for j in model.joints)} actuated coordinates, "
                   f"{model.task.nodes} nodes, "
                   f"default formulation {model.formulation})", markup=False)
+        sys.stdout.flush()  # the ok line before the warnings when both streams go to one place
+        for warning in locate(model_warnings(model), path):
+            err.print(str(warning), markup=False)
     if failed:
         sys.exit(EXIT_USER)
 
