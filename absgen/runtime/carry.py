@@ -47,7 +47,7 @@ def carry_over(src: Mapping[str, Any], target: Solver, x: Any, lam_g: Any, lam_x
     xs, ls = x.reshape(N, -1), lam_x.reshape(N, -1)
     kinematic, M = _mapped_kinematics(src, xs, source, target)
     xd, ld, carried, reset = _carry_nodes(src, dst, xs, ls, kinematic)
-    if "Tc" in reset and _fill_constraint_torques(target, xd):
+    if "Tc" in reset and fill_constraint_torques(target, xd):
         reset.remove("Tc")
         carried.append("Tc (least squares on the dynamics rows)")
     lam, more_carried, more_reset = _carry_constraints(src, dst, lam_g, M)
@@ -75,13 +75,14 @@ def _mapped_kinematics(src: Mapping[str, Any], xs: np.ndarray, source: Solver, t
     return {"q": target.q_of_joints(joints), "v": apply_maps(M, v), "a": apply_maps(M, a)}, M
 
 
-def _fill_constraint_torques(target: Solver, xd: np.ndarray) -> bool:
+def fill_constraint_torques(target: Solver, xd: np.ndarray, params: np.ndarray | None = None) -> bool:
     """Constraint torques T_c (the absolute formulation's, which the relative one has no
     counterpart of) that best balance each point's dynamics rows, M a + h − B u − J_Lᵀ λ − J_cᵀ T_c
     (seed eq. 3.3), at the carried q, v, a, u and contact forces: those rows are linear in T_c,
     so one least-squares solve per point of the compiled Jacobian's T_c columns against the
     rows' values at T_c = 0 gives it, then clipped to the T_c bounds. In place on xd (N × nz);
-    False (xd untouched) when the layout has no per-point dynamics block."""
+    False (xd untouched) when the layout has no per-point dynamics block. ``params``: the checked
+    parameter vector to evaluate at (None: the defaults)."""
     lay = target.layout
     dyn = next((c for c in lay["constraints"] if c["name"] == "dynamics"), None)
     if dyn is None or dyn.get("arity", 1) != 1:
@@ -90,8 +91,9 @@ def _fill_constraint_torques(target: Solver, xd: np.ndarray) -> bool:
     trial = xd.copy()
     trial[:, tc] = 0.0
     flat = trial.ravel()
-    _, g = target.evaluate(flat)
-    rows, cols, values = target.jacobian(flat)
+    named = None if params is None else _named_params(target, params)
+    _, g = target.evaluate(flat, named)
+    rows, cols, values = target.jacobian(flat, named)
     nz, stride, width, count = lay["nz"], dyn.get("stride", 1), dyn["rows"], dyn["count"]
     local = rows - dyn["offset"]
     instance, row = np.divmod(local, width)
@@ -107,6 +109,11 @@ def _fill_constraint_torques(target: Solver, xd: np.ndarray) -> bool:
         span = slice(node * nz + tc.start, node * nz + tc.stop)
         xd[node, tc] = np.clip(torques, lower[span], upper[span])
     return True
+
+
+def _named_params(target: Solver, p: np.ndarray) -> dict[str, np.ndarray]:
+    """The parameter vector ``p`` by name, as ``evaluate`` takes it."""
+    return {b["name"]: p[b["offset"]:b["offset"] + b["size"]] for b in target.layout["params"]}
 
 
 def apply_maps(M: np.ndarray, rows: np.ndarray) -> np.ndarray:

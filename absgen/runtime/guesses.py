@@ -14,7 +14,7 @@ import numpy as np
 
 from . import mesh as _mesh
 from .blocks import block_slice, find, has_block, point_spacing
-from .carry import apply_maps
+from .carry import apply_maps, fill_constraint_torques
 from .compiled import CompiledFunctions
 from .values import describe, real_array, vector
 
@@ -60,8 +60,20 @@ class Guesses(CompiledFunctions):
         by N(0, spread²) at interior nodes (rad for angles, m for a floating base's x and z, so
         a start may put the base below the ground; the solver restores feasibility), rates and
         accelerations differentiated from them (backward differences, as the collocation does),
-        torques zero. The perturbation reaches q through the Jacobian of ``q_of_joints`` (exact
-        in the plane, where the map is linear). Same seed, same guess, in either formulation."""
+        torques zero. Where the joint-space map is linear (the plane, and every relative
+        formulation) the perturbation reaches q through the Jacobian of ``q_of_joints``; where it
+        is not (an absolute spatial model, layout ``guess_in_joint_space``) every node's perturbed
+        joint coordinates go through ``q_of_joints`` itself, so every posture is the relative
+        start's exactly and satisfies the joint constraints φ(q) = 0, and the constraint torques
+        T_c are the least-squares balance of each point's dynamics rows within their bounds
+        (``carry.fill_constraint_torques``). Each body's world angles are the map's own, roll in
+        [−π/2, π/2] and yaw and pitch in (−π, π]: where the relative start turns a body beyond
+        roll ±π/2 (or an angle past ±π) the triple is the other representation of that rotation,
+        not a continuation of the previous node's. Measured on the monoped drop test against the
+        alternatives (docs/benchmarks.md, "Drop tests from ten seeds, issue 19"): continuing
+        each triple through roll ±π/2 converged from 4 of 10 seeds, unwrapping yaw and pitch by
+        2π from 2, the map's own angles from 7. Same seed, same joint-space postures, in either
+        formulation."""
         lay = self.layout
         p = self.param_vector(params)
         N, h = lay["N"], self._step(p)
@@ -69,7 +81,11 @@ class Guesses(CompiledFunctions):
         q = nodes[:, block_slice(lay, "q")]
         noise = np.random.default_rng(seed).normal(0.0, spread, size=(N, lay["nj"]))
         noise[[0, -1]] = 0.0
-        q = q + apply_maps(self.joint_jacobian(self.joints_of_q(q)), noise)
+        exact = bool(lay.get("guess_in_joint_space")) and not lay.get("joints_are_q")
+        if exact:
+            q = self.q_of_joints(self.joints_of_q(q) + noise)
+        else:
+            q = q + apply_maps(self.joint_jacobian(self.joints_of_q(q)), noise)
         spacing = point_spacing(lay)
         dt = h if spacing is None else h * spacing[:, None]
         if lay.get("mesh") is not None:  # each point's own interval step
@@ -78,6 +94,8 @@ class Guesses(CompiledFunctions):
         v = np.vstack([nodes[:1, block_slice(lay, "v")], np.diff(q, axis=0) / dt])
         a = np.vstack([np.zeros((1, q.shape[1])), np.diff(v, axis=0) / dt])
         nodes[:, block_slice(lay, "q")], nodes[:, block_slice(lay, "v")], nodes[:, block_slice(lay, "a")] = q, v, a
+        if exact and has_block(lay, "Tc"):
+            fill_constraint_torques(self, nodes, p)
         return nodes.ravel()
 
     def _end_postures(self, p: np.ndarray) -> np.ndarray:
@@ -109,4 +127,5 @@ class Guesses(CompiledFunctions):
             vector(arr, arr.size, f"guess[{name!r}]")
             nodes[:, block_slice(self.layout, name)] = arr
         return nodes.ravel()
+
 
