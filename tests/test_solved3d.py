@@ -162,7 +162,16 @@ def names_of(problem: Problem) -> tuple[str, ...]:
 # --------------------------------------------------------------------------------- tests
 
 
-@pytest.mark.parametrize(("example", "form"), CASES)
+PAST_THE_ROLL_LIMIT = pytest.mark.xfail(
+    strict=True, reason="the stored absolute sprint optimum turns both tail segments to world roll 1.76-1.77 "
+    "rad, past the Euler singularity at pi/2 (docs/results.md, section 9), which the default roll limit of "
+    "issue 19 (1.3 rad) now bounds: it is no longer feasible for today's NLP; regenerate it with "
+    "tests/solved/make_solved.py (about 6500 iterations) and drop this mark")
+FEASIBILITY_CASES = [pytest.param(*c, marks=PAST_THE_ROLL_LIMIT) if c == ("quadruped3d_sprint", "absolute") else c
+                     for c in CASES]
+
+
+@pytest.mark.parametrize(("example", "form"), FEASIBILITY_CASES)
 def test_stored_solution_is_feasible_for_todays_nlp(example: str, form: str) -> None:
     c = case(example, form)
     lbx, ubx, lbg, ubg = c["problem"].bounds()
