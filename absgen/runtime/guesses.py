@@ -127,5 +127,3 @@ class Guesses(CompiledFunctions):
             vector(arr, arr.size, f"guess[{name!r}]")
             nodes[:, block_slice(self.layout, name)] = arr
         return nodes.ravel()
-
-
