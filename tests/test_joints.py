@@ -145,7 +145,13 @@ TYPE_NAMES = "|".join(JOINT_TYPES)
                          ids=lambda p: p.name)
 def test_no_stage_compares_a_joint_type_name(path: Path) -> None:
     """A supplement to the tests above: no string literal naming a joint type outside the table
-    (messages build the name from the row), and no FLOATING constants."""
+    (messages build the name from the row), and no FLOATING constants. urdf.py names the URDF
+    format's own joint types (revolute, continuous, prismatic, fixed, floating, planar), some
+    spelled like absgen's, once, in its MOVING and REFUSED tables; those two are left out of its
+    check, and every absgen type it writes comes from the table."""
     text = path.read_text(encoding="utf-8")
+    if path.name == "urdf.py":
+        text = re.sub(r"^MOVING = .*$", "", text, flags=re.MULTILINE)
+        text = re.sub(r"^REFUSED = \{.*?^\}", "", text, flags=re.MULTILINE | re.DOTALL)
     assert not re.findall(rf"""["']({TYPE_NAMES})["']""", text)
     assert "FLOATING" not in text

@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import Issue
+from .joints import joint_type
 from .urdf import UrdfRobot, read_urdf
 
 ROBOT_FIELDS = ("urdf", "floating_base", "package_path")
@@ -147,7 +148,7 @@ def _joints(urdf: UrdfRobot, overrides: Any) -> tuple[dict[str, dict[str, Any]],
             issues.append((("joints", name), f"expected a mapping of {', '.join(OVERRIDE_FIELDS)}"))
             continue
         entry = joints[target]
-        allowed = ("range",) if entry["type"] == "floating" else OVERRIDE_FIELDS
+        allowed = ("range",) if joint_type(entry["type"], 3).is_floating else OVERRIDE_FIELDS
         for key, value in spec.items():
             if key not in allowed:
                 issues.append((("joints", name, key), (f"a URDF joint takes only {', '.join(allowed)} here; "

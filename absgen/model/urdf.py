@@ -48,6 +48,7 @@ import numpy as np
 from absgen.runtime.files import FileTooLarge, NotARegularFile, read_regular_file
 
 from .errors import ModelError, ModelProblem
+from .joints import joint_types
 from .names import RESERVED_NAMES, name_problem
 
 MAX_URDF_BYTES = 8 * 1024 * 1024
@@ -58,8 +59,13 @@ MAX_LINKS = 512
 """Most links (and as many joints) in one URDF; absgen's own limits on bodies apply after merging."""
 MIN_LINK_LENGTH = 0.01
 """m: the shortest length a URDF link gets (the lever arm of ``subtree_length``, the plots)."""
-MOVING = {"revolute": "revolute", "continuous": "revolute", "prismatic": "prismatic"}
-"""URDF joint types that become absgen joints, and the absgen type of each."""
+_ONE_AXIS = {kind: next(t.name for t in joint_types(3).values() if not t.is_floating and len(t.coordinates) == 1
+                        and t.coordinates[0].kind == kind) for kind in ("rotation", "translation")}
+"""absgen's one-axis spatial joint type of each coordinate kind (from the joint table)."""
+_BASE_TYPE = next(t.name for t in joint_types(3).values() if t.is_floating)
+"""absgen's spatial type of the free base."""
+MOVING = {"revolute": _ONE_AXIS["rotation"], "continuous": _ONE_AXIS["rotation"], "prismatic": _ONE_AXIS["translation"]}
+"""URDF joint types (the URDF format's words) that become absgen joints, and the absgen type of each."""
 REFUSED = {
     "planar": "a planar joint inside the tree is not supported (only the root may float: floating_base: true)",
     "floating": "a floating joint inside the tree is not supported (only the root may float: floating_base: true)",
@@ -244,7 +250,7 @@ class _Mapper:
             self._new_body(name)
             taken = set(self.joint_names.values())
             base = next(n for n in ("base", "root", "floating_base", "base_joint") if n not in taken)
-            self.joints[base] = {"type": "floating", "parent": "world", "child": name}
+            self.joints[base] = {"type": _BASE_TYPE, "parent": "world", "child": name}
             stack.append((root, name, np.eye(4)))
         else:
             stack.append((root, None, np.eye(4)))
@@ -378,7 +384,7 @@ def _range(kind: str, lower: float | None, upper: float | None) -> list[float] |
     dropped when it covers it."""
     if lower is None or upper is None or not (math.isfinite(lower) and math.isfinite(upper)) or lower >= upper:
         return None
-    if kind == "revolute":
+    if kind == _ONE_AXIS["rotation"]:
         lower, upper = max(lower, -math.pi), min(upper, math.pi)
         if lower <= -math.pi and upper >= math.pi:
             return None
