@@ -3,7 +3,6 @@ solved again, nothing is missing, and no file of the sweep folder is ever half-w
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import subprocess
@@ -73,6 +72,7 @@ def test_a_killed_sweep_resumes_without_redoing_or_losing_a_solve(built, tmp_pat
     assert proc.poll() is None, f"the sweep ended before it could be killed: {proc.stderr.read().decode()}"
     proc.send_signal(signal.SIGKILL)
     proc.wait(30)
+    killed_at = time.time_ns()
     proc.stderr.close()
     before = snapshot(out)
     assert 5 <= len(before) < TOTAL
@@ -87,9 +87,10 @@ def test_a_killed_sweep_resumes_without_redoing_or_losing_a_solve(built, tmp_pat
     assert sorted(after) == [f"t{t:06d}.json" for t in range(TOTAL)]  # nothing missing, nothing twice
     for name, (content, mtime) in before.items():  # nothing finished was solved (or written) again
         assert after[name] == (content, mtime), name
-    first_pids = {json.loads(c)["worker"].split(":")[1] for c, _ in before.values()}
-    later = [json.loads(c) for n, (c, _) in after.items() if n not in before]
-    assert later and not first_pids & {r["worker"].split(":")[1] for r in later}
+    # the rows of the resumed run were written by it, after the kill (a process id would not
+    # tell: this machine wraps its 32768 ids under load, and one was reused once)
+    later = {n: mtime for n, (_, mtime) in after.items() if n not in before}
+    assert later and min(later.values()) >= killed_at
     assert_consistent(out, solver)
     import pyarrow.parquet as pq
 
