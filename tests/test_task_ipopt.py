@@ -161,8 +161,8 @@ def test_a_preset_table_of_every_value_type_compiles_strictly_and_holds_the_valu
     assert compiled.returncode == 0, compiled.stderr
     # only the table is needed to read it back: compile the probe without linking Ipopt
     table = driver[driver.index("typedef struct {\n    char* key;"):]
-    table = table[:table.index("} preset_option;") + len("} preset_option;")] + "\n" + \
-        driver[driver.index("static const preset_option TASK_OPTIONS"):].split("};", 1)[0] + "};\n"
+    table = table[:table.index("} option;") + len("} option;")] + "\n" + \
+        driver[driver.index("static const option TASK_OPTIONS"):].split("};", 1)[0] + "};\n"
     probe.write_text("#include <stdio.h>\n#include <stddef.h>\nenum option_type { OPTION_STR, OPTION_NUM, OPTION_INT };\n"
                      + table + "int main(void) { printf(\"%s %s %d %s %.9g\", TASK_OPTIONS[0].key, TASK_OPTIONS[0].str, "
                      "TASK_OPTIONS[1].integer, TASK_OPTIONS[2].key, TASK_OPTIONS[2].num); return 0; }\n")

@@ -246,14 +246,14 @@ class Solver(Guesses):
                             f"{{'max_iter': 100}}, got {describe(options)}")
         asked = {**self.task_options(), **(options or {})}
         start = _warm.start_options(self._cold_options(), self._warm_options(), guess, p, lam_g0 is not None)
-        budget = _warm.fallback_budget(guess, p, warm_start, _warm.max_iter_of({**start, **asked}))
+        limit = _warm.max_iter_of({**start, **asked})
+        budget = _warm.fallback_budget(guess, p, warm_start, limit)
         first = self._run(x0, lam_g0, lam_x0, p, {**start, **asked, **({"max_iter": budget} if budget else {})},
                           progress)
         if budget is None or first.status != _warm.MAX_ITERATIONS_EXCEEDED:
             return first
-        rest = _warm.max_iter_of({**start, **asked}) - budget
         again = self._run(self._straight_line(p), None, None, p,
-                          {**self._cold_options(), **asked, "max_iter": rest}, progress)
+                          {**self._cold_options(), **asked, "max_iter": limit - budget}, progress)
         return _warm.combined(first, again)
 
     def _run(self, x0: np.ndarray, lam_g0: np.ndarray | None, lam_x0: np.ndarray | None, p: np.ndarray,

@@ -129,6 +129,9 @@ static const double* const BLOCK_UPPER[N_BLOCKS] = { INITIAL_UPPER, FINAL_UPPER,
 
 enum option_type { OPTION_STR, OPTION_NUM, OPTION_INT };
 
+/* An Ipopt option: one the handle keeps (set_option_*, key and value copied) or a default of the
+ * generated solver (layout.json "ipopt"); char* because Ipopt's C interface takes char*, and a
+ * string literal may initialise one. */
 typedef struct {
     char* key;
     enum option_type type;
@@ -136,16 +139,6 @@ typedef struct {
     double num;
     int integer;
 } option;
-
-/* A default option of the generated solver (layout.json "ipopt"); char* because Ipopt's C
- * interface takes char*, and a string literal may initialise one. */
-typedef struct {
-    char* key;
-    enum option_type type;
-    char* str;
-    double num;
-    int integer;
-} preset_option;
 
 struct pendulum2_solver {
     double p[PENDULUM2_NP];
@@ -702,7 +695,7 @@ static bool add_option(IpoptProblem problem, char* key, enum option_type type, c
 /* Warm-start defaults (a solve given multipliers): the same barrier, and the start kept where it
  * is (pushes of 1e-9: for this problem's own solution; docs/c-api.md says what suits a
  * neighbour's); layout.json "ipopt". */
-static const preset_option WARM_START_OPTIONS[4] = {
+static const option WARM_START_OPTIONS[4] = {
     {"warm_start_init_point", OPTION_STR, "yes", 0.0, 0},
     {"warm_start_bound_push", OPTION_NUM, NULL, 1e-09, 0},
     {"warm_start_slack_bound_push", OPTION_NUM, NULL, 1e-09, 0},
@@ -710,7 +703,7 @@ static const preset_option WARM_START_OPTIONS[4] = {
 };
 
 /* Adds the n default options of a preset table, in order. */
-static bool add_presets(IpoptProblem problem, const preset_option* presets, int n) {
+static bool add_presets(IpoptProblem problem, const option* presets, int n) {
     int i;
     bool ok = true;
     for (i = 0; i < n && ok; ++i) {
