@@ -18,8 +18,6 @@ from typing import Any
 
 import numpy as np
 
-from .blocks import has_block
-
 BOUND_RELAX_FACTOR = 1e-8
 """Ipopt's default ``bound_relax_factor``."""
 
@@ -71,7 +69,7 @@ def _readable(name: str, value: float, result: Any, weight: float) -> Term:
     allowance = 1e-12 * max(1.0, abs(result.objective))
     if name == "penalty":
         blocks = [b["name"] for b in result.layout["node"] if b["name"].startswith("pen_")]
-        if blocks and all(has_block(result.layout, b) for b in blocks):
+        if blocks:
             count = sum(result[b].size for b in blocks)
             scale = float(np.max(result.param("contact_penalties"))) if any(
                 p["name"] == "contact_penalties" for p in result.layout["params"]) else 1.0
