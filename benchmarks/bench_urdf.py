@@ -28,7 +28,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "tests"))
 sys.path.insert(0, str(REPO))
 
-from urdf_robots import ROBOTS, model_text, robot_path
+from urdf_robots import ROBOTS, model_text, robot_path  # noqa: E402 (tests/ on the path first)
 
 
 def main() -> None:

@@ -10,7 +10,7 @@ from click.testing import CliRunner
 
 from absgen.cli.main import main
 from absgen.model import chain_yaml
-from absgen.runtime import Result
+from absgen.runtime import Iteration, Result
 
 from conftest import EXAMPLES
 
@@ -240,8 +240,6 @@ def test_missing_matplotlib_message_keeps_the_brackets(monkeypatch) -> None:
 
 
 # --- progress of long solves ------------------------------------------------------------------
-
-from absgen.runtime import Iteration
 
 
 def iterations(times: list[float]) -> list[Iteration]:

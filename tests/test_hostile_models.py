@@ -457,15 +457,18 @@ SETTINGS = settings(max_examples=40, derandomize=True, deadline=None, database=N
                                            HealthCheck.data_too_large])
 
 
-def _inline(node: Any, defs: dict[str, Any]) -> Any:
-    """The schema with every ``$ref`` replaced by its target (siblings of the ``$ref`` win)."""
+def _inline(node: Any, root: dict[str, Any]) -> Any:
+    """The schema with every ``$ref`` (a JSON pointer into ``root``) replaced by its target
+    (siblings of the ``$ref`` win)."""
     if isinstance(node, dict):
         while "$ref" in node:
-            target = defs[node["$ref"].rsplit("/", 1)[1]]
+            target = root
+            for part in node["$ref"].removeprefix("#/").split("/"):
+                target = target[part]
             node = {**target, **{k: v for k, v in node.items() if k != "$ref"}}
-        return {k: _inline(v, defs) for k, v in node.items() if k != "$defs"}
+        return {k: _inline(v, root) for k, v in node.items() if k != "$defs"}
     if isinstance(node, list):
-        return [_inline(v, defs) for v in node]
+        return [_inline(v, root) for v in node]
     return node
 
 
@@ -481,8 +484,13 @@ def _conditional(node: dict[str, Any]) -> st.SearchStrategy[Any]:
     """An ``if`` on one field's ``const`` (the model's dimension, a 2D joint's type): documents
     of the ``then`` branch with that field set to the constant, or of the ``else`` branch with
     any other allowed value (or none, if the field is optional)."""
-    ((key, condition),) = node["if"]["properties"].items()
     base = {k: v for k, v in node.items() if k not in ("if", "then", "else")}
+    if "properties" not in node["if"]:  # a robot file (``robot`` given) needs a real URDF: none
+        (absent,) = node["if"]["required"]
+        otherwise = _merged(base, node["else"])
+        otherwise["properties"] = {k: v for k, v in otherwise["properties"].items() if k != absent}
+        return _from_schema({**otherwise, "required": [*base["required"], *node["else"]["required"]]})
+    ((key, condition),) = node["if"]["properties"].items()
     then, otherwise = _merged(base, node["then"]), _merged(base, node.get("else", {}))
     allowed = then.get("properties", {}).get(key, {}).get("enum", [condition["const"]])
     then = _merged(then, {"properties": {key: {"enum": [condition["const"]]}}})
@@ -546,7 +554,7 @@ def _numbers(node: dict[str, Any]) -> st.SearchStrategy[Any]:
 
 
 SCHEMA = schema()
-INLINED = _inline(SCHEMA, SCHEMA["$defs"])
+INLINED = _inline(SCHEMA, SCHEMA)
 VALIDATOR = jsonschema.Draft202012Validator(SCHEMA)
 VALID_DOCUMENTS = _from_schema(INLINED)
 JSON_VALUES = st.recursive(

@@ -40,7 +40,7 @@ def test_absolute_double_pendulum_is_the_textbook_one() -> None:
     M = [[m l²/3 + m l², m l²/2 cos(θ1 − θ2)], [·, m l²/3]],
     C q̇ = m l²/2 sin(θ1 − θ2) [θ̇2², −θ̇1²], G = m g l [3/2 sin θ1, 1/2 sin θ2]
     (angles from the downward vertical, so the potential is −m g z with z = −l cos θ)."""
-    m, l, g = 1.0, 0.5, 9.81
+    m, l, g = 1.0, 0.5, 9.81  # noqa: E741 (the docstring's l)
     eqs = equations(derive(chain_model(2, mass=m, length=l), "absolute"))
     t1, t2, w1, w2 = sympy.symbols("q_0 q_1 v_0 v_1")
     M = sympy.Matrix([[m * l**2 / 3 + m * l**2, m * l**2 / 2 * sympy.cos(t1 - t2)],
