@@ -27,9 +27,10 @@ BASE = {"_version", "_callable"}
 
 CONVENIENCES = {
     ("absgen.runtime.result", "absgen.view.plot"),
+    ("absgen.runtime.result", "absgen.view.browser"),
     ("absgen.runtime.solver", "absgen.nlp.refine"),
 }
-"""The only arrows that point up: ``Result.plot`` / ``Result.animate`` draw with the installed
+"""The only arrows that point up: ``Result.plot`` / ``Result.animate`` / ``Result.view`` draw with the installed
 absgen's view package and ``Solver.refine`` runs the installed mesh refinement. Both are imported
 when called, so a solver folder's runtime imports without them; they say so when absgen is absent."""
 

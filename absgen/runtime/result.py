@@ -198,6 +198,17 @@ class Result:
 
         return animate_result(self, source, path)
 
+    def view(self, model: Any, html: str | Path | None = None, meshes: bool = True) -> Any:
+        """The motion in a 3D browser viewer (Meshcat: bodies as the model's shapes, feet, force
+        arrows, ground, time slider, play/pause; ``absgen.view.browser``; needs absgen's ``view``
+        extra, i.e. meshcat). ``model`` is the Model this result was solved for. Returns a View:
+        shown inline when it is a Jupyter cell's value; written as one self-contained page to
+        ``html`` when given; else opened in the default browser. ``meshes``: a URDF robot's
+        visual meshes (False: cylinders, as for any model)."""
+        from absgen.view.browser import view_result
+
+        return view_result(self, model, html, meshes=meshes)
+
     def save(self, path: str | Path) -> None:
         """Write this result to ``path`` (numpy .npz format, whatever the suffix) for ``Result.load``."""
         meta = {k: getattr(self, k) for k in SCALARS}
