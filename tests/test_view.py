@@ -166,3 +166,54 @@ def test_a_model_of_other_bodies_is_refused(monoped: tuple) -> None:
     other = parse_model((EXAMPLES / "monoped3d.yaml").read_text().replace("shank", "calf"), "other.yaml")
     with pytest.raises(ValueError, match="not the one this result was solved for"):
         scene.build_scene(result, other)
+
+
+class Recorded:
+    """The little of a Result that ``scene.build_scene`` reads, for a model whose layout is
+    costly to make (a URDF robot's kernels take half a minute): q, v and times, no contacts."""
+
+    status_name = "made up"
+
+    def __init__(self, model, q: np.ndarray, dt: float) -> None:
+        self.layout = {"name": model.name, "model": model.name, "formulation": "relative", "contacts": [],
+                       "params": [], "bodies": [b.name for b in model.bodies], "force_scale": model.force_scale}
+        self.t = dt * np.arange(q.shape[0])
+        self.blocks = {"q": q, "v": np.gradient(q, dt, axis=0)}
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.blocks[name]
+
+
+def test_urdf_meshes_sit_where_yourdfpy_puts_the_links() -> None:
+    """Solo-12 (example-robot-data): every body drawn with its URDF meshes, and each visual's
+    world pose at a bent posture equal to yourdfpy's forward kinematics of the URDF itself."""
+    pytest.importorskip("yourdfpy")
+    import yourdfpy
+
+    from absgen.model import ModelError
+    from absgen.view.urdf_visuals import urdf_of, with_urdf_visuals
+
+    try:
+        model = load_model(EXAMPLES / "urdf" / "solo12_drop.yaml")
+    except ModelError as exc:
+        pytest.skip(f"Solo-12's URDF comes from example-robot-data (the test extra): {exc}")
+    angles = np.random.default_rng(5).uniform(-0.8, 0.8, 12)
+    q = np.tile(np.concatenate([np.zeros(6), angles]), (2, 1))
+    drawn = with_urdf_visuals(scene.build_scene(Recorded(model, q, 0.1), model), model)
+    meshes = [s for s in drawn.shapes if s.kind == "mesh"]
+    assert drawn.info["visual_problems"] == []
+    assert {s.body for s in meshes} == set(range(len(model.bodies)))     # every body has its meshes
+    assert not [s for s in drawn.shapes if s.name == "link"]             # and no cylinder left
+    path, _ = urdf_of(model)
+    urdf = yourdfpy.URDF.load(str(path), load_meshes=False, build_collision_scene_graph=False,
+                              load_collision_meshes=False)
+    coordinates = [c for c in model.coordinate_names if not c.startswith("base.")]
+    urdf.update_cfg({name: float(a) for name, a in zip(coordinates, angles)})
+    checked = 0
+    for shape in meshes:
+        link, k = shape.name.removeprefix("visual_").rsplit("_", 1)
+        visual = urdf.link_map[link].visuals[int(k)]
+        expected = urdf.get_transform(link, urdf.base_link) @ np.asarray(visual.origin)
+        assert np.allclose(drawn.poses[0, shape.body] @ shape.pose, expected, atol=1e-9), link
+        checked += 1
+    assert checked == len(meshes) >= 13

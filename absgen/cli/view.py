@@ -77,6 +77,8 @@ def view_command(result_file: str, model_file: str | None, html_file: str | None
         shown = browser.view_result(result, model, meshes=not no_meshes, open_browser=False)
     except (KeyError, ValueError) as exc:
         raise UsageProblem(f"{result_file}: {error_text(exc)}") from None
+    for problem in shown.info.get("visual_problems", []):
+        err.print(f"warning: {problem}; that body is drawn as a cylinder", markup=False)
     if target is not None:
         write_atomically(target, lambda tmp: Path(tmp).write_text(shown.html, encoding="utf-8"), "--html")
         err.print(f"wrote {target} ({len(shown.html.encode()) / 1e6:.1f} MB; open it in any browser)", markup=False)

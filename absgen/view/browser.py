@@ -11,7 +11,7 @@ the file opens offline in any browser with WebGL (mail it, put it in a supplemen
 Every body is a group whose pose is animated (three.js keyframes: position linear, orientation
 slerped between samples at ``scene.SAMPLE_RATE``); its shapes are fixed children. Each force
 arrow is a group at its foot, turned onto the force and scaled along it. The ground is a thin
-slab at the ground height with Meshcat's grid moved onto it.
+slab at the ground height with grid lines every 0.25 m (Meshcat's own grid and axes are hidden).
 
 Page parameters (the part of the address after ``?``, for scripts and tests): ``t=SECONDS``
 starts paused at that time; ``hide=robot`` draws everything but the robot (bodies, feet and
@@ -46,7 +46,11 @@ ROOT = "/meshcat/absgen"
 ARROW_RADIUS_SHARE = 0.009
 """Force-arrow shaft radius, as a share of the view box's longest side."""
 GROUND_MARGIN = 10.0
-"""m of ground slab beyond the motion's box on every side (Meshcat's grid is 20 m square)."""
+"""m of ground slab beyond the motion's box on every side."""
+GRID_STEP, GRID_STEP_LARGE, GRID_MARGIN = 0.25, 0.5, 3.0
+"""Grid spacing (m; the large one for a motion longer than 4 m) and its reach beyond the box (m)."""
+GRID_WIDTH_SHARE, GRID_COLOUR = 0.002, 0xa4a49a
+"""Grid line width as a share of the box's longest side, and its colour."""
 
 
 class ViewerMissing(ImportError):
@@ -145,9 +149,11 @@ def scene_commands(scene: scenes.Scene) -> list[dict[str, Any]]:
         out.append(cmd.SetObject(geom.Box([float(span[0]), float(span[1]), slab]), ground, at("ground")).lower())
         out.append(cmd.SetTransform(_translation([centre[0], centre[1], scene.ground - 0.5 * slab - 2e-3 * size]),
                                     at("ground")).lower())
-    grid_height = scene.ground if scene.ground is not None else float(scene.lo[2])
-    out.append(cmd.SetTransform(_translation([0.0, 0.0, grid_height]), path(("Grid",))).lower())
-    out.append(cmd.SetProperty("visible", False, path(("Axes",))).lower())
+        vertices, faces = grid_lines(scene.lo, scene.hi, scene.ground + 1e-3 * size, size)
+        out.append(cmd.SetObject(geom.TriangularMeshGeometry(vertices, faces),
+                                 geom.MeshBasicMaterial(color=GRID_COLOUR), at("grid")).lower())
+    for meshcat_own in ("Grid", "Axes"):  # a 20 m grid at z = 0 and the world axes: ours instead
+        out.append(cmd.SetProperty("visible", False, path((meshcat_own,))).lower())
     animations = [{"path": at("robot", "bodies", name).lower(), "clip": {
         "fps": 1.0, "name": "default", "tracks": [
             _track("position", "vector3", scene.t, [list(map(float, p)) for p in scene.poses[:, b, :3, 3]]),
@@ -162,6 +168,27 @@ def scene_commands(scene: scenes.Scene) -> list[dict[str, Any]]:
     return out
 
 
+def grid_lines(lo: np.ndarray, hi: np.ndarray, height: float, size: float) -> tuple[np.ndarray, np.ndarray]:
+    """(vertices, faces) of grid lines on the ground as thin flat strips, every ``GRID_STEP``
+    (``GRID_STEP_LARGE`` on a box longer than 4 m) over the box and ``GRID_MARGIN`` m around it."""
+    step = GRID_STEP_LARGE if size > 4.0 else GRID_STEP
+    a, b = lo[:2] - GRID_MARGIN, hi[:2] + GRID_MARGIN
+    half = 0.5 * GRID_WIDTH_SHARE * size
+    quads = []
+    for axis in (0, 1):
+        other = 1 - axis
+        for c in np.arange(np.ceil(a[axis] / step) * step, b[axis] + 1e-9, step):
+            corners = np.zeros((4, 3))
+            corners[:, 2] = height
+            corners[:, axis] = [c - half, c + half, c + half, c - half]
+            corners[:, other] = [a[other], a[other], b[other], b[other]]
+            quads.append(corners)
+    vertices = np.concatenate(quads) if quads else np.zeros((0, 3))
+    base = 4 * np.arange(len(quads))[:, None]
+    faces = np.concatenate([base + [0, 1, 2], base + [0, 2, 3]]) if quads else np.zeros((0, 3), dtype=int)
+    return vertices, faces
+
+
 def _translation(p: Any) -> np.ndarray:
     m = np.eye(4)
     m[:3, 3] = p
@@ -170,10 +197,11 @@ def _translation(p: Any) -> np.ndarray:
 
 def _arrow_objects(scene: scenes.Scene, geom: Any, cmd: Any, at: Any, size: float) -> list[dict[str, Any]]:
     """Per contact a unit arrow along +y (a shaft and a cone head) in a group that the
-    animation turns and stretches."""
+    animation turns and stretches; drawn without depth test, so a leg never hides it."""
     out = []
     radius = ARROW_RADIUS_SHARE * size
-    material = _material(geom, scenes.ARROW_COLOUR)
+    material = geom.MeshLambertMaterial(color=scenes.ARROW_COLOUR, opacity=0.9, transparent=True,
+                                        depthTest=False)  # drawn over the legs they run along
     for c in range(scene.feet.shape[1]):  # type: ignore[union-attr]
         shaft, head = at("robot", "forces", f"f{c}", "shaft"), at("robot", "forces", f"f{c}", "head")
         out.append(cmd.SetObject(geom.Cylinder(0.8, radius), material, shaft).lower())
@@ -239,10 +267,11 @@ def page(scene: scenes.Scene) -> str:
 
 
 class View:
-    """One page of the browser viewer: ``save(path)``, ``open()``, and inline in Jupyter."""
+    """One page of the browser viewer: ``save(path)``, ``open()``, and inline in Jupyter;
+    ``info`` says what the scene holds (``meshes`` drawn from a URDF, ``visual_problems``)."""
 
-    def __init__(self, text: str, title: str) -> None:
-        self.html, self.title = text, title
+    def __init__(self, text: str, title: str, info: dict[str, Any] | None = None) -> None:
+        self.html, self.title, self.info = text, title, dict(info or {})
 
     def save(self, path: str | Path) -> Path:
         """Write the page to ``path`` (whole or not at all) and return the path."""
@@ -290,7 +319,7 @@ def view_result(result: Any, model: Any, html_path: str | Path | None = None, op
         from absgen.view.urdf_visuals import with_urdf_visuals
 
         scene = with_urdf_visuals(scene, model)
-    shown = View(page(scene), scene.title)
+    shown = View(page(scene), scene.title, scene.info)
     if html_path is not None:
         shown.save(html_path)
     if open_browser if open_browser is not None else (html_path is None and not in_notebook()):

@@ -14,7 +14,7 @@ is the one its inertia says (r = √(2 I_axis / m), the uniform cylinder's, so a
 ``radius`` comes back), never thinner than ``MIN_RADIUS_SHARE`` of the robot's size so a thin
 leg stays visible; a sphere at every joint and foot. Bodies are coloured by side: left (y > 0 in
 the trunk's frame, at the first node) warm, right cool, the floating trunk grey, the midline (and
-every body of a planar or fixed-base model) slate blue. A model read from a URDF gets its links' visual meshes instead where they
+every body of a planar or fixed-base model) sea green. A model read from a URDF gets its links' visual meshes instead where they
 can be read (``absgen.view.urdf_visuals``).
 
 Force arrows follow ``absgen.view.plot3d``: a force of one body weight m·g₀ is
@@ -36,7 +36,7 @@ SAMPLE_RATE = 60.0
 """Samples per second of motion for playback (every node is a sample too)."""
 MIN_RADIUS_SHARE = 0.012
 """Thinnest body drawn, as a share of the view box's longest side."""
-TRUNK, LEFT, RIGHT, MIDDLE = 0x8c8c96, 0xe8743b, 0x2f7fd1, 0x4a6fb5
+TRUNK, LEFT, RIGHT, MIDDLE = 0x8c8c96, 0xe8743b, 0x2f7fd1, 0x5f9e8f
 """Colours (RGB): a floating trunk, bodies on the trunk's left (warm) and right (cool), bodies on
 its midline and every body of a fixed-base or planar model."""
 JOINT_COLOUR, FOOT_COLOUR, ARROW_COLOUR, GROUND_COLOUR = 0x303030, 0x8e44ad, 0xd62728, 0xd6d6cc
@@ -186,8 +186,8 @@ def rotation_onto_y(direction: np.ndarray) -> np.ndarray:
 
 def body_colours(model: Any, poses: np.ndarray) -> list[int]:
     """Per body: the floating trunk grey, the others warm on the trunk's left (y > 0 in its
-    frame at the first node), cool on its right, slate blue on its midline; every body of a
-    model without a floating base (and of a planar one) slate blue."""
+    frame at the first node), cool on its right, sea green on its midline; every body of a
+    model without a floating base (and of a planar one) sea green."""
     if model.floating_base is None or model.dimension == 2:
         return [MIDDLE] * len(model.bodies)
     trunk = poses[0, 0]
