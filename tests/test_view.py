@@ -99,7 +99,7 @@ def test_shapes_and_arrows_are_to_scale(monoped: tuple) -> None:
     trunk = next(s for s in drawn.shapes if s.body == 0 and s.kind == "cylinder")
     assert trunk.size == pytest.approx((0.4 / 2, 0.05))   # tip [0.2, 0, 0]; radius: 0.05 in the file
     weight = 6.0 * 9.81                                     # 5 + 0.6 + 0.4 kg
-    side = float((drawn.hi - drawn.lo).max())
+    side = drawn.size                                        # the framed box's longest side
     assert drawn.weight == pytest.approx(weight)
     assert np.linalg.norm(drawn.arrow(0, 0)) == pytest.approx(0.25 * side)   # f_n = 1 body weight
 
@@ -112,6 +112,7 @@ def test_planar_models_draw_in_the_plane() -> None:
     assert np.allclose(drawn.poses[..., 1, 3], 0.0) and np.allclose(drawn.feet[..., 1], 0.0)
     assert drawn.camera[1] < drawn.target[1]                # looking at the plane from −y
     assert np.allclose(drawn.poses[0, 0, :3, 3], [0.0, 0.0, 0.6])
+    assert drawn.follow and drawn.size < 0.7 * float((drawn.hi - drawn.lo).max())   # 1 m run: it follows
 
 
 def test_the_page_loads_nothing_and_animates_every_body(monoped: tuple) -> None:

@@ -109,6 +109,7 @@ def test_the_drop_is_drawn_and_moves_in_chromium(drop: tuple, tmp_path: Path) ->
                     "(apt-get install -y chromium; .ci/run installs it)")
     model, result = drop
     drawn = scene.build_scene(result, model)
+    assert not drawn.follow                     # a drop: the camera stays where the projection has it
     page = tmp_path / "drop.html"
     browser.view_result(result, model, page, open_browser=False)
     times = (0.1, float(result.t[-1]))          # in flight; landed

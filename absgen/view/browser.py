@@ -133,7 +133,7 @@ def scene_commands(scene: scenes.Scene) -> list[dict[str, Any]]:
         return path(tuple(f"{ROOT}/{'/'.join(parts)}".strip("/").split("/")))
 
     out: list[dict[str, Any]] = []
-    size = float((scene.hi - scene.lo).max())
+    size = scene.size
     for shape in scene.shapes:
         where = at("robot", "bodies", scene.bodies[shape.body], shape.name)
         out.append(cmd.SetObject(_geometry(geom, shape), _material(geom, shape.colour), where).lower())
@@ -246,12 +246,13 @@ def _settings(scene: scenes.Scene) -> dict[str, Any]:
         if colour in colours:
             legend.append([f"#{colour:06x}", label])
     if scene.forces is not None and scene.metres_per_newton > 0:
-        arrow = scenes.ARROW_PER_WEIGHT * float((scene.hi - scene.lo).max())
+        arrow = scenes.ARROW_PER_WEIGHT * scene.size
         legend.append([f"#{scenes.ARROW_COLOUR:06x}",
                        f"contact force: {arrow:.2f} m = body weight m·g₀ = {scene.weight:.3g} N"])
     return {"camera": three(scene.camera), "target": three(scene.target), "fov": scenes.CAMERA_FOV,
             "duration": scene.duration, "nodes": [float(t) for t in scene.node_t], "title": scene.title,
-            "legend": legend, "root": ROOT}
+            "legend": legend, "root": ROOT,
+            "follow": f"{ROOT}/robot/bodies/{scene.bodies[0]}" if scene.follow else None}
 
 
 def page(scene: scenes.Scene) -> str:

@@ -14,11 +14,13 @@ is the one its inertia says (r = √(2 I_axis / m), the uniform cylinder's, so a
 ``radius`` comes back), never thinner than ``MIN_RADIUS_SHARE`` of the robot's size so a thin
 leg stays visible; a sphere at every joint and foot. Bodies are coloured by side: left (y > 0 in
 the trunk's frame, at the first node) warm, right cool, the floating trunk grey, the midline (and
-every body of a planar or fixed-base model) sea green. A model read from a URDF gets its links' visual meshes instead where they
+every other body of a planar or fixed-base model) sea green. A model read from a URDF gets its links' visual meshes instead where they
 can be read (``absgen.view.urdf_visuals``).
 
 Force arrows follow ``absgen.view.plot3d``: a force of one body weight m·g₀ is
-``ARROW_PER_WEIGHT`` of the view box's longest side, none longer than ``ARROW_MAX`` of it.
+``ARROW_PER_WEIGHT`` of the view box's longest side, none longer than ``ARROW_MAX`` of it. The
+view box is the whole motion's, or for a robot that travels (a sprint) the box of its own poses
+carried along with its trunk, which the camera then follows over the ground.
 """
 
 from __future__ import annotations
@@ -44,6 +46,9 @@ CAMERA_AZIMUTH, CAMERA_ELEVATION = -60.0, 20.0
 """Where the camera starts (degrees, as ``absgen.view.plot3d``: from the robot's front left)."""
 CAMERA_FOV = 50.0
 """The camera's vertical field of view, degrees."""
+FOLLOW_SHARE = 0.5
+"""The camera follows a floating trunk whose way over the ground is longer than this share of the
+box of the robot's own poses (a sprint; not a drop), framing that box instead of the whole way."""
 
 
 @dataclass(frozen=True)
@@ -68,8 +73,10 @@ class Shape:
 class Scene:
     """A motion ready to draw: sample times t (S,) s, every body's world pose per sample
     (S × nb × 4 × 4), the shapes on the bodies, the feet (S × nc × 3, m) and their world forces
-    (S × nc × 3, N) or None, the ground height (None: no contacts), the view box (lo, hi), the
-    arrow scale (m per N) and the camera (position and target, world, m)."""
+    (S × nc × 3, N) or None, the ground height (None: no contacts), the box of the whole motion
+    (lo, hi), the size things are drawn to (the longest side of the box the camera frames: the
+    whole motion's, or the robot's own when it travels), the arrow scale (m per N), the camera
+    (position and target, world, m) and whether it follows the trunk over the ground."""
 
     name: str
     title: str
@@ -84,9 +91,11 @@ class Scene:
     ground: float | None
     lo: np.ndarray
     hi: np.ndarray
+    size: float
     metres_per_newton: float
     camera: np.ndarray
     target: np.ndarray
+    follow: bool
     info: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -97,7 +106,7 @@ class Scene:
         """The drawn arrow (3,) of a contact at a sample, m: the force scaled, capped in length."""
         assert self.forces is not None
         vector = self.metres_per_newton * self.forces[sample, contact]
-        longest = ARROW_MAX * float((self.hi - self.lo).max())
+        longest = ARROW_MAX * self.size
         length = float(np.linalg.norm(vector))
         return vector * (longest / length) if length > longest else vector
 
@@ -186,10 +195,12 @@ def rotation_onto_y(direction: np.ndarray) -> np.ndarray:
 
 def body_colours(model: Any, poses: np.ndarray) -> list[int]:
     """Per body: the floating trunk grey, the others warm on the trunk's left (y > 0 in its
-    frame at the first node), cool on its right, sea green on its midline; every body of a
-    model without a floating base (and of a planar one) sea green."""
-    if model.floating_base is None or model.dimension == 2:
+    frame at the first node), cool on its right, sea green on its midline (every body but the
+    trunk of a planar model); every body of a model without a floating base sea green."""
+    if model.floating_base is None:
         return [MIDDLE] * len(model.bodies)
+    if model.dimension == 2:
+        return [TRUNK] + [MIDDLE] * (len(model.bodies) - 1)
     trunk = poses[0, 0]
     colours = []
     for b, body in enumerate(model.bodies):
@@ -264,12 +275,16 @@ def build_scene(result: Any, model: Any, rate: float = SAMPLE_RATE) -> Scene:
     if lay.get("contacts"):
         has_height = any(p["name"] == "ground_height" for p in lay["params"])
         ground = float(result.param("ground_height")[0]) if has_height else 0.0
-    points = np.concatenate([poses[..., :3, 3].reshape(-1, 3),
-                             np.einsum("sbij,bj->sbi", poses[..., :3, :3],
-                                       np.array([b.tip for b in model.bodies], dtype=float)).reshape(-1, 3)
-                             + poses[..., :3, 3].reshape(-1, 3)])
+    tips = np.einsum("sbij,bj->sbi", poses[..., :3, :3], np.array([b.tip for b in model.bodies], dtype=float))
+    points = np.concatenate([poses[..., :3, 3], tips + poses[..., :3, 3]], axis=1)      # S × 2 nb × 3
     lo, hi = view_box(points, ground)
-    size = float((hi - lo).max())
+    travel = poses[:, 0, :3, 3] - poses[0, 0, :3, 3]
+    travel[:, 2] = 0.0                                  # the trunk's way over the ground
+    near_lo, near_hi = view_box(points - travel[:, None, :], ground)
+    follow = model.floating_base is not None and \
+        float(np.abs(travel).max()) > FOLLOW_SHARE * float((near_hi - near_lo).max())
+    view_lo, view_hi = (near_lo, near_hi) if follow else (lo, hi)
+    size = float((view_hi - view_lo).max())
     forces = None
     weight = float(lay.get("force_scale") or 0.0)
     if model.contacts:
@@ -279,12 +294,12 @@ def build_scene(result: Any, model: Any, rate: float = SAMPLE_RATE) -> Scene:
         forces = None if node_forces is None else linear(node_t, node_forces, times)
     per_newton = ARROW_PER_WEIGHT * size / weight if weight > 0 else 0.0
     shapes = model_shapes(model, poses, size)
-    eye, target = camera(lo, hi, model.dimension == 2)
+    eye, target = camera(view_lo, view_hi, model.dimension == 2)
     title = f"{lay.get('name', model.name)} ({formulation}): {result.status_name}"
     return Scene(name=str(lay.get("name", model.name)), title=title, t=times, node_t=node_t, bodies=names,
                  poses=poses, shapes=tuple(shapes), feet=feet if model.contacts else None, forces=forces,
-                 weight=weight, ground=ground, lo=lo, hi=hi, metres_per_newton=per_newton, camera=eye,
-                 target=target, info={"dimension": model.dimension, "nodes": len(node_t)})
+                 weight=weight, ground=ground, lo=lo, hi=hi, size=size, metres_per_newton=per_newton, camera=eye,
+                 target=target, follow=follow, info={"dimension": model.dimension, "nodes": len(node_t)})
 
 
 def replace_shapes(scene: Scene, shapes: list[Shape]) -> Scene:
