@@ -218,3 +218,35 @@ def test_urdf_meshes_sit_where_yourdfpy_puts_the_links() -> None:
         assert np.allclose(drawn.poses[0, shape.body] @ shape.pose, expected, atol=1e-9), link
         checked += 1
     assert checked == len(meshes) >= 13
+
+
+def test_without_html_the_page_goes_to_the_browser(monoped: tuple, tmp_path: Path, monkeypatch) -> None:
+    """No --html: a page in the temporary folder handed to the web browser (here a stand-in
+    that records the address, then one that finds no browser, as on a machine without display)."""
+    import webbrowser
+
+    _, result, _ = monoped
+    saved = tmp_path / "drop.npz"
+    result.save(saved)
+    monkeypatch.setattr("tempfile.tempdir", str(tmp_path))
+    opened: list[str] = []
+    monkeypatch.setattr(webbrowser, "open", lambda url: opened.append(url) or True)
+    args = ["view", str(saved), "--model", str(EXAMPLES / "monoped3d.yaml")]
+    shown = CliRunner().invoke(main, args)
+    assert shown.exit_code == 0 and "opened" in shown.output and len(opened) == 1
+    assert Path(opened[0].removeprefix("file://")).read_text().startswith("<!DOCTYPE html>")
+    monkeypatch.setattr(webbrowser, "open", lambda url: False)
+    headless = CliRunner().invoke(main, args)
+    assert headless.exit_code == 0 and "no web browser" in headless.output and "--html" in headless.output
+
+
+def test_without_meshcat_the_extra_is_named(monoped: tuple, tmp_path: Path, monkeypatch) -> None:
+    _, result, _ = monoped
+    saved = tmp_path / "drop.npz"
+    result.save(saved)
+    monkeypatch.setitem(__import__("sys").modules, "meshcat", None)   # import meshcat fails
+    refused = CliRunner().invoke(main, ["view", str(saved), "--model", str(EXAMPLES / "monoped3d.yaml")])
+    assert refused.exit_code == 1 and "pip install 'absgen[view]'" in refused.output
+    with pytest.raises(ImportError, match=r"absgen\[view\]"):
+        result.view(load_model(EXAMPLES / "monoped3d.yaml"), tmp_path / "r.html")
+    assert not (tmp_path / "r.html").exists()

@@ -62,9 +62,12 @@ def view_command(result_file: str, model_file: str | None, html_file: str | None
         raise UsageProblem("absgen view draws with meshcat, which is not installed: "
                            "pip install 'absgen[view]' (in a source checkout: pip install '.[view]')") from None
     if model_file is None:
-        raise UsageProblem(f"{result_file}: give --model MODEL.yaml, the model file this result was solved for "
-                           "(a result file holds the motion, not the robot's shapes), e.g. "
-                           f"absgen view {result_file} --model examples/quadruped3d.yaml")
+        result = load_result_file(result_file, "RESULT")
+        name = str(result.layout.get("model", "?"))
+        guess = next((p for p in (Path("examples") / f"{name}.yaml", Path(f"{name}.yaml")) if p.is_file()), None)
+        hint = f", e.g. absgen view {result_file} --model {guess}" if guess else ""
+        raise UsageProblem(f"{result_file}: give --model MODEL.yaml, the file of model {name!r} this result was "
+                           f"solved for (a result file holds the motion, not the robot's shapes){hint}")
     target = None
     if html_file is not None:
         target = check_writable_file(html_file, "--html")
@@ -84,5 +87,9 @@ def view_command(result_file: str, model_file: str | None, html_file: str | None
         err.print(f"wrote {target} ({len(shown.html.encode()) / 1e6:.1f} MB; open it in any browser)", markup=False)
         return
     page = shown.open()
-    err.print(f"opened {page} in the browser (it stays there; --html FILE keeps a copy where you want it)",
-              markup=False)
+    if shown.opened:
+        err.print(f"opened {page} in the browser (it stays there; --html FILE keeps a copy where you want it)",
+                  markup=False)
+    else:
+        err.print(f"no web browser to open here (no display?); the page is {page}: copy it to a machine "
+                  "with one, or write it where you want with --html FILE", markup=False)

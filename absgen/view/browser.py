@@ -273,6 +273,7 @@ class View:
 
     def __init__(self, text: str, title: str, info: dict[str, Any] | None = None) -> None:
         self.html, self.title, self.info = text, title, dict(info or {})
+        self.opened = False
 
     def save(self, path: str | Path) -> Path:
         """Write the page to ``path`` (whole or not at all) and return the path."""
@@ -287,12 +288,12 @@ class View:
 
     def open(self) -> Path:
         """Show the page in the default web browser, through a file in the temporary folder
-        (kept: the browser reads it after this returns); returns the file."""
+        (kept: the browser reads it after this returns); returns the file. ``opened`` says
+        whether a browser was found (none on a machine without a display)."""
         handle, name = tempfile.mkstemp(prefix="absgen-view-", suffix=".html")
         os.close(handle)
         path = self.save(name)
-        if not webbrowser.open(path.as_uri()):
-            print(f"absgen view: no browser to open here; the page is {path}", file=sys.stderr)
+        self.opened = bool(webbrowser.open(path.as_uri()))
         return path
 
     def _repr_html_(self) -> str:
@@ -324,5 +325,7 @@ def view_result(result: Any, model: Any, html_path: str | Path | None = None, op
     if html_path is not None:
         shown.save(html_path)
     if open_browser if open_browser is not None else (html_path is None and not in_notebook()):
-        shown.open()
+        where = shown.open()
+        if not shown.opened:
+            print(f"no web browser to open here; the page is {where}", file=sys.stderr)
     return shown
