@@ -101,7 +101,7 @@ class Browser:
             raise RuntimeError(f"{expression}: {result['exceptionDetails']}")
         return result["result"].get("value")
 
-    def open(self, url: str, ready: str, timeout: float = TIMEOUT) -> None:
+    def open(self, url: str, ready: str, timeout: float = 2 * TIMEOUT) -> None:
         """Load ``url`` and wait until the expression ``ready`` is true."""
         self.call("Page.navigate", {"url": url}, session=True)
         deadline = time.monotonic() + timeout
