@@ -16,6 +16,7 @@ import casadi as ca
 
 from absgen._version import __version__
 from absgen.nlp import collocation
+from absgen.model.digest import model_sha256
 from absgen.model.ipopt_options import casadi_ipopt_options, iter_kinds
 from absgen.nlp.problem import ConstraintBlock, CostBlock, Problem
 from absgen.runtime import SPATIAL_OPTIONS, WARM_START_OPTIONS, checked_model_option
@@ -69,6 +70,18 @@ def _joints_are_q(problem: Problem) -> bool:
     return difference is not None and all(difference[i].is_zero() for i in range(coords.nq))
 
 
+def units_entry(problem: Problem) -> dict[str, Any]:
+    """``{"coordinate_units": [...], "joint_coordinate_units": [...]}``: "m" for a translation,
+    "rad" for an angle, one per entry of q and of the joint coordinates (the joint table's
+    kinds; in absolute coordinates the translations keep their joint-coordinate names and every
+    other entry of q is a world angle), for readers of a result without its model (absgen export)."""
+    model = problem.model
+    units = [c.unit for j in model.joints for c in j.kind.coordinates]
+    meters = {name for name, unit in zip(model.coordinate_names, units) if unit == "m"}
+    return {"coordinate_units": ["m" if n in meters else "rad" for n in problem.dynamics.coords.names],
+            "joint_coordinate_units": units}
+
+
 def layout_of(problem: Problem, functions: dict[str, dict[str, ca.Function]]) -> dict[str, Any]:
     """The layout of ``problem`` whose blocks generate ``functions`` (codegen.kernel_functions).
 
@@ -85,6 +98,7 @@ def layout_of(problem: Problem, functions: dict[str, dict[str, ca.Function]]) ->
         "absgen_version": __version__,
         "name": problem.name,
         "model": model.name,
+        "model_sha256": model_sha256(model),
         **({"inputs": [{"file": f, "sha256": h} for f, h in model.inputs]} if model.inputs else {}),
         "dimension": model.dimension,
         "formulation": problem.formulation,
@@ -134,6 +148,7 @@ def layout_of(problem: Problem, functions: dict[str, dict[str, ca.Function]]) ->
         "bodies": [b.name for b in model.bodies],
         "coordinates": list(dyn.coords.names),
         "joint_coordinates": list(model.coordinate_names),
+        **units_entry(problem),
         "nj": problem.dynamics.coords.joint_angle.numel(),
         "joints_are_q": _joints_are_q(problem),
         **_guess_entry(problem),
