@@ -28,9 +28,11 @@ BASE = {"_version", "_callable"}
 CONVENIENCES = {
     ("absgen.runtime.result", "absgen.view.plot"),
     ("absgen.runtime.solver", "absgen.nlp.refine"),
+    ("absgen.runtime.result", "absgen.physics.evaluate"),
 }
 """The only arrows that point up: ``Result.plot`` / ``Result.animate`` draw with the installed
-absgen's view package and ``Solver.refine`` runs the installed mesh refinement. Both are imported
+absgen's view package, ``Result.samples(model=...)`` / ``to_frame`` evaluate the model's contact
+points with its physics package, and ``Solver.refine`` runs the installed mesh refinement. All are imported
 when called, so a solver folder's runtime imports without them; they say so when absgen is absent."""
 
 MAX_LINES = 500

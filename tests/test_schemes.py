@@ -450,3 +450,91 @@ def test_c_initial_guess_equals_the_python_one(hop_builds: dict[str, Path], name
     x = np.full(solver.layout["n_x"], np.nan)
     assert getattr(ext.lib, f"{prefix}_initial_guess")(handle, ext.ffi.from_buffer("double[]", x)) == 0
     np.testing.assert_allclose(x, solver.initial_guess(), rtol=1e-15, atol=1e-15)
+
+
+@pytest.mark.compile
+@pytest.mark.solve
+@pytest.mark.parametrize("name", NAMES)
+def test_export_follows_each_schemes_polynomials(hop_builds: dict[str, Path], name: str) -> None:
+    """``Result.samples`` (absgen export) of a solved hop (contacts, time scaling) at 1 kHz: at the
+    points the solution's own values; between them the scheme's polynomials, fitted here with
+    numpy through the stored values, not with the export's code: u and the forces
+    through the control points (implicit Euler: the end value held; trapezoidal: numpy's straight
+    line; Hermite–Simpson: numpy's quadratic through the interval's three points; Radau IIA:
+    through its three collocation points, CasADi's Radau roots), q and v as the cubic Hermite
+    interpolant of the mesh nodes' values and derivatives (the textbook basis h00 … h11;
+    trapezoidal, Hermite–Simpson), numpy's cubic through Radau's four points, numpy's straight
+    line (implicit Euler)."""
+    model = load_model(REPO / "examples" / "hop2d.yaml")
+    res = load(hop_builds[name]).solve(params={"distance": [0.05]}, options={"tol": 1e-10, "max_iter": 3000})
+    assert res.success, res.status_name
+    table = res.samples(1000.0, model=model)
+    stride = 1 if name in ("implicit_euler", "trapezoidal") else 3 if name == "radau3" else 2
+    t, ts = res.t, table.columns["t"]
+    ends = t[::stride]
+    k = np.searchsorted(ends, ts, side="right") - 1
+    inside = (k < len(ends) - 1) & ~np.isclose(ts[:, None], t[None, :], rtol=0, atol=1e-12).any(axis=1)
+    k = k[inside]
+    tol = 1e-6  # the defects hold to Ipopt's tolerance, not to round-off
+    if name == "radau3":
+        assert np.allclose(np.array(res.layout["collocation"]["tau"][1:]),
+                           ca.collocation_points(3, "radau"), atol=1e-15)
+
+    def control(values: np.ndarray) -> np.ndarray:
+        """``values`` (N,) at the inside samples, through the scheme's control points."""
+        if name == "implicit_euler":
+            return values[(k + 1)]
+        if name == "trapezoidal":
+            return np.interp(ts[inside], t, values)
+        first = 0 if name == "hermite_simpson" else 1
+        out = np.empty(k.size)
+        for interval in np.unique(k):
+            rows = interval * stride + np.arange(first, stride + 1)
+            fit = np.polyfit(t[rows], values[rows], 2)
+            out[k == interval] = np.polyval(fit, ts[inside][k == interval])
+        return out
+
+    def state(x: np.ndarray, f: np.ndarray) -> np.ndarray:
+        if name == "implicit_euler":
+            return np.interp(ts[inside], t, x)
+        if name == "radau3":
+            out = np.empty(k.size)
+            for interval in np.unique(k):
+                rows = interval * stride + np.arange(stride + 1)
+                fit = np.polyfit(t[rows], x[rows], 3)
+                out[k == interval] = np.polyval(fit, ts[inside][k == interval])
+            return out
+        x0, x1, f0, f1 = x[::stride][k], x[::stride][k + 1], f[::stride][k], f[::stride][k + 1]
+        h = ends[k + 1] - ends[k]
+        r = (ts[inside] - ends[k]) / h
+        return ((2 * r**3 - 3 * r**2 + 1) * x0 + (r**3 - 2 * r**2 + r) * h * f0
+                + (-2 * r**3 + 3 * r**2) * x1 + (r**3 - r**2) * h * f1)
+
+    scale = res.layout["force_scale"]
+    u_names = next(b["names"] for b in res.layout["node"] if b["name"] == "u")
+    for i, coordinate in enumerate(u_names):
+        np.testing.assert_allclose(table.columns[f"u.{coordinate}"][inside], control(res["u"][:, i]),
+                                   rtol=0, atol=1e-9)
+    np.testing.assert_allclose(table.columns["force.foot.z"][inside], control(scale * res["f_n"][:, 0]),
+                               rtol=0, atol=1e-9 * scale)
+    curved = 0.0
+    for i, coordinate in enumerate(res.layout["coordinates"]):
+        q = table.columns[f"q.{coordinate}"][inside]
+        np.testing.assert_allclose(q, state(res["q"][:, i], res["v"][:, i]), rtol=0, atol=tol)
+        np.testing.assert_allclose(table.columns[f"v.{coordinate}"][inside],
+                                   state(res["v"][:, i], res["a"][:, i]), rtol=0, atol=tol * 100)
+        curved = max(curved, float(np.max(np.abs(q - np.interp(ts[inside], t, res["q"][:, i])))))
+    assert (curved < tol) == (name == "implicit_euler"), curved  # not straight lines but for Euler
+    # at the points (no rate): the solution itself; the foot's height is the contact block's row
+    points = res.samples(model=model)
+    assert np.array_equal(points.columns["t"], t)
+    for i, coordinate in enumerate(u_names):
+        assert np.array_equal(points.columns[f"u.{coordinate}"], res["u"][:, i])
+    for i, coordinate in enumerate(res.layout["coordinates"]):
+        assert np.array_equal(points.columns[f"q.{coordinate}"], res["q"][:, i])
+        assert np.array_equal(points.columns[f"v.{coordinate}"], res["v"][:, i])
+    rows = next(c["row_names"] for c in res.layout["constraints"] if c["name"] == "contact")
+    height = res.constraint("contact")[:, rows.index("foot.height")]
+    np.testing.assert_allclose(points.columns["position.foot.z"] - res.param("ground_height")[0],
+                               height, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(points.columns["force.foot.z"], scale * res["f_n"][:, 0], rtol=1e-15)

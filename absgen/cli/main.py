@@ -1,9 +1,9 @@
-"""The ``absgen`` command line: check, build, solve, sweep, plot, schema, urdf (and compare, see analysis).
+"""The ``absgen`` command line: check, build, solve, sweep, plot, export, schema, urdf (and compare, see analysis).
 
 User mistakes (a bad model file, folder, parameter, option or output path) end with a message
 and exit status 1, never a traceback; a failed compilation ends with exit status 2, a solve that
 did not converge with 3. The commands live in this package's build, solve, refine,
-sweep, plot, urdf and compare modules; what they share is in common.
+sweep, plot, export, urdf and compare modules; what they share is in common.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from absgen.cli.common import (
     load_model_file,
     out,
 )
+from absgen.cli.export import export_command
 from absgen.cli.plot import plot
 from absgen.cli.solve import solve
 from absgen.cli.sweep import sweep_command
@@ -43,6 +44,7 @@ def main() -> None:
       absgen solve  generated/pendulum4 --param q_final=3.1416,0,0,0 --save swing.npz
       absgen sweep  generated/pendulum4 --param 'q_final[0]=2.6:3.4:0.2' --seeds 4 -j 2
       absgen plot   swing.npz --solver generated/pendulum4 --animate swing.gif
+      absgen export swing.npz --solver generated/pendulum4 --rate 100 --out swing.csv
 
     The model format is in docs/model-format.md; `absgen schema` prints its JSON Schema.
     Exit status: 0 ok, 1 user error, 2 build failed, 3 a solve did not converge.
@@ -95,6 +97,7 @@ def schema() -> None:
 main.add_command(build_command)
 main.add_command(solve)
 main.add_command(plot)
+main.add_command(export_command)
 main.add_command(sweep_command)
 main.add_command(urdf_command)
 

@@ -5,5 +5,6 @@
 - ``coordinates``: generalised coordinates q and every body's world pose as a function of q,
   in the absolute or the relative formulation;
 - ``dynamics``: M, C q̇, G, B, contact Jacobians and joint constraints (seed eq. 3.1);
-- ``symbolic``: the same equations in sympy, for people and operation counts.
+- ``symbolic``: the same equations in sympy, for people and operation counts;
+- ``evaluate``: joint coordinates and contact points of many q at once, as numbers (export).
 """

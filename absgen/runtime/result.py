@@ -198,6 +198,37 @@ class Result:
 
         return animate_result(self, source, path)
 
+    def samples(self, rate: float | None = None, model: Any = None) -> Any:
+        """This motion as a table (``absgen.runtime.samples.Table``: named columns, their units):
+        one row per sample at ``rate`` Hz (default: one per collocation point), resampled by the
+        collocation scheme's own interpolation; the columns of ``absgen export`` (docs/export.md).
+        ``model`` (the Model it was solved for) gives the contact positions and, without an
+        attached solver, the joint angles; it is checked to be this result's robot."""
+        from . import samples
+
+        joints = points = None
+        if model is not None:
+            from absgen.physics.evaluate import check_model_of, model_maps
+
+            check_model_of(model, self.layout, "model")
+            maps = model_maps(model, self.layout["formulation"])
+            points = maps.contact_points
+            joints = None if self.solver is not None else maps.joints
+        return samples.sample_table(self, rate, joints=joints, contact_points=points)
+
+    def to_frame(self, rate: float | None = None, model: Any = None) -> Any:
+        """``samples(rate, model)`` as a pandas DataFrame (pandas is the ``export`` extra), its
+        column units in ``frame.attrs["units"]``."""
+        try:
+            import pandas
+        except ImportError:
+            raise ImportError("Result.to_frame needs pandas: pip install 'absgen[export]' (or "
+                              "pandas); Result.samples() gives the same columns without it") from None
+        table = self.samples(rate, model)
+        frame = pandas.DataFrame(table.columns)
+        frame.attrs["units"] = dict(table.units)
+        return frame
+
     def save(self, path: str | Path) -> None:
         """Write this result to ``path`` (numpy .npz format, whatever the suffix) for ``Result.load``."""
         meta = {k: getattr(self, k) for k in SCALARS}
