@@ -313,6 +313,14 @@ def test_compare_writes_report_for_two_link_chain(tmp_path: Path) -> None:
     text = (out / "report.md").read_text()
     assert "## 8. Answer" in text and data["answer"]["verdict"] in text
     assert "### The physics audit of every solve" in text and "audit of the converged solves" in result.output
+    # piped (CliRunner is no terminal): every solve named as it starts and ends
+    lines = result.output.splitlines()
+    for index, (formulation, seed) in enumerate([("absolute", 0), ("relative", 0), ("absolute", 1),
+                                                 ("relative", 1)]):
+        label = f"solve {index + 1} of 4 ({formulation}, seed {seed}): "
+        assert label + "started" in lines, result.output
+        assert any(line.startswith(label) and " iterations, objective " in line for line in lines)
+    assert any(line.startswith("motion (relative, straight-line start): ") for line in lines)
     for key, rel in data["figures"].items():
         assert rel in text, key
         if rel.endswith(".png"):

@@ -77,12 +77,14 @@ class Motion:
         }
 
 
-def solve_motion(folder: Path, options: Mapping[str, Any], model: Any = None, audit: bool = True) -> Motion:
+def solve_motion(folder: Path, options: Mapping[str, Any], model: Any = None, audit: bool = True,
+                 progress: Any = None) -> Motion:
     """Solve the compiled problem in ``folder`` once from the straight-line guess (and audit it
     unless ``audit`` is False); body points from ``model`` when given, else the solver's; points,
-    trunk and ground as ``absgen plot`` animates them (``absgen.view.plot.stick_motion``)."""
+    trunk and ground as ``absgen plot`` animates them (``absgen.view.plot.stick_motion``).
+    ``progress`` is the solve's progress callback (``Solver.solve(progress=...)``)."""
     solver = load(folder)
-    res = solver.solve(options=dict(options))
+    res = solver.solve(options=dict(options), progress=progress)
     lay = solver.layout
     u_block = next(b for b in lay["node"] if b["name"] == "u")
     stick = stick_motion(res, model if model is not None else solver)

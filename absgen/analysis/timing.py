@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import threading
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -129,17 +130,39 @@ Task = tuple[str, str, int, dict[str, Any], bool]
 """(formulation, folder, seed, Ipopt options, audit?): one solve of ``solve_one``."""
 
 
-def solve_one(task: Task) -> SolveRecord:
+def solve_one(task: Task, progress: Callable[[Any], object] | None = None) -> SolveRecord:
     """Solve (formulation, folder, seed, options, audit) from its seeded random guess, then audit
-    it if asked. Runs in a worker."""
+    it if asked; ``progress`` receives each Ipopt ``Iteration``. Runs in a worker."""
     formulation, folder, seed, options, audit = task
     solver = _WORKER_SOLVERS.get(folder)
     if solver is None:
         solver = _WORKER_SOLVERS[folder] = load(folder)
-    res = solver.solve(guess=solver.random_guess(seed), options=options)
+    res = solver.solve(guess=solver.random_guess(seed), options=options, progress=progress)
     return SolveRecord(Path(folder).name, formulation, seed, res.status_name, bool(res.success), int(res.iterations),
                        float(res.objective), float(res.solve_time), float(res.eval_time),
                        AuditSummary.of(res.audit()) if audit else None)
+
+
+@dataclass(frozen=True)
+class SolveEvent:
+    """What a run of solves reports as it goes: solve ``index`` (0-based) of ``total`` (its
+    seed, formulation and build folder's name) ``started``, reached an ``iteration`` (its
+    objective, s since the solve began), or is ``done`` (its record)."""
+
+    kind: str
+    index: int
+    total: int
+    formulation: str
+    seed: int
+    folder: str = ""
+    iteration: int = 0
+    objective: float = math.nan
+    elapsed: float = 0.0
+    record: SolveRecord | None = None
+
+
+EVENT_INTERVAL = 0.5
+"""Seconds between two iteration events a worker sends (the first one always goes)."""
 
 
 def solve_tasks(folders: Mapping[str, Path], seeds: Iterable[int], options: Mapping[str, Any],
@@ -150,26 +173,96 @@ def solve_tasks(folders: Mapping[str, Path], seeds: Iterable[int], options: Mapp
 
 
 def run_solves(tasks: list[Task], jobs: int,
-               on_done: Callable[[SolveRecord], None] = lambda _: None) -> list[SolveRecord]:
-    """Run ``tasks`` in this process (jobs = 1) or a pool of ``jobs`` processes; keep task order."""
+               on_done: Callable[[SolveRecord], None] = lambda _: None,
+               on_event: Callable[[SolveEvent], None] | None = None) -> list[SolveRecord]:
+    """Run ``tasks`` in this process (jobs = 1) or a pool of ``jobs`` processes; keep task order.
+
+    on_event, if given, hears every solve start, its iterations (from a pool's workers at most
+    every EVENT_INTERVAL s each) and its end (``SolveEvent``), always from one thread at a time."""
+    lock = threading.Lock()
+
+    def tell(event: SolveEvent) -> None:
+        if on_event is not None:
+            with lock:
+                on_event(event)
+
+    def done(index: int, record: SolveRecord) -> None:
+        task = tasks[index]
+        tell(SolveEvent("done", index, len(tasks), task[0], task[2], Path(task[1]).name,
+                        record.iterations, record.objective, record.solve_time, record))
+        on_done(record)
+
     if jobs <= 1:
         records = []
-        for task in tasks:
-            records.append(solve_one(task))
-            on_done(records[-1])
+        for index, task in enumerate(tasks):
+            tell(SolveEvent("started", index, len(tasks), task[0], task[2], Path(task[1]).name))
+            progress = None if on_event is None else _Reporter(tell, index, len(tasks), task, 0.0)
+            records.append(solve_one(task, progress))
+            done(index, records[-1])
         return records
-    done: dict[int, SolveRecord] = {}
-    with multiprocessing.get_context("spawn").Pool(jobs) as pool:
-        for index, record in pool.imap_unordered(_indexed_solve, list(enumerate(tasks))):
-            done[index] = record
-            on_done(record)
-    return [done[i] for i in range(len(tasks))]
+    finished: dict[int, SolveRecord] = {}
+    context = multiprocessing.get_context("spawn")
+    events = context.Queue() if on_event is not None else None
+    reader = threading.Thread(target=_read_events, args=(events, tell), daemon=True) if events else None
+    if reader is not None:
+        reader.start()
+    try:
+        with context.Pool(jobs, initializer=_set_events, initargs=(events, len(tasks))) as pool:
+            for index, record in pool.imap_unordered(_indexed_solve, list(enumerate(tasks))):
+                finished[index] = record
+                done(index, record)
+    finally:
+        if events is not None:
+            events.put(None)
+            reader.join(5)
+    return [finished[i] for i in range(len(tasks))]
+
+
+class _Reporter:
+    """The ``progress`` of one solve: an iteration event at the first iteration and then at most
+    every ``interval`` s."""
+
+    def __init__(self, tell: Callable[[SolveEvent], None], index: int, total: int, task: Task,
+                 interval: float) -> None:
+        self.tell, self.index, self.total, self.task, self.interval = tell, index, total, task, interval
+        self.sent: float | None = None
+
+    def __call__(self, it: Any) -> bool:
+        if self.sent is None or it.elapsed - self.sent >= self.interval:
+            self.sent = it.elapsed
+            self.tell(SolveEvent("iteration", self.index, self.total, self.task[0], self.task[2],
+                                 Path(self.task[1]).name, int(it.iteration), float(it.objective),
+                                 float(it.elapsed)))
+        return True
+
+
+_WORKER_EVENTS: Any = None
+"""In a pool worker: the queue its solves report their events on (None: no one listens)."""
+_WORKER_TOTAL = 0
+
+
+def _set_events(events: Any, total: int) -> None:
+    global _WORKER_EVENTS, _WORKER_TOTAL
+    _WORKER_EVENTS, _WORKER_TOTAL = events, total
+
+
+def _read_events(events: Any, tell: Callable[[SolveEvent], None]) -> None:
+    """In the parent: pass the workers' events on until the None that ends the run."""
+    while True:
+        event = events.get()
+        if event is None:
+            return
+        tell(event)
 
 
 def _indexed_solve(item: tuple[int, Task]) -> tuple[int, SolveRecord]:
-    """``solve_one`` that returns its task's index, for unordered pool results."""
+    """``solve_one`` that returns its task's index, for unordered pool results (and tells the
+    parent its start and iterations when it listens)."""
     index, task = item
-    return index, solve_one(task)
+    if _WORKER_EVENTS is None:
+        return index, solve_one(task)
+    _WORKER_EVENTS.put(SolveEvent("started", index, _WORKER_TOTAL, task[0], task[2], Path(task[1]).name))
+    return index, solve_one(task, _Reporter(_WORKER_EVENTS.put, index, _WORKER_TOTAL, task, EVENT_INTERVAL))
 
 
 def summarise(records: Iterable[SolveRecord], formulation: str, folder: str | None = None
@@ -242,7 +335,8 @@ def build_sweep(models: list[tuple[int, Model]], out: Path, nodes: int | None,
 
 def run_sweep(models: list[tuple[int, Model]], folders: dict[int, dict[str, Path]],
               seeds: list[int], jobs: int, options: Mapping[str, Any],
-              on_done: Callable[[SolveRecord], None], audit: bool = True
+              on_done: Callable[[SolveRecord], None], audit: bool = True,
+              on_event: Callable[[SolveEvent], None] | None = None
               ) -> tuple[list[SweepPoint], list[SolveRecord]]:
     """Solve every built sweep member from ``seeds`` in one pool; statistics per n.
 
@@ -250,7 +344,7 @@ def run_sweep(models: list[tuple[int, Model]], folders: dict[int, dict[str, Path
     a burst of other load on the machine spreads over all n instead of distorting a few.
     """
     tasks = [t for seed in seeds for n, _ in models for t in solve_tasks(folders[n], [seed], options, audit)]
-    records = run_solves(tasks, jobs, on_done)
+    records = run_solves(tasks, jobs, on_done, on_event)
     points = [
         SweepPoint(n, model, folders[n],
                    {f: summarise(records, f, folders[n][f].name) for f in FORMULATIONS})

@@ -61,8 +61,9 @@ def lock_path(target: Path) -> Path:
 
 
 @contextlib.contextmanager
-def target_lock(target: Path) -> Iterator[None]:
-    """Hold the exclusive build lock of ``target`` (blocking until another build releases it)."""
+def target_lock(target: Path, wait: bool = True) -> Iterator[None]:
+    """Hold the exclusive lock of ``target`` (blocking until another holder releases it; with
+    ``wait=False``, BlockingIOError at once instead)."""
     if fcntl is None:
         yield
         return
@@ -70,7 +71,7 @@ def target_lock(target: Path) -> Iterator[None]:
     while True:
         fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX)
+            fcntl.flock(fd, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
             try:
                 same = os.stat(path).st_ino == os.fstat(fd).st_ino
             except FileNotFoundError:
@@ -128,6 +129,21 @@ def clean_leftovers(target: Path) -> list[Path]:
     if old and not os.path.lexists(target):
         old.pop().rename(target)  # the newest .old is the build that was in place
     removed = staging + old
+    for path in removed:
+        shutil.rmtree(path, ignore_errors=True)
+    return removed
+
+
+def clean_staging(target: Path, suffix: str) -> list[Path]:
+    """Remove the staging folders of ``target`` that end in ``suffix`` (``new_staging_folder``'s
+    names, e.g. ``.partial`` for ``absgen compare``): call with the target's lock held, so
+    they belong to no running writer (a killed one left them). Returns the paths removed."""
+    ours = re.compile(re.escape(_prefix(target)) + r"[^/]+" + re.escape(suffix) + r"\Z")
+    removed = []
+    with os.scandir(target.parent) as entries:
+        for entry in entries:
+            if ours.match(entry.name) and entry.is_dir(follow_symlinks=False):
+                removed.append(Path(entry.path))
     for path in removed:
         shutil.rmtree(path, ignore_errors=True)
     return removed

@@ -190,20 +190,35 @@ def is_replaceable(out: Path) -> bool:
 def staging(out: Path) -> Iterator[Path]:
     """A hidden folder beside ``out`` that replaces ``out`` on success and vanishes on failure.
 
-    A previous ``out/build/`` is copied in first so unchanged solvers are not recompiled.
+    The run holds ``out``'s lock throughout (a second compare into the same folder is refused),
+    so the ``.partial`` folders of ``out`` found when it starts are a killed run's (SIGKILL
+    cannot be caught) and are removed. A previous ``out/build/`` is copied in first so unchanged
+    solvers are not recompiled.
     """
     from absgen.build.pipeline import replace_folder, staging_folder
+    from absgen.build.staging import clean_staging, target_lock
+    from absgen.cli.common import UsageProblem
 
     out.parent.mkdir(parents=True, exist_ok=True)
-    stage = staging_folder(out, suffix=".partial")
     try:
-        if (out / "build").is_dir():
-            shutil.copytree(out / "build", stage / "build", symlinks=True)
-        yield stage
-        replace_folder(out, stage)
-    except BaseException:
-        shutil.rmtree(stage, ignore_errors=True)
-        raise
+        lock = target_lock(out, wait=False)
+        lock.__enter__()
+    except BlockingIOError:
+        raise UsageProblem(f"--out {out}: another absgen is writing this folder now; wait for it "
+                           "to finish or choose another --out") from None
+    try:
+        clean_staging(out, ".partial")
+        stage = staging_folder(out, suffix=".partial")
+        try:
+            if (out / "build").is_dir():
+                shutil.copytree(out / "build", stage / "build", symlinks=True)
+            yield stage
+            replace_folder(out, stage)
+        except BaseException:
+            shutil.rmtree(stage, ignore_errors=True)
+            raise
+    finally:
+        lock.__exit__(None, None, None)
 
 
 def run_comparison(model: Model, folder: Path, options: dict[str, Any]) -> Any:
@@ -230,18 +245,38 @@ def run_comparison(model: Model, folder: Path, options: dict[str, Any]) -> Any:
 
 
 def _progress(console: Any) -> Any:
-    """A rich progress display on ``console``: spinner, description, bar, count, elapsed time."""
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        SpinnerColumn,
-        TextColumn,
-        TimeElapsedColumn,
-    )
+    """The run's progress display on ``console`` (``absgen.cli.progress.RunDisplay``): rich bars on
+    a terminal, plain lines when piped; each solve named (which of how many, seed, formulation)
+    with its iteration and objective as it runs."""
+    from absgen.cli.progress import RunDisplay
 
-    return Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
-                    MofNCompleteColumn(), TimeElapsedColumn(), console=console)
+    return RunDisplay(console)
+
+
+def solve_label(event: Any, by_folder: bool = False) -> str:
+    """``solve 3 of 20 (relative, seed 1)`` for a SolveEvent; ``by_folder``: the build's name
+    instead of the formulation (``chain4_relative``: a sweep's solves span several models)."""
+    which = event.folder if by_folder else event.formulation
+    return f"solve {event.index + 1} of {event.total} ({which}, seed {event.seed})"
+
+
+def record_text(record: Any) -> str:
+    """How a solve ended: status, iterations, objective, time."""
+    return (f"{record.status_name}, {record.iterations} iterations, objective "
+            f"{record.objective:.6g}, {record.solve_time:.1f} s")
+
+
+def solve_events(bar: Any, task: Any, prefix: str = "") -> Any:
+    """The ``on_event`` of ``timing.run_solves`` that shows each SolveEvent on ``bar``."""
+    def show(event: Any) -> None:
+        key = (prefix, event.index)
+        if event.kind == "started":
+            bar.solve_started(task, key, prefix + solve_label(event, by_folder=bool(prefix)))
+        elif event.kind == "iteration":
+            bar.solve_iteration(key, event.iteration, event.objective, event.elapsed)
+        else:
+            bar.solve_done(key, record_text(event.record))
+    return show
 
 
 def measure_symbolic(model: Model, options: dict[str, Any], bar: Any) -> Any:
@@ -288,9 +323,21 @@ def measure_solves(c: Any, build_dir: Path, options: dict[str, Any], bar: Any) -
     audit = options.get("audit", True)
     tasks = timing.solve_tasks(folders, options["seeds"], options["ipopt"], audit)
     solve_task = bar.add_task(f"solving {options['seeds_count']} random starts × 2", total=len(tasks))
-    c.records = timing.run_solves(tasks, options["jobs"], lambda _: bar.advance(solve_task))
+    c.records = timing.run_solves(tasks, options["jobs"], lambda _: bar.advance(solve_task),
+                                  solve_events(bar, solve_task))
     c.timing = {f: timing.summarise(c.records, f) for f in FORMULATIONS}
-    c.motions = {f: motion.solve_motion(folders[f], options["ipopt"], c.model, audit) for f in FORMULATIONS}
+    motion_task = bar.add_task("solving the motion of each formulation", total=len(FORMULATIONS))
+    c.motions = {}
+    for form in FORMULATIONS:
+        key = ("motion", form)
+        bar.solve_started(motion_task, key, f"motion ({form}, straight-line start)")
+        c.motions[form] = motion.solve_motion(
+            folders[form], options["ipopt"], c.model, audit,
+            progress=lambda it, key=key: bar.solve_iteration(key, it.iteration, it.objective, it.elapsed))
+        m = c.motions[form]
+        bar.solve_done(key, f"{m.status_name}, {m.iterations} iterations, objective {m.objective:.6g}, "
+                            f"{m.solve_time:.1f} s")
+        bar.advance(motion_task)
     return folders["absolute"]
 
 
@@ -306,7 +353,7 @@ def measure_sweep(build_dir: Path, options: dict[str, Any], bar: Any) -> list[An
     solve_task = bar.add_task("sweep: solving", total=len(models) * 2 * options["seeds_count"])
     points, _ = timing.run_sweep(models, folders, options["seeds"], options["jobs"],
                                  options["ipopt"], lambda _: bar.advance(solve_task),
-                                 options.get("audit", True))
+                                 options.get("audit", True), solve_events(bar, solve_task, "sweep: "))
     return [sweep_row(p, options["sweep_nodes"]) for p in points]
 
 

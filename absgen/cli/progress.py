@@ -82,3 +82,123 @@ def solve_display(console: Console, label: str, quiet: bool,
         console.print(f"solving {label}", markup=False, highlight=False)
         yield show
         show.finish()
+
+
+class RunDisplay:
+    """The progress of a long command (``absgen compare``): its stages and each of its solves,
+    on a terminal and in a log alike.
+
+    The stage API is rich's ``Progress`` (``add_task``, ``update``, ``advance``). On a terminal
+    (``live``) it is a rich Progress whose solve bar names the solve in flight and its latest
+    iteration. Otherwise (piped, CI logs, where rich would print nothing until the end) it
+    prints plain lines: each stage as it starts or changes, each solve as it starts and ends,
+    and a running solve's iteration and objective at most every ``interval`` seconds, so a
+    28-minute run never goes silent for long.
+
+    Solves are keyed by the caller (any hashable) and labelled by it ("solve 3 of 20 (relative,
+    seed 1)"); events of a solve that has ended are ignored (a worker's late iteration)."""
+
+    def __init__(self, console: Console, live: bool | None = None, interval: float = 10.0) -> None:
+        import time
+
+        self.console = console
+        self.live = console.is_terminal if live is None else live
+        self.interval = interval
+        self._clock = time.monotonic
+        self._progress: Any = None
+        self._descriptions: dict[Any, str] = {}
+        self._tasks = 0
+        self._running: dict[Any, tuple[str, float, str]] = {}  # key -> (label, printed at, latest)
+        self._ended: set[Any] = set()
+        self._solve_tasks: dict[Any, Any] = {}
+
+    def __enter__(self) -> RunDisplay:  # noqa: PYI034 (as SweepDisplay)
+        if self.live:
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                SpinnerColumn,
+                TextColumn,
+                TimeElapsedColumn,
+            )
+
+            self._progress = Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
+                                      MofNCompleteColumn(), TimeElapsedColumn(), console=self.console)
+            self._progress.__enter__()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._progress is not None:
+            self._progress.__exit__(*exc)
+
+    def _line(self, text: str) -> None:
+        self.console.print(text, markup=False, highlight=False)
+
+    # ---- stages (rich Progress's API)
+
+    def add_task(self, description: str, total: float | None = None) -> Any:
+        if self._progress is not None:
+            task = self._progress.add_task(escape(description), total=total)
+        else:
+            task = self._tasks
+            self._tasks += 1
+            self._line(description)
+        self._descriptions[task] = description
+        return task
+
+    def update(self, task: Any, description: str | None = None, **fields: Any) -> None:
+        if self._progress is not None:
+            given = {"description": escape(description)} if description is not None else {}
+            self._progress.update(task, **given, **fields)
+        elif description is not None and description != self._descriptions.get(task):
+            self._line(description)
+        if description is not None:
+            self._descriptions[task] = description
+
+    def advance(self, task: Any, amount: float = 1.0) -> None:
+        if self._progress is not None:
+            self._progress.advance(task, amount)
+
+    # ---- solves
+
+    def solve_started(self, task: Any, key: Any, label: str) -> None:
+        """Solve ``key`` (shown as ``label``) began; ``task`` is its stage's bar."""
+        self._running[key] = (label, self._clock(), "started")
+        self._solve_tasks[key] = task
+        if self._progress is not None:
+            self._show(task, f"{label}: started")
+        else:
+            self._line(f"{label}: started")
+
+    def solve_iteration(self, key: Any, iteration: int, objective: float, elapsed: float) -> None:
+        """Solve ``key`` reached Ipopt iteration ``iteration`` after ``elapsed`` s."""
+        if key in self._ended or key not in self._running:
+            return
+        label, printed, _ = self._running[key]
+        text = f"iteration {iteration}, objective {objective:.6g}, {elapsed:.1f} s"
+        if self._progress is not None:
+            self._running[key] = (label, printed, text)
+            self._show(self._solve_tasks[key], f"{label}: {text}")
+        elif self._clock() - printed >= self.interval:
+            self._running[key] = (label, self._clock(), text)
+            self._line(f"{label}: {text}")
+
+    def solve_done(self, key: Any, text: str) -> None:
+        """Solve ``key`` ended (``text``: its status, iterations, objective, time)."""
+        label, _, _ = self._running.pop(key, (str(key), 0.0, ""))
+        self._ended.add(key)
+        if self._progress is not None:
+            task = self._solve_tasks.get(key)
+            running = [k for k in self._running if self._solve_tasks.get(k) == task]
+            if running:  # another solve of this stage is still in flight: show it
+                other, _, latest = self._running[running[-1]]
+                self._show(task, f"{other}: {latest}")
+            else:
+                self._show(task, f"{label}: {text}")
+        else:
+            self._line(f"{label}: {text}")
+
+    def _show(self, task: Any, text: str) -> None:
+        stage = self._descriptions.get(task, "")
+        self._progress.update(task, description=escape(f"{stage} — {text}" if stage else text))
