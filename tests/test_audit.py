@@ -8,6 +8,7 @@ construction (CVODES sampled at the nodes) or fail at one known interval.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import subprocess
@@ -482,3 +483,35 @@ def test_multi_point_schemes_are_audited_through_their_layout_table(tmp_path: Pa
         worst[scheme] = float(report.position_error.max())
     assert worst["hermite_simpson"] < 0.1 * worst["implicit_euler"]
     assert worst["radau3"] < 0.1 * worst["implicit_euler"]
+
+
+@pytest.mark.compile
+@pytest.mark.solve
+def test_export_of_the_spatial_leg_reads_its_model_as_its_compiled_solver_does(folders, tmp_path: Path) -> None:
+    """``Result.samples`` (absgen export) of the 3D leg in absolute coordinates (nonlinear joint
+    maps, joint constraints): joint angles and rates from the model's own expressions
+    (absgen.physics.evaluate, for a result loaded without its solver) equal the compiled C
+    maps at every sample; the foot's world z is the compiled contact row's height at every
+    point; the force's world z is f_n in newtons; x, y, z columns in 3D."""
+    case = folders["leg3d"]
+    res = case.solver.solve()
+    path = tmp_path / "leg.npz"
+    res.save(path)
+    loaded = Result.load(path)
+    compiled, from_model = res.samples(120.0, model=leg3d()), loaded.samples(120.0, model=leg3d())
+    assert list(compiled.columns) == list(from_model.columns)
+    names = [n for n in compiled.columns if n.startswith("joint")]
+    assert len(names) == 2 * res.layout["nj"]
+    for name in names:
+        np.testing.assert_allclose(from_model.columns[name], compiled.columns[name], rtol=0, atol=1e-12)
+    assert [n for n in compiled.columns if n.startswith(("force.", "position."))] == [
+        "force.foot.x", "force.foot.y", "force.foot.z", "position.foot.x", "position.foot.y", "position.foot.z"]
+    points = loaded.samples(model=leg3d())
+    rows = next(c["row_names"] for c in res.layout["constraints"] if c["name"] == "contact")
+    height = res.constraint("contact")[:, rows.index("foot.height")]
+    np.testing.assert_allclose(points.columns["position.foot.z"] - res.param("ground_height")[0], height,
+                               rtol=0, atol=1e-12)
+    np.testing.assert_allclose(points.columns["force.foot.z"], res.layout["force_scale"] * res["f_n"][:, 0],
+                               rtol=1e-15)
+    with pytest.raises(ValueError, match="give the model file the result was built from"):
+        loaded.samples(model=dataclasses.replace(leg3d(), gravity=1.0))
