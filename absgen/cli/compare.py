@@ -90,6 +90,11 @@ def compare(model: str, out_dir: str, seeds: int, jobs: int, sweep: str | None, 
     Timings are wall-clock: use --jobs up to the number of idle CPUs (more, or other load on
     the machine, makes them noisier). Iteration counts and all symbolic numbers are exact.
 
+    Progress: every solve is named as it runs (solve 3 of 20 (relative, seed 1), its iteration
+    and objective) on the terminal's bar, or in plain lines when piped (its start, every 10 s,
+    its end). A second compare into the same --out is refused while one runs; a run killed
+    outright leaves a hidden .partial folder beside --out, which the next run removes.
+
     \b
     Exit status: 0 ok, 1 user error (bad file, option or value; nothing written), 2 build failed.
     """

@@ -58,7 +58,7 @@ def export_command(result_file: str, table: str, rate: float | None, model: str 
       t                          s        time since the start
       q.<coordinate>, v.<…>, a.<…>        the formulation's coordinates, rates, accelerations
       joint.<coordinate>, joint_rate.<…>  joint angles (rad) or positions (m), and their rates
-      u.<actuated coordinate>    N·m, N   actuator torques (forces on a prismatic joint)
+      u.<actuated coordinate>    N*m (N)  actuator torques (forces on a prismatic joint)
       force.<contact>.x|y|z      N        ground force on each contact, world axes
       position.<contact>.x|y|z   m        each contact point in the world (needs --model)
 
@@ -66,7 +66,7 @@ def export_command(result_file: str, table: str, rate: float | None, model: str 
     (implicit Euler: states on straight lines, u held from the interval's end; trapezoidal:
     quadratic states, linear u; Hermite–Simpson: cubic states, quadratic u; Radau IIA: the
     cubic through its points, quadratic u), not straight lines; at a point they are the
-    solution's own values. The sidecar FILE.json lists every column with its unit and meaning,
+    solution's own values. The sidecar FILE.csv.json lists every column with its unit and meaning,
     the model's name and hash, the formulation, the scheme and the rate (docs/export.md).
 
     \b

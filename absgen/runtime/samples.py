@@ -27,6 +27,7 @@ kinematics, ``absgen.physics.evaluate``). numpy only, as every runtime module.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -103,7 +104,7 @@ def sample_times(result: Any, rate: float | None) -> np.ndarray:
     t = result.t
     if rate is None:
         return t.copy()
-    if not (isinstance(rate, (int, float)) and not isinstance(rate, bool) and math.isfinite(rate) and rate > 0):
+    if not (isinstance(rate, numbers.Real) and not isinstance(rate, bool) and math.isfinite(rate) and rate > 0):
         raise ValueError(f"rate: expected a finite number of samples per second > 0, got {rate!r}")
     count = math.floor(t[-1] * rate + 1e-9) + 1
     if count > MAX_ROWS:
@@ -213,12 +214,11 @@ def sample_table(result: Any, rate: float | None = None, joints: JointMap | None
     table.add("t", times, "s", "time since the motion's start")
     names = list(lay.get("coordinates") or _names(lay, "q"))
     units, _ = coordinate_units(lay, "coordinates")
-    for prefix, block, suffix, text in (("q", "q", "", "coordinate"), ("v", "v", "/s", "rate of"),
-                                        ("a", "a", "/s^2", "acceleration of")):
+    for block, suffix, text in (("q", "", "coordinate"), ("v", "/s", "rate of coordinate"),
+                                ("a", "/s^2", "acceleration of coordinate")):
         for i, (name, unit) in enumerate(zip(names, units)):
-            table.add(f"{prefix}.{name}", values[block][:, i], unit + suffix,
-                      f"{text} q.{name} ({lay['formulation']} formulation)" if prefix != "q" else
-                      f"q.{name} ({lay['formulation']} formulation)")
+            table.add(f"{block}.{name}", values[block][:, i], unit + suffix,
+                      f"{text} {name} of q ({lay['formulation']} formulation)")
     angles, rates = joints(values["q"], values["v"])
     joint_units, _ = coordinate_units(lay, "joint_coordinates")
     for i, (name, unit) in enumerate(zip(lay.get("joint_coordinates") or [], joint_units)):
