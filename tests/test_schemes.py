@@ -475,7 +475,7 @@ def test_export_follows_each_schemes_polynomials(hop_builds: dict[str, Path], na
     k = np.searchsorted(ends, ts, side="right") - 1
     inside = (k < len(ends) - 1) & ~np.isclose(ts[:, None], t[None, :], rtol=0, atol=1e-12).any(axis=1)
     k = k[inside]
-    tol = 1e-6  # the defects hold to Ipopt's tolerance, not to round-off
+    tol = 1e-8  # the defects hold to Ipopt's tolerance (measured: q to 1e-12, v to 3e-10 for Radau)
     if name == "radau3":
         assert np.allclose(np.array(res.layout["collocation"]["tau"][1:]),
                            ca.collocation_points(3, "radau"), atol=1e-15)
