@@ -606,6 +606,10 @@ FORGERIES = {
                       r"layout node\[0\] \(q\): ends at 9, past the 8 entries"),
     "meta-number": ({"meta": lambda d: 3}, r"meta: expected a JSON object"),
     "layout-not-json": ({"layout_text": "{"}, r"layout: not valid JSON"),
+    "model-hash-text": ({"layout": _set("model_sha256", "<script>")}, r"layout model_sha256: expected 64 hex"),
+    "units-short": ({"layout": _set("coordinate_units", ["rad"])}, r"layout coordinate_units: expected 2 units"),
+    "units-unknown": ({"layout": _set("joint_coordinate_units", ["rad", "furlong"])},
+                      r"layout joint_coordinate_units: expected 2 units, each 'm' or 'rad'"),
 }
 
 

@@ -134,6 +134,7 @@ def checked_result_layout(layout: dict[str, Any]) -> dict[str, Any]:
         if key in layout and not _is_names(layout[key], count):
             size = "" if count is None else f" {count}"
             raise ResultFileError(f"layout {key}: expected a list of{size} names")
+    _check_robot_entries(layout)
     if layout.get("contacts") and not (_is_real(layout.get("force_scale")) and
                                        math.isfinite(layout["force_scale"]) and layout["force_scale"] > 0):
         raise ResultFileError("layout force_scale: expected a finite number > 0 (the contact forces' scale)")
@@ -149,6 +150,20 @@ def checked_result_layout(layout: dict[str, Any]) -> dict[str, Any]:
         raise ResultFileError(text if isinstance(exc, DamagedFolderError)
                               else f"layout: a missing or malformed entry ({exc!r})") from None
     return layout
+
+
+def _check_robot_entries(layout: Mapping[str, Any]) -> None:
+    """``model_sha256`` (64 hex digits) and the coordinates' units ("m" or "rad", one per entry
+    of q and of the joint coordinates), where the layout has them (absgen export reads them)."""
+    digest = layout.get("model_sha256")
+    if digest is not None and not (isinstance(digest, str) and len(digest) == 64 and
+                                   all(c in "0123456789abcdef" for c in digest)):
+        raise ResultFileError(f"layout model_sha256: expected 64 hex digits, got {describe(digest)}")
+    for key, count in (("coordinate_units", layout["nq"]), ("joint_coordinate_units", layout["nj"])):
+        units = layout.get(key)
+        if units is not None and not (isinstance(units, list) and len(units) == count and
+                                      all(u in ("m", "rad") for u in units)):
+            raise ResultFileError(f"layout {key}: expected {count} units, each 'm' or 'rad'")
 
 
 def _check_blocks(layout: Mapping[str, Any], key: str, sizes: tuple[str, ...], total: int) -> None:
