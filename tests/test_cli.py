@@ -70,8 +70,11 @@ def test_solve_builds_solves_and_saves(tmp_path: Path) -> None:
     res = Result.load(saved)
     assert res.success
     np.testing.assert_allclose(res.joint_angles[-1], [3.0], atol=1e-8)
+    assert res.model_file == str(model.resolve())   # what view / export / plot read without --model
     again = run("build", str(model), "--out", str(out))
     assert "up to date" in again.output
+    from_folder = run("solve", str(out / "pendulum1"), "--quiet", "--save", str(saved))
+    assert from_folder.exit_code == 0 and Result.load(saved).model_file is None   # a folder knows no file
 
 
 @pytest.mark.compile

@@ -142,7 +142,7 @@ def test_view_command_refuses_and_writes(monoped: tuple, tmp_path: Path) -> None
     missing = runner.invoke(main, ["view", str(saved), "--html", str(page)])
     assert missing.exit_code == 1 and "--model" in missing.output and not page.exists()
     wrong = runner.invoke(main, ["view", str(saved), "--model", str(EXAMPLES / "monoped2d.yaml"), "--html", str(page)])
-    assert wrong.exit_code == 1 and "not the one" in wrong.output and not page.exists()
+    assert wrong.exit_code == 1 and "solved for 'monoped3d'" in wrong.output and not page.exists()
     ok = runner.invoke(main, ["view", str(saved), "--model", model_file, "--html", str(page)])
     assert ok.exit_code == 0, ok.output
     assert page.read_text().startswith("<!DOCTYPE html>") and "monoped3d" in page.read_text()
@@ -153,6 +153,31 @@ def test_view_command_refuses_and_writes(monoped: tuple, tmp_path: Path) -> None
     assert forced.exit_code == 0 and page.read_text() != "mine"
     onto_input = runner.invoke(main, ["view", str(saved), "--model", model_file, "--html", str(saved), "--force"])
     assert onto_input.exit_code == 1 and saved.stat().st_size > 1000
+
+
+def test_view_reads_the_model_file_the_result_records_only_while_it_is_that_robot(
+        monoped: tuple, tmp_path: Path) -> None:
+    """`absgen solve MODEL.yaml --save` records MODEL.yaml (Result.model_file): view finds the
+    shapes there without --model, and refuses the file once its robot changed or it is gone."""
+    _, result, _ = monoped
+    copy = tmp_path / "monoped3d.yaml"
+    copy.write_text((EXAMPLES / "monoped3d.yaml").read_text())
+    result.model_file = str(copy)
+    saved, page = tmp_path / "drop.npz", tmp_path / "drop.html"
+    result.save(saved)
+    runner = CliRunner()
+    ok = runner.invoke(main, ["view", str(saved), "--html", str(page)])
+    assert ok.exit_code == 0, ok.output
+    assert str(copy) in ok.output and "monoped3d" in page.read_text()
+    text = copy.read_text()
+    heavier = text.replace("mass: 5.0", "mass: 5.5", 1)
+    assert heavier != text
+    copy.write_text(heavier)
+    changed = runner.invoke(main, ["view", str(saved), "--html", str(page), "--force"])
+    assert changed.exit_code == 1 and "changed since" in changed.output
+    copy.unlink()
+    gone = runner.invoke(main, ["view", str(saved), "--html", str(page), "--force"])
+    assert gone.exit_code == 1 and "no longer there" in gone.output and "--model" in gone.output
 
 
 def test_result_view_writes_a_page_and_shows_inline(monoped: tuple, tmp_path: Path) -> None:

@@ -98,6 +98,30 @@ def load_model_file(path: str) -> Any:
         raise UsageProblem(f"{path}: no such file") from None
 
 
+def recorded_model_file(result: Any, result_file: str, wanted_for: str, alternative: str = "") -> str:
+    """The model file ``result`` names (``Result.model_file``, recorded by ``absgen solve
+    MODEL.yaml``), for a command run without --model; a UsageProblem when it names none, or one
+    that no longer exists or no longer describes the result's robot (its hash is not the
+    layout's ``model_sha256``). ``wanted_for`` says what the model is needed for, ``alternative``
+    another option that would do (" or --solver DIR")."""
+    from absgen.model.digest import model_sha256
+
+    path = getattr(result, "model_file", None)
+    if path is None:
+        raise UsageProblem(f"{result_file}: {wanted_for} needs the model: give --model MODEL.yaml{alternative} "
+                           "(this result names no model file: it was solved from a folder or from Python)")
+    if not Path(path).is_file():
+        raise UsageProblem(f"{result_file}: was solved for {path}, which is no longer there; give --model "
+                           f"MODEL.yaml{alternative}")
+    model = load_model_file(path)
+    recorded = result.layout.get("model_sha256")
+    if recorded is not None and recorded != model_sha256(model):
+        raise UsageProblem(f"{result_file}: was solved for {path}, whose bodies, joints or contacts have "
+                           "changed since; give --model with the file it was solved for")
+    err.print(f"model: {path} (the file {result_file} was solved for)", markup=False)
+    return path
+
+
 def check_writable_file(path: str | Path, what: str) -> Path:
     """``path`` as a Path if a file can be written there (checked before any long work), else a
     UsageProblem naming ``what`` (the option), the path and why."""

@@ -24,6 +24,7 @@ from absgen.cli.common import (
     load_model_file,
     load_result_file,
     load_solver_folder,
+    recorded_model_file,
     refuse_inputs_as_outputs,
     write_all_atomically,
 )
@@ -43,7 +44,8 @@ PARQUET_INSTALL = "pip install 'absgen[export]' (in a source checkout: pip insta
                    "(default: one row per collocation point, the solution's own values).")
 @click.option("--model", type=click.Path(exists=True, dir_okay=False), metavar="MODEL.yaml",
               help="The model file of RESULT: the contact positions (needed when the model has "
-                   "contacts) and, without --solver, the joint angles.")
+                   "contacts) and, without --solver, the joint angles. Default: the file `absgen "
+                   "solve MODEL.yaml --save` recorded in RESULT, if it still describes the same robot.")
 @click.option("--solver", type=click.Path(exists=True, file_okay=False), metavar="DIR",
               help="The generated folder that solved RESULT: its compiled joint-space maps give "
                    "the joint angles.")
@@ -101,6 +103,10 @@ def export_command(result_file: str, table: str, rate: float | None, model: str 
     if kind == "parquet":
         _require_pyarrow()
     result = load_result_file(result_file, "RESULT")
+    if model is None and _needs_model(result.layout, solver):
+        model = (recorded_model_file(result, result_file, "the contact positions") if result.layout.get("contacts")
+                 else recorded_model_file(result, result_file, "the joint angles", " or --solver DIR"))
+        refuse_inputs_as_outputs({"--out": out_path, "--out (sidecar)": sidecar}, {"--model": model})
     loaded = load_model_file(model) if model else None
     if solver:
         try:
@@ -120,6 +126,12 @@ def export_command(result_file: str, table: str, rate: float | None, model: str 
     write_all_atomically(writes)
     err.print(f"wrote {out_path} ({samples.rows} rows × {len(samples.columns)} columns) and {sidecar}",
               markup=False)
+
+
+def _needs_model(layout: dict[str, Any], solver: str | None) -> bool:
+    """Whether the table needs the model file: for contact positions, or for joint angles that
+    are not q itself when no --solver gives its compiled maps."""
+    return bool(layout.get("contacts")) or (not layout.get("joints_are_q") and solver is None)
 
 
 def write_csv(samples: Any, path: Path) -> None:

@@ -14,6 +14,7 @@ from absgen.cli.common import (
     load_model_file,
     load_result_file,
     load_solver_folder,
+    recorded_model_file,
     refuse_inputs_as_outputs,
     require_matplotlib,
     write_all_atomically,
@@ -25,10 +26,11 @@ from absgen.cli.common import (
 @click.option("--out", "-o", "png", type=click.Path(dir_okay=False), metavar="FILE.png",
               help="Where the trajectories go (default: RESULT.png beside the result).")
 @click.option("--animate", "gif", type=click.Path(dir_okay=False), metavar="FILE.gif",
-              help="Also write an animated stick figure (needs --solver or --model).")
+              help="Also write an animated stick figure (needs the body geometry: --solver, --model, "
+                   "or the model file RESULT records).")
 @click.option("--filmstrip", "strip", type=click.Path(dir_okay=False), metavar="FILE.png",
               help="Also write a still of several poses overlaid, the earliest faintest (needs "
-                   "--solver or --model).")
+                   "the body geometry, as --animate).")
 @click.option("--solver", type=click.Path(exists=True, file_okay=False), metavar="DIR",
               help="The generated folder that solved RESULT: its compiled kinematics place the bodies.")
 @click.option("--model", type=click.Path(exists=True, dir_okay=False), metavar="MODEL.yaml",
@@ -54,10 +56,6 @@ def plot(result_file: str, png: str | None, gif: str | None, strip: str | None,
     Exit status: 0 ok, 1 user error (bad or missing file, folder or option; nothing written).
     """
     require_matplotlib("absgen plot draws")
-    for option, given in (("--animate", gif), ("--filmstrip", strip)):
-        if given and not (solver or model):
-            raise UsageProblem(f"{option} needs the body geometry: give --solver DIR (the "
-                               "generated folder) or --model MODEL.yaml")
     if solver and model:
         raise UsageProblem("--solver and --model both give the body geometry; give one of them")
     png_path = check_writable_file(png or Path(result_file).with_suffix(".png"), "--out")
@@ -67,6 +65,9 @@ def plot(result_file: str, png: str | None, gif: str | None, strip: str | None,
                              {"RESULT": result_file, "--solver": solver, "--model": model},
                              defaults=None if png is not None else {"--out": "RESULT.png"})
     result = load_result_file(result_file, "RESULT")
+    if (gif_path is not None or strip_path is not None) and not (solver or model):
+        option = "--animate" if gif_path is not None else "--filmstrip"
+        model = recorded_model_file(result, result_file, f"{option} (the body geometry)", " or --solver DIR")
     from absgen.view import plot as plots
 
     try:

@@ -222,6 +222,8 @@ def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None,
                 raise UsageProblem(error_text(exc)) from None
         if refine_tol is not None:
             solver, res = refine_and_report(solver, res, refine_tol, refine_rounds, refine_uniform, ipopt, quiet)
+        if not Path(target).is_dir():
+            res.model_file = str(Path(target).resolve())  # for view, export and plot without --model
         results.append((solver, res))
         if not no_audit and refine_tol is None:
             print_audit(solver, res)

@@ -13,6 +13,7 @@ from absgen.cli.common import (
     error_text,
     load_model_file,
     load_result_file,
+    recorded_model_file,
     refuse_inputs_as_outputs,
     write_atomically,
 )
@@ -22,8 +23,8 @@ from absgen.cli.common import (
 @click.argument("result_file", metavar="RESULT.npz", type=click.Path(dir_okay=False))
 @click.option("--model", "model_file", type=click.Path(dir_okay=False), metavar="MODEL.yaml",
               help="The model file RESULT was solved for: it gives the bodies' shapes, the feet and "
-                   "(for a URDF robot) the meshes. Required: a result file holds the motion, not the "
-                   "robot's geometry.")
+                   "(for a URDF robot) the meshes. Default: the file `absgen solve MODEL.yaml --save` "
+                   "recorded in RESULT, if it still describes the same robot.")
 @click.option("--html", "html_file", type=click.Path(dir_okay=False), metavar="FILE.html",
               help="Write one self-contained page there (every script inlined: opens offline, no "
                    "server) instead of opening a browser.")
@@ -45,8 +46,9 @@ def view_command(result_file: str, model_file: str | None, html_file: str | None
     \b
     Examples:
       absgen solve examples/quadruped3d.yaml --save drop.npz
-      absgen view drop.npz --model examples/quadruped3d.yaml                 opens a browser
-      absgen view drop.npz --model examples/quadruped3d.yaml --html drop.html
+      absgen view drop.npz                                                   opens a browser
+      absgen view drop.npz --html drop.html
+      absgen view old.npz --model examples/quadruped3d.yaml --html old.html  solved from a folder
       absgen view hop.npz --model examples/monoped2d.yaml --html hop.html --force
 
     \b
@@ -61,20 +63,16 @@ def view_command(result_file: str, model_file: str | None, html_file: str | None
     except ImportError:
         raise UsageProblem("absgen view draws with meshcat, which is not installed: "
                            "pip install 'absgen[view]' (in a source checkout: pip install '.[view]')") from None
-    if model_file is None:
-        result = load_result_file(result_file, "RESULT")
-        name = str(result.layout.get("model", "?"))
-        guess = next((p for p in (Path("examples") / f"{name}.yaml", Path(f"{name}.yaml")) if p.is_file()), None)
-        hint = f", e.g. absgen view {result_file} --model {guess}" if guess else ""
-        raise UsageProblem(f"{result_file}: give --model MODEL.yaml, the file of model {name!r} this result was "
-                           f"solved for (a result file holds the motion, not the robot's shapes){hint}")
     target = None
     if html_file is not None:
         target = check_writable_file(html_file, "--html")
         if target.exists() and not force:
             raise UsageProblem(f"--html {target}: exists; pass --force to replace it, or give another file")
-        refuse_inputs_as_outputs({"--html": target}, {"RESULT": result_file, "--model": model_file})
     result = load_result_file(result_file, "RESULT")
+    if model_file is None:
+        model_file = recorded_model_file(result, result_file, "absgen view")
+    if target is not None:
+        refuse_inputs_as_outputs({"--html": target}, {"RESULT": result_file, "--model": model_file})
     model = load_model_file(model_file)
     try:
         shown = browser.view_result(result, model, meshes=not no_meshes, open_browser=False)

@@ -84,3 +84,18 @@ def check_model_of(model: Model, layout: dict[str, Any], what: str) -> None:
         raise ValueError(f"{what}: its bodies, joints or contacts differ from the ones the result "
                          f"was solved with (model hash {model_sha256(model)[:12]}…, the result's "
                          f"{str(recorded)[:12]}…); give the model file the result was built from")
+
+
+def recorded_model(result: Any) -> Model:
+    """The model of the file ``result`` records (``Result.model_file``, from ``absgen solve
+    MODEL.yaml --save``), read as any model file and checked to be the robot it moved
+    (``check_model_of``). ValueError when the result names no model file."""
+    from absgen.model import load_model
+
+    path = getattr(result, "model_file", None)
+    if path is None:
+        raise ValueError("this result names no model file (solved from a folder or from Python): "
+                         "pass the Model it was solved for")
+    model = load_model(path)
+    check_model_of(model, result.layout, f"model file {path}")
+    return model

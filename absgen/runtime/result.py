@@ -57,6 +57,12 @@ class Result:
     eval_time: float
     evaluations: dict[str, int] = field(default_factory=dict)
     seed: int | None = None
+    model_file: str | None = None
+    """The model file this result was solved for, as ``absgen solve MODEL.yaml`` found it (an
+    absolute path; None when solved from a folder or from Python unless assigned). Saved with
+    the result so that ``absgen view`` / ``export`` / ``plot`` find the robot's shapes without
+    ``--model``; they read it as a model file (data) and only if its robot hash is the
+    layout's ``model_sha256``."""
     solver: Any = field(default=None, repr=False, compare=False)
     """The Solver whose joint-space maps (``joints_of_q``) give ``joint_angles``: set by
     ``Solver.solve``; for a loaded result pass it to ``Result.load`` or assign it."""
@@ -198,10 +204,11 @@ class Result:
 
         return animate_result(self, source, path)
 
-    def view(self, model: Any, html: str | Path | None = None, meshes: bool = True) -> Any:
+    def view(self, model: Any = None, html: str | Path | None = None, meshes: bool = True) -> Any:
         """The motion in a 3D browser viewer (Meshcat: bodies as the model's shapes, feet, force
         arrows, ground, time slider, play/pause; ``absgen.view.browser``; needs absgen's ``view``
-        extra, i.e. meshcat). ``model`` is the Model this result was solved for. Returns a View:
+        extra, i.e. meshcat). ``model`` is the Model this result was solved for (default: the
+        model file it records, ``model_file``, checked to be the same robot). Returns a View:
         shown inline when it is a Jupyter cell's value; written as one self-contained page to
         ``html`` when given; else opened in the default browser. ``meshes``: a URDF robot's
         visual meshes (False: cylinders, as for any model)."""
@@ -245,6 +252,7 @@ class Result:
         meta = {k: getattr(self, k) for k in SCALARS}
         meta["evaluations"] = self.evaluations
         meta["seed"] = self.seed
+        meta["model_file"] = self.model_file
         with open(path, "wb") as f:  # a file object: numpy would append ".npz" to a bare name
             np.savez(f, x=self.x, g=self.g, lam_g=self.lam_g, lam_x=self.lam_x, params=self.params,
                      meta=json.dumps(meta), layout=json.dumps(self.layout))

@@ -260,11 +260,13 @@ def _check_result_mesh(layout: Mapping[str, Any]) -> None:
 
 
 _META_REALS = ("objective", "constr_viol", "dual_inf", "solve_time", "eval_time")
+MAX_PATH_CHARS = 4096
+"""The longest ``model_file`` a result file may name (Linux's PATH_MAX)."""
 
 
 def checked_meta(meta: dict[str, Any]) -> dict[str, Any]:
     """The solve's statistics as Result's fields, each of its type (ResultFileError otherwise)."""
-    allowed = {*SCALARS, "evaluations", "seed"}
+    allowed = {*SCALARS, "evaluations", "seed", "model_file"}
     unknown = sorted(set(meta) - allowed)
     if unknown:
         raise ResultFileError(f"meta {unknown[0]}: not a field of a result")
@@ -278,7 +280,9 @@ def checked_meta(meta: dict[str, Any]) -> dict[str, Any]:
               "eval_time": lambda v: _is_real(v) and math.isfinite(v) and v >= 0,
               "evaluations": lambda v: isinstance(v, dict) and all(
                   isinstance(k, str) and _is_int(n) for k, n in v.items()),
-              "seed": lambda v: v is None or (isinstance(v, int) and not isinstance(v, bool))}
+              "seed": lambda v: v is None or (isinstance(v, int) and not isinstance(v, bool)),
+              "model_file": lambda v: v is None or (isinstance(v, str) and 0 < len(v) <= MAX_PATH_CHARS
+                                                    and "\x00" not in v)}
     for key in ("objective", "constr_viol", "dual_inf"):  # NaN where Ipopt did not compute it
         checks[key] = _is_real
     for key, ok in checks.items():

@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 
+from absgen.physics.evaluate import check_model_of, recorded_model
 from absgen.view import scene as scenes
 
 VIEW_INSTALL = "pip install 'absgen[view]' (in a source checkout: pip install '.[view]')"
@@ -310,12 +311,17 @@ def in_notebook() -> bool:
         return False
 
 
-def view_result(result: Any, model: Any, html_path: str | Path | None = None, open_browser: bool | None = None,
-                meshes: bool = True) -> View:
-    """The View of ``result`` solved for ``model``; written to ``html_path`` when given; opened
-    in the browser when ``open_browser`` (default: when nothing is written and not in Jupyter).
-    ``meshes``: a URDF model's visual meshes (else every model's cylinders)."""
+def view_result(result: Any, model: Any = None, html_path: str | Path | None = None,
+                open_browser: bool | None = None, meshes: bool = True) -> View:
+    """The View of ``result`` solved for ``model`` (None: the model file the result records,
+    ``Result.model_file``); written to ``html_path`` when given; opened in the browser when
+    ``open_browser`` (default: when nothing is written and not in Jupyter). ``meshes``: a URDF
+    model's visual meshes (else every model's cylinders). ValueError when ``model`` is not the
+    robot the result moved (``check_model_of``: its name, coordinates, contacts and hash)."""
     _meshcat()
+    if model is None:
+        model = recorded_model(result)
+    check_model_of(model, result.layout, "model")
     scene = scenes.build_scene(result, model)
     if meshes:
         from absgen.view.urdf_visuals import with_urdf_visuals
