@@ -295,10 +295,17 @@ def test_absolute_spatial_result_shows_constraint_torques_by_joint_and_axis() ->
     assert labels[0].startswith("world angle [rad]")  # no solver to map to joint space
     assert "constraint torque [N·m]" in labels and "base angle [rad]" in labels
     constraints = fig.axes[labels.index("constraint torque [N·m]")]
-    assert legend_labels(constraints) == names
-    k0, k1 = line_by_label(constraints, "knee.0"), line_by_label(constraints, "knee.1")
-    assert k0.get_color() == k1.get_color() != line_by_label(constraints, "hip.0").get_color()
+    # named by what they hold: the Hooke hip (roll about x, then pitch about y) is kept from
+    # turning about z, the knee (about y) about x and z (checked against the rows themselves
+    # in test_figures_readable.py)
+    assert legend_labels(constraints) == ["hip: about z", "knee: about x", "knee: about z"]
+    k0, k1 = line_by_label(constraints, "knee: about x"), line_by_label(constraints, "knee: about z")
+    assert k0.get_color() == k1.get_color() != line_by_label(constraints, "hip: about z").get_color()
     np.testing.assert_allclose(k1.get_ydata(), 3.0)
+    # a layout written before the meanings were stored keeps the row names
+    old = Result(**{**res.__dict__, "layout": {k: v for k, v in res.layout.items() if k != "constraint_meanings"}})
+    fig = plot_result(old)
+    assert legend_labels(fig.axes[labels.index("constraint torque [N·m]")]) == names
     base = fig.axes[1]
     assert legend_labels(base) == ["base.x", "base.y", "base.z"]
     # the world angles of the three bodies (9) after the base translations

@@ -8,9 +8,11 @@ so neither imports the other for it. No pyplot state and no display are involved
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter
 
 DPI = 100
 """Resolution of every PNG: keeps the files small."""
@@ -28,3 +30,12 @@ def save(fig: Figure, path: Path, dpi: int = DPI) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi, format="png")
     return path
+
+
+def plain_log_labels(axis: Any) -> None:
+    """Tick labels of a log ``axis`` as plain numbers (``0.5``, ``2``, ``40``) instead of
+    ``5×10⁻¹``: matplotlib still chooses which ticks get a label."""
+    for minor in (False, True):
+        chosen = axis.get_minor_formatter() if minor else axis.get_major_formatter()
+        plain = FuncFormatter(lambda v, pos, chosen=chosen: f"{v:g}" if chosen(v, pos) else "")
+        (axis.set_minor_formatter if minor else axis.set_major_formatter)(plain)

@@ -28,7 +28,7 @@ import numpy as np
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 
-from absgen.analysis.canvas import new_figure, save
+from absgen.analysis.canvas import new_figure, plain_log_labels, save
 from absgen.analysis.comparison import SweepRow
 from absgen.analysis.counts import OpCount
 from absgen.analysis.sizes import ProblemSize
@@ -346,6 +346,7 @@ def sweep_times(points: Sequence[SweepRow], path: Path) -> Path:
     for ax, (_, _, label, log) in zip(axes, panels):
         if log:
             ax.set_yscale("log")
+            plain_log_labels(ax.yaxis)
         ax.set_xlabel("links n")
         ax.set_ylabel(label)
         ax.set_xticks([p.n for p in points])

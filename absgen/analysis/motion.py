@@ -54,6 +54,9 @@ class Motion:
     weight: float | None = None
     audit: AuditSummary | None = None
     """The physics audit of this solve (None when not audited)."""
+    styles: tuple[Any, ...] | None = None
+    """Per body its colour, line style and leg (``absgen.view.legs``; None: the formulation's
+    colour for every body)."""
 
     @property
     def dimension(self) -> int:
@@ -96,6 +99,7 @@ def solve_motion(folder: Path, options: Mapping[str, Any], model: Any = None, au
         trunk=stick.trunk, ground=stick.ground, name=solver.name, contacts=stick.contacts,
         forces=stick.forces, weight=stick.weight,
         audit=AuditSummary.of(res.audit()) if audit else None,
+        styles=stick.styles if any(s.group for s in stick.styles or ()) else None,
     )
 
 
@@ -151,13 +155,14 @@ def write_animation(motions: Mapping[str, Motion], path: Path, fps: int | None =
 
 
 def stick_panels(motions: Mapping[str, Motion]) -> list[Any]:
-    """One ``absgen.view.plot.StickMotion`` per formulation (absolute blue, relative orange)."""
+    """One ``absgen.view.plot.StickMotion`` per formulation (absolute blue, relative orange; a
+    robot with several legs in its leg colours, ``absgen.view.legs``)."""
     from absgen.view.plot import StickMotion
 
     return [StickMotion(t=m.t, segments=m.points.reshape(len(m.t), -1, 2, m.dimension), trunk=m.trunk,
                         ground=m.ground, title=f"{form} ({m.status_name})",
                         colour="C0" if form == "absolute" else "C1", contacts=m.contacts,
-                        forces=m.forces, weight=m.weight)
+                        forces=m.forces, weight=m.weight, styles=m.styles)
             for form, m in motions.items()]
 
 

@@ -18,6 +18,7 @@ from absgen._version import __version__
 from absgen.nlp import collocation
 from absgen.model.ipopt_options import casadi_ipopt_options, iter_kinds
 from absgen.nlp.problem import ConstraintBlock, CostBlock, Problem
+from absgen.physics.joint_kinematics import constraint_meanings
 from absgen.runtime import SPATIAL_OPTIONS, WARM_START_OPTIONS, checked_model_option
 from absgen.nlp.schemes import DEFAULT_SCHEME
 
@@ -134,12 +135,22 @@ def layout_of(problem: Problem, functions: dict[str, dict[str, ca.Function]]) ->
         "bodies": [b.name for b in model.bodies],
         "coordinates": list(dyn.coords.names),
         "joint_coordinates": list(model.coordinate_names),
+        **_constraint_meanings(problem),
         "nj": problem.dynamics.coords.joint_angle.numel(),
         "joints_are_q": _joints_are_q(problem),
         **_guess_entry(problem),
         **collocation_entry(problem),
         **ipopt_entry(problem),
     }
+
+
+def _constraint_meanings(problem: Problem) -> dict[str, Any]:
+    """``{"constraint_meanings": ["knee: about x", ...]}``: what each constraint torque (node block
+    ``Tc``) holds, the joint and the joint-frame axis it acts about
+    (``joint_kinematics.constraint_meanings``); nothing for a problem without constraint rows."""
+    coords = problem.dynamics.coords
+    meanings = constraint_meanings(coords.model.joints, coords.formulation)
+    return {"constraint_meanings": meanings} if meanings and len(meanings) == len(coords.constraint_names) else {}
 
 
 def ipopt_entry(problem: Problem) -> dict[str, Any]:

@@ -130,3 +130,33 @@ def constraint_pairs(joint: Joint) -> list[tuple[np.ndarray, np.ndarray]]:
         x, y, z = np.eye(3)
         return [(x, y), (x, z), (y, z)]
     return []
+
+
+def constraint_axes(joint: Joint) -> list[np.ndarray]:
+    """Per constraint row of ``joint`` (absolute formulation) the joint-frame axis its constraint
+    torque acts about: w × u of the row's pair (the direction whose relative rotation the row
+    forbids, see the module docstring), taken at the joint's zero pose; +y for the plane's
+    same-angle row."""
+    if joint.kind.constraint == "same_angle":
+        return [np.array([0.0, 1.0, 0.0])]
+    return [np.cross(w, u) for u, w in constraint_pairs(joint)]
+
+
+def axis_text(axis: np.ndarray) -> str:
+    """``x``, ``y`` or ``z`` for a (signed) basis axis, else the unit vector, e.g.
+    ``(0.71, 0.71, 0)``."""
+    a = np.asarray(axis, dtype=float)
+    a = a / np.linalg.norm(a)
+    k = int(np.argmax(np.abs(a)))
+    if np.isclose(abs(a[k]), 1.0):
+        return "xyz"[k]
+    return "(" + ", ".join(f"{v:.2g}" if abs(v) > 5e-3 else "0" for v in a) + ")"
+
+
+def constraint_meanings(joints: tuple[Joint, ...] | list[Joint], formulation: str) -> list[str]:
+    """Per constraint torque (``Coordinates.constraint_names`` order) what it holds:
+    ``<joint>: about <axis>``, the axis in the joint frame (``constraint_axes``); empty in the
+    relative formulation, which has no constraint rows."""
+    if formulation != "absolute":
+        return []
+    return [f"{j.name}: about {axis_text(a)}" for j in joints for a in constraint_axes(j)]

@@ -5,6 +5,10 @@ solves hollow) and the best per point (the gait library, a line); solve time per
 its median; the fraction of seeds that converged. Two axes: the same three as colour maps of
 the grid (best objective, median solve time, success fraction). More axes: against the point
 number.
+
+Axes are plain: no offset and no scientific multiplier (a sweep whose objectives agree to 1e-12
+would otherwise show "+1.234" and ticks of rounding noise that read as a drop); the figure is
+laid out by matplotlib's constrained layout, on its own Agg canvas (no pyplot state).
 """
 
 from __future__ import annotations
@@ -17,26 +21,47 @@ import numpy as np
 
 def plot_table(table: Any, path: str | Path | None = None) -> Any:
     """A matplotlib Figure of ``table`` (a SweepTable); also written as PNG to ``path`` if given."""
-    import matplotlib
-
-    if path is not None:
-        matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    from absgen.view.stick import _new_figure
 
     columns = _axis_columns(table)
     per_point = _per_point(table)
     if len(columns) == 2:
-        fig = _two_axes(plt, table, columns, per_point)
+        fig = _two_axes(_new_figure(13, 4), table, columns, per_point)
     else:
-        fig = _one_axis(plt, table, columns, per_point)
+        fig = _one_axis(_new_figure(7, 8), table, columns, per_point)
     fig.suptitle(f"sweep {table.out.name}: {len(table)} solves, {len(per_point['point'])} points")
-    fig.tight_layout()
+    for ax in fig.axes:
+        plain(ax)
     if path is not None:
         from absgen.view.stick import atomic_path
 
         with atomic_path(path) as tmp:
             fig.savefig(tmp, dpi=110)
     return fig
+
+
+def plain(ax: Any) -> None:
+    """No offset and no scientific notation on the linear axes of ``ax`` (a colour bar's too)."""
+    for axis, scale in (("x", ax.get_xscale()), ("y", ax.get_yscale())):
+        if scale == "linear":
+            try:
+                ax.ticklabel_format(axis=axis, style="plain", useOffset=False)
+            except AttributeError:  # an axis whose ticks are not numbers (no ScalarFormatter)
+                pass
+
+
+MIN_SPAN = 0.01
+"""The objective axis spans at least this share of the objectives' size: values that agree to
+rounding noise draw a flat line, not a cliff."""
+
+
+def at_least_span(ax: Any, values: list[float]) -> None:
+    """Widen ``ax``'s y range around ``values`` to at least ``MIN_SPAN`` of their size."""
+    lo, hi = min(values), max(values)
+    need = MIN_SPAN * max(abs(lo), abs(hi))
+    if 0 < hi - lo < need or (hi == lo and need > 0):
+        centre = 0.5 * (lo + hi)
+        ax.set_ylim(centre - need, centre + need)
 
 
 def _axis_columns(table: Any) -> list[str]:
@@ -57,14 +82,14 @@ def _per_point(table: Any) -> dict[str, np.ndarray]:
     return {"point": points, "best": objective, "time": np.array(times), "rate": np.array(rate), "rows": best}
 
 
-def _one_axis(plt: Any, table: Any, columns: list[str], per_point: dict[str, np.ndarray]) -> Any:
+def _one_axis(fig: Any, table: Any, columns: list[str], per_point: dict[str, np.ndarray]) -> Any:
     column = columns[0] if len(columns) == 1 else None
     label = column or "grid point"
 
     def where(row: Any) -> float:
         return float(row[column]) if column else float(row["point"])
 
-    fig, (ax_obj, ax_time, ax_ok) = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
+    ax_obj, ax_time, ax_ok = fig.subplots(3, 1, sharex=True)
     ok = [r for r in table.rows if r["success"] and r["objective"] is not None]
     bad = [r for r in table.rows if not (r["success"] and r["objective"] is not None)]
     ax_obj.scatter([where(r) for r in ok], [r["objective"] for r in ok], s=14, alpha=0.6, label="converged")
@@ -78,6 +103,8 @@ def _one_axis(plt: Any, table: Any, columns: list[str], per_point: dict[str, np.
     values = [r["objective"] for r in table.rows if r["objective"] is not None]
     if values and min(values) > 0 and max(values) > 100 * min(values):
         ax_obj.set_yscale("log")
+    elif values:
+        at_least_span(ax_obj, values)
     ax_obj.legend(fontsize=8)
     ax_time.scatter([where(r) for r in table.rows], [1e3 * r["solve_time"] for r in table.rows], s=10, alpha=0.5)
     ax_time.plot(xs, 1e3 * per_point["time"], "k-", lw=1.0, label="median")
@@ -95,11 +122,11 @@ def _bar_width(xs: list[float]) -> float:
     return 0.8 * float(steps.min()) if steps.size else 0.8
 
 
-def _two_axes(plt: Any, table: Any, columns: list[str], per_point: dict[str, np.ndarray]) -> Any:
+def _two_axes(fig: Any, table: Any, columns: list[str], per_point: dict[str, np.ndarray]) -> Any:
     first, second = columns
     a_values = sorted({r[first] for r in table.rows})
     b_values = sorted({r[second] for r in table.rows})
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    axes = fig.subplots(1, 3)
     for ax, key, title in zip(axes, ("best", "time", "rate"),
                               ("best objective", "median solve time (s)", "converged (fraction)")):
         grid = np.full((len(a_values), len(b_values)), np.nan)

@@ -1,5 +1,6 @@
-"""Pictures of one solve: trajectories against time (here) and the stick figure (``absgen.view.stick``,
-re-exported: ``animate_result``, ``stick_motion``, ``write_gif``, ``filmstrip``, ``body_segments``).
+"""Pictures of one solve: trajectories against time (here) and the stick figure (``absgen.view.stick``
+and ``absgen.view.filmstrip``, re-exported: ``animate_result``, ``stick_motion``, ``write_gif``,
+``filmstrip``, ``body_segments``).
 
 ``plot_result(result, path=None)`` draws, against the real node times ``Result.t`` (time-scaled
 steps included): joint angles [rad] (through the result's solver; a loaded absolute result
@@ -7,10 +8,16 @@ without one shows its world angles, labelled so); the floating base's position [
 axis (x, z in the plane; x, y, z in space) and a spatial base's yaw, roll and pitch on another;
 joint torques [N·m] with a legend by actuated coordinate, each in the colour and line style of
 its coordinate (one colour per joint, one style per axis: hip.roll solid, hip.pitch dashed; an
-unactuated joint has no torque line); constraint torques [N·m] by joint and axis (node block
-``Tc``, entries ``<joint>.<k>``) when the result has them; and, for legged models, the normal and
-tangential contact force of every contact [N] (the tangential magnitude in space) beside the
-body weight m·g₀.
+unactuated joint has no torque line); constraint torques [N·m] when the result has them (node
+block ``Tc``), each named by what it holds, ``knee: about x`` (the layout's
+``constraint_meanings``; a layout without them keeps the row names ``<joint>.<k>``); and, for
+legged models, the normal and tangential contact force of every contact [N] (the tangential
+magnitude in space) beside the body weight m·g₀.
+
+Laid out by matplotlib's constrained layout: the legends beside the panels (in several columns
+beyond ``LEGEND_ROWS`` entries), plain y axes (no offset), and nothing clipped. A result loaded
+without its solver shows its world angles, labelled ``world angle [rad]``, with a panel title
+saying how to get joint angles.
 
 matplotlib is the ``plot`` extra; it is imported only inside the functions.
 """
@@ -24,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from absgen.view.filmstrip import filmstrip, filmstrip_figure, filmstrip_nodes  # noqa: F401
 from absgen.view.stick import (  # noqa: F401
     GIF_DPI,
     GIF_SIZE,
@@ -35,9 +43,6 @@ from absgen.view.stick import (  # noqa: F401
     atomic_path,
     body_segments,
     contact_force_vectors,
-    filmstrip,
-    filmstrip_figure,
-    filmstrip_nodes,
     layout_dimension,
     model_kinematics,
     model_points,
@@ -130,13 +135,15 @@ def trajectories(result: Any) -> Trajectories:
     if getattr(result, "solver", None) is not None or lay.get("joints_are_q"):
         names, joint, label = joint_space_names(lay), result.joint_angles, "joint angle [rad]"
     else:  # a loaded result without its solver has no joint-space map: its own coordinates
-        names, joint = tuple(lay["coordinates"]), result["q"]
-        label = "world angle [rad] (give the solver for joint angles)"
+        names, joint, label = tuple(lay["coordinates"]), result["q"], WORLD_ANGLES
     spatial = layout_dimension(lay) == 3
     n_base = (3 if spatial else 2) if lay.get("floating_base") else 0
     n_turn = 3 if spatial and n_base else 0  # a spatial base's angles get their own panel
     u_names = tuple(n if n is not None else f"u{j + 1}" for j, n in enumerate(_names(lay, "u")))
     tc = _names(lay, "Tc")
+    meanings = lay.get("constraint_meanings") or ()
+    if len(meanings) == len(tc):  # what each one holds: "knee: about x"
+        tc = list(meanings)
     contacts = tuple(lay.get("contacts") or ())
     normal = tangential = weight = None
     if contacts:
@@ -155,18 +162,26 @@ def trajectories(result: Any) -> Trajectories:
         constraint_torques=np.asarray(result["Tc"]) if tc else None)
 
 
+WORLD_ANGLES = "world angle [rad]"
+"""The angle panel's label for a result loaded without its solver (its own coordinates)."""
+WORLD_ANGLES_NOTE = "world angles of the bodies: give the solver (--solver DIR) for joint angles"
+"""That panel's title: why they are not joint angles, and how to get those."""
+LEGEND_ROWS = 9
+"""Legend entries per column beside a panel; more go into further columns."""
+
 LINE_STYLES = ("-", "--", ":", "-.")
 """Line style of a joint's first, second, … coordinate (or constraint torque)."""
 
 
 def line_styles(names: Sequence[str], joints: Sequence[str]) -> dict[str, tuple[str, str]]:
-    """name → (colour, line style): one colour per joint (a coordinate ``<joint>.<axis>`` or
-    ``<joint>.<k>`` belongs to ``<joint>``; any other name is its own group), and the joint's
-    coordinates told apart by style in order (solid, dashed, dotted, dash-dotted)."""
+    """name → (colour, line style): one colour per joint (a coordinate ``<joint>.<axis>``, a
+    constraint torque ``<joint>: about <axis>`` or ``<joint>.<k>`` belongs to ``<joint>``; any
+    other name is its own group), and the joint's coordinates told apart by style in order
+    (solid, dashed, dotted, dash-dotted)."""
     groups: dict[str, list[str]] = {}
     for name in names:
-        head = name.rsplit(".", 1)[0]
-        groups.setdefault(head if "." in name and head in joints else name, []).append(name)
+        head = name.split(": ", 1)[0] if ": " in name else name.rsplit(".", 1)[0]
+        groups.setdefault(head if head != name and head in joints else name, []).append(name)
     return {name: (f"C{g % 10}", LINE_STYLES[k % len(LINE_STYLES)])
             for g, members in enumerate(groups.values()) for k, name in enumerate(members)}
 
@@ -203,6 +218,8 @@ def plot_result(result: Any, path: str | Path | None = None) -> Any:
     axes = dict(zip(panels, np.atleast_1d(fig.subplots(len(panels), 1, sharex=True))))
     _lines(axes["angles"], tr.t, tr.angle_names, tr.angles, style)
     axes["angles"].set_ylabel(tr.angle_label)
+    if tr.angle_label == WORLD_ANGLES:
+        axes["angles"].set_title(WORLD_ANGLES_NOTE, fontsize=8, loc="left")
     if tr.base is not None:
         for j, (name, dash) in enumerate(zip(tr.base_names, LINE_STYLES)):
             axes["base"].plot(tr.t, tr.base[:, j], dash, color="0.2", label=name)
@@ -221,7 +238,10 @@ def plot_result(result: Any, path: str | Path | None = None) -> Any:
         _contact_panel(axes["forces"], tr)
     for ax in axes.values():
         ax.grid(True, lw=0.4, alpha=0.5)
-        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
+        ax.ticklabel_format(axis="y", useOffset=False)
+        entries = len(ax.get_legend_handles_labels()[1])
+        ax.legend(fontsize=7 if entries > LEGEND_ROWS else 8, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                  borderaxespad=0, ncol=-(-entries // LEGEND_ROWS))
     axes[panels[-1]].set_xlabel("time [s]")
     lay = result.layout
     fig.suptitle(f"{lay.get('name', '?')} ({lay.get('formulation', '?')}): {result.status_name}, "

@@ -34,6 +34,9 @@ ARROW_PER_WEIGHT = 0.25
 """Length of the arrow of a force m·g₀, as a share of the view box's longest side."""
 ARROW_MAX = 0.6
 """Longest force arrow drawn, as a share of the view box's longest side."""
+BOX_ZOOM = 0.85
+"""The 3D box's size in its axis (matplotlib's default 1 lets the z label reach past the axis,
+where the constrained layout does not see it, and off the figure)."""
 
 
 def view_box(points: np.ndarray, ground: float | None) -> tuple[np.ndarray, np.ndarray]:
@@ -57,12 +60,16 @@ def setup_axes(ax: Any, lo: np.ndarray, hi: np.ndarray, title: str) -> None:
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_zlim(lo[2], hi[2])
-    ax.set_box_aspect(tuple(hi - lo))
+    ax.set_box_aspect(tuple(hi - lo), zoom=BOX_ZOOM)
     ax.view_init(elev=ELEVATION, azim=AZIMUTH)
     ax.set_xlabel("x [m]", fontsize=8, labelpad=-2)
     ax.set_ylabel("y [m]", fontsize=8, labelpad=-2)
     ax.set_zlabel("z [m]", fontsize=8, labelpad=-2)
     ax.tick_params(labelsize=6, pad=0)
+    from matplotlib.ticker import MaxNLocator
+
+    for axis, side in zip((ax.xaxis, ax.yaxis, ax.zaxis), hi - lo):  # a short side gets few ticks
+        axis.set_major_locator(MaxNLocator(nbins=max(2, min(6, round(8 * side / float((hi - lo).max()))))))
     ax.set_title(title, fontsize=10)
 
 
@@ -95,8 +102,8 @@ class Panel3D:
         if motion.ground is None:  # a fixed base: mark the pivot
             pivot = motion.segments[0, 0, 0]
             ax.plot([pivot[0]], [pivot[1]], [pivot[2]], "^", color="0.3", ms=8)
-        self.lines = [ax.plot([], [], [], "-", solid_capstyle="round", color=motion.colour,
-                              lw=5 if b == motion.trunk else 2.5)[0]
+        self.lines = [ax.plot([], [], [], motion.body_style(b).dash, solid_capstyle="round",
+                              color=motion.body_style(b).colour, lw=5 if b == motion.trunk else 2.5)[0]
                       for b in range(motion.segments.shape[1])]
         self.joints = ax.plot([], [], [], "o", color="0.15", ms=3, linestyle="none")[0]
         n_contacts = 0 if motion.contacts is None else motion.contacts.shape[1]
@@ -149,8 +156,9 @@ def motion_weight(motion: Any) -> float:
 
 def draw_poses(ax: Any, motion: Any, nodes: Sequence[int]) -> list[Any]:
     """Poses of ``motion`` at ``nodes`` overlaid in one 3D axis, the earliest faintest (alpha
-    0.15 → 1), each labelled with its time beside its first body's origin; returns the body
-    lines, pose by pose (len(nodes) × nb); pose j's lines have the gid ``pose j``."""
+    0.15 → 1), each body in its colour and style (``StickMotion.body_style``); returns the body
+    lines, pose by pose (len(nodes) × nb); pose j's lines have the gid ``pose j``. The time
+    labels are added by ``absgen.view.filmstrip.label_times`` once the axis is laid out."""
     lo, hi = view_box(motion.segments[list(nodes)], motion.ground)
     setup_axes(ax, lo, hi, motion.title)
     if motion.ground is not None:
@@ -159,8 +167,7 @@ def draw_poses(ax: Any, motion: Any, nodes: Sequence[int]) -> list[Any]:
     for j, k in enumerate(nodes):
         alpha = 0.15 + 0.85 * (j / max(len(nodes) - 1, 1))
         seg = motion.segments[k]
-        drawn.append([ax.plot(*np.transpose(s), "-", color=motion.colour, alpha=alpha,
-                              lw=4 if b == motion.trunk else 2, gid=f"pose {j}")[0]
+        drawn.append([ax.plot(*np.transpose(s), motion.body_style(b).dash, color=motion.body_style(b).colour,
+                              alpha=alpha, lw=4 if b == motion.trunk else 2, gid=f"pose {j}")[0]
                       for b, s in enumerate(seg)])
-        ax.text(*seg[0, 0], f"{motion.t[k]:.2f} s", fontsize=6, color="0.25", alpha=max(alpha, 0.5))
     return drawn

@@ -1,4 +1,4 @@
-"""The stick figure of a motion: body points, an animated GIF and a still "filmstrip".
+"""The stick figure of a motion: body points and an animated GIF.
 
 ``animate_result(result, source, path)`` writes a GIF (matplotlib's PillowWriter; Pillow comes
 with matplotlib) of about 800 × 450 pixels with the ground, a time stamp and every body as a
@@ -14,9 +14,11 @@ segment from its origin (parent joint) to its tip (``Body.tip``). ``source`` giv
 
 A planar motion is drawn in a 2D axis (x, z) that follows a travelling robot; a spatial one in
 an mplot3d axis (``absgen.view.plot3d``) with the ground plane and, with a Model source, the contact
-points and their force arrows. ``filmstrip(result, source, path)`` draws several poses
-overlaid in one still, the earliest faintest. Whether a result is spatial is read from its
-layout (``layout_dimension``).
+points and their force arrows. The still "filmstrip" of several poses is
+``absgen.view.filmstrip``. A legged robot's legs are drawn in their colours and styles
+(``absgen.view.legs``: left warm, right cool, front solid, hind dashed), with a legend below the
+panels. The GIF is laid out by matplotlib's constrained layout once, then frozen so frames do
+not jitter. Whether a result is spatial is read from its layout (``layout_dimension``).
 
 matplotlib is the ``plot`` extra; it is imported only inside the functions.
 """
@@ -31,6 +33,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from absgen.view.legs import BodyStyle, legend_columns, legend_handles, motion_styles
 
 GIF_SIZE = (8.0, 4.5)
 """Inches of the GIF at ``GIF_DPI``: 800 × 450 pixels."""
@@ -198,16 +202,28 @@ class StickMotion:
     contacts: np.ndarray | None = None
     forces: np.ndarray | None = None
     weight: float | None = None
+    styles: tuple[BodyStyle, ...] | None = None
+    """Per body its colour, line style and leg (``absgen.view.legs``); None: every body in
+    ``colour``."""
 
     @property
     def dimension(self) -> int:
         """2 for a planar motion (x, z), 3 for a spatial one (x, y, z)."""
         return int(self.segments.shape[-1])
 
+    def body_style(self, b: int) -> BodyStyle:
+        """How body ``b`` is drawn."""
+        return self.styles[b] if self.styles is not None else BodyStyle(self.colour)
+
+    def legend_handles(self) -> list[Any]:
+        """The legend's lines, one per leg and the trunk (none for a robot in one colour)."""
+        return legend_handles(self.styles) if self.styles is not None else []
+
 
 def stick_motion(result: Any, source: Any, colour: str = "C0") -> StickMotion:
     """The animation panel of ``result`` with body points from ``source``; contact points (and
-    forces, when the result has them) come with a Model source, which knows where they are."""
+    forces, when the result has them) come with a Model source, which knows where they are. The
+    legs of a legged robot are told apart by colour and style (``absgen.view.legs``)."""
     lay = result.layout
     ground = None
     if lay.get("contacts"):
@@ -220,11 +236,12 @@ def stick_motion(result: Any, source: Any, colour: str = "C0") -> StickMotion:
         contacts = model_kinematics(source, lay["formulation"], result["q"])[2]
         forces = contact_force_vectors(result, d)
         weight = float(lay["force_scale"])
-    return StickMotion(t=np.asarray(result.t), segments=segments,
-                       trunk=0 if lay.get("floating_base") else None, ground=ground,
+    trunk = 0 if lay.get("floating_base") else None
+    return StickMotion(t=np.asarray(result.t), segments=segments, trunk=trunk, ground=ground,
                        title=f"{lay.get('name', '?')} ({lay.get('formulation', '?')}): "
                              f"{result.status_name}", colour=colour,
-                       contacts=contacts, forces=forces, weight=weight)
+                       contacts=contacts, forces=forces, weight=weight,
+                       styles=motion_styles(result, segments, trunk, colour))
 
 
 def animate_result(result: Any, solver_or_points: Any, path: str | Path,
@@ -258,11 +275,19 @@ def write_gif(motions: Sequence[StickMotion], path: Path, fps: int | None = None
     from matplotlib.animation import PillowWriter
 
     width, height = GIF_SIZE
-    fig = _new_figure(width, height, layout=None)
-    spatial = any(m.dimension == 3 for m in motions)
-    fig.subplots_adjust(left=0.02 if spatial else 0.1, right=0.98, bottom=0.05 if spatial else 0.12,
-                        top=0.92, wspace=0.05 if spatial else 0.25)
+    fig = _new_figure(width, height)
     panels = panels_for(fig, motions)
+    handles = next((h for h in (m.legend_handles() for m in motions) if h), [])
+    if handles:
+        fig.legend(handles=handles, loc="outside lower center", ncol=legend_columns(handles), fontsize=7,
+                   frameon=False)
+    for panel in panels:
+        panel.draw(len(panel.m.t) - 1)  # the widest time stamp, for the layout
+    fig.draw_without_rendering()
+    fig.set_layout_engine("none")  # the constrained layout, frozen: frames must not jitter
+    for panel in panels:
+        if isinstance(panel, _Panel):
+            panel.fit()
     path.parent.mkdir(parents=True, exist_ok=True)
     writer = PillowWriter(fps=fps or real_time_fps(motions[0].t))
     with atomic_path(path) as tmp, writer.saving(fig, str(tmp), GIF_DPI):
@@ -271,60 +296,6 @@ def write_gif(motions: Sequence[StickMotion], path: Path, fps: int | None = None
                 panel.draw(k)
             writer.grab_frame()
     return path
-
-
-FILMSTRIP_POSES = 6
-"""Poses a filmstrip shows by default."""
-
-
-def filmstrip_nodes(n_nodes: int, poses: int = FILMSTRIP_POSES) -> list[int]:
-    """``poses`` node indices spread evenly from the first to the last node (fewer for a short
-    motion, never a node twice)."""
-    return sorted({int(round(k)) for k in np.linspace(0, n_nodes - 1, min(poses, n_nodes))})
-
-
-def filmstrip_figure(motions: Sequence[StickMotion], poses: int = FILMSTRIP_POSES) -> Any:
-    """A static Figure: per motion (side by side) its poses at ``filmstrip_nodes`` overlaid in one
-    axis, the earliest faintest, each labelled with its time (3D axes for a spatial motion)."""
-    from absgen.view.plot3d import draw_poses
-
-    fig = _new_figure(max(5.0, 5.0 * len(motions)), 4.5)
-    for i, m in enumerate(motions):
-        nodes = filmstrip_nodes(len(m.t), poses)
-        if m.dimension == 3:
-            draw_poses(fig.add_subplot(1, len(motions), i + 1, projection="3d"), m, nodes)
-        else:
-            _draw_planar_poses(fig.add_subplot(1, len(motions), i + 1), m, nodes)
-    return fig
-
-
-def _draw_planar_poses(ax: Any, motion: StickMotion, nodes: Sequence[int]) -> None:
-    """The planar filmstrip panel: poses overlaid with fading, the ground, time labels."""
-    for j, k in enumerate(nodes):
-        alpha = 0.15 + 0.85 * (j / max(len(nodes) - 1, 1))
-        for b, (start, end) in enumerate(motion.segments[k]):
-            ax.plot([start[0], end[0]], [start[1], end[1]], "-", color=motion.colour, alpha=alpha,
-                    lw=5 if b == motion.trunk else 2.5, solid_capstyle="round", gid=f"pose {j}")
-        origin = motion.segments[k, 0, 0]
-        ax.text(origin[0], origin[1], f"{motion.t[k]:.2f} s", fontsize=6, color="0.25")
-    if motion.ground is not None:
-        ax.axhline(motion.ground, color="0.35", lw=1.5, zorder=1)
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("z [m]")
-    ax.set_title(motion.title, fontsize=10)
-
-
-def filmstrip(result: Any, source: Any, path: str | Path | None = None,
-              poses: int = FILMSTRIP_POSES) -> Any:
-    """The filmstrip Figure of ``result`` (``source`` as for ``animate_result``); written as PNG
-    when ``path`` is given."""
-    fig = filmstrip_figure([stick_motion(result, source)], poses)
-    if path is not None:
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=100, format="png")
-    return fig
 
 
 class _Panel:
@@ -337,15 +308,9 @@ class _Panel:
         if motion.ground is not None:
             lo[1], hi[1] = min(lo[1], motion.ground), max(hi[1], motion.ground)
         pad = 0.15 * float(hi[1] - lo[1]) + 0.1
+        self.lo, self.hi, self.pad = lo, hi, pad
         self.z_range = (lo[1] - pad, hi[1] + pad)
-        box = ax.get_position()
-        fig_w, fig_h = ax.figure.get_size_inches()
-        aspect = (box.width * fig_w) / (box.height * fig_h)
-        self.half = max(0.5 * aspect * (self.z_range[1] - self.z_range[0]), 0.5 * (hi[0] - lo[0]) + pad
-                        if hi[0] - lo[0] < 3.0 * (hi[1] - lo[1]) else 0.0)
-        self.follow = (hi[0] - lo[0]) + 2 * pad > 2 * self.half
-        ax.set_xlim(0.5 * (lo[0] + hi[0]) - self.half, 0.5 * (lo[0] + hi[0]) + self.half)
-        ax.set_ylim(*self.z_range)
+        self.fit()
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel("x [m]")
         ax.set_ylabel("z [m]")
@@ -358,12 +323,26 @@ class _Panel:
         else:  # a fixed base: mark the pivot
             pivot = motion.segments[0, 0, 0]
             ax.plot([pivot[0]], [pivot[1]], "^", color="0.3", ms=10, zorder=2)
-        self.lines = [ax.plot([], [], "-", solid_capstyle="round", color=motion.colour,
-                              lw=6 if b == motion.trunk else 3, zorder=3)[0]
+        self.lines = [ax.plot([], [], motion.body_style(b).dash, solid_capstyle="round",
+                              color=motion.body_style(b).colour, lw=6 if b == motion.trunk else 3,
+                              zorder=3)[0]
                       for b in range(motion.segments.shape[1])]
         self.joints = ax.plot([], [], "o", color="0.15", ms=4, zorder=4)[0]
         self.stamp = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top", fontsize=10,
                              family="monospace")
+
+    def fit(self) -> None:
+        """The x range from the axis's shape (call again once the layout has placed it): the
+        whole motion when it fits at equal scales, else a window that follows the trunk."""
+        lo, hi, pad, ax = self.lo, self.hi, self.pad, self.ax
+        box = ax.get_position()
+        fig_w, fig_h = ax.figure.get_size_inches()
+        aspect = (box.width * fig_w) / (box.height * fig_h)
+        self.half = max(0.5 * aspect * (self.z_range[1] - self.z_range[0]), 0.5 * (hi[0] - lo[0]) + pad
+                        if hi[0] - lo[0] < 3.0 * (hi[1] - lo[1]) else 0.0)
+        self.follow = (hi[0] - lo[0]) + 2 * pad > 2 * self.half
+        ax.set_xlim(0.5 * (lo[0] + hi[0]) - self.half, 0.5 * (lo[0] + hi[0]) + self.half)
+        ax.set_ylim(*self.z_range)
 
     def draw(self, k: int) -> None:
         k = min(k, len(self.m.t) - 1)
