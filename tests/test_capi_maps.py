@@ -246,6 +246,7 @@ def test_cli_plot_with_its_solver_shows_joint_angles(monoped: dict[str, Path], t
     ok = CliRunner().invoke(main, ["plot", str(tmp_path / "r.npz"), "--solver", str(monoped["absolute"])])
     assert ok.exit_code == 0, ok.output
     assert labels == ["joint angle [rad]"]
-    wrong = CliRunner().invoke(main, ["plot", str(tmp_path / "r.npz"), "--solver", str(monoped["relative"])])
+    wrong = CliRunner().invoke(main, ["plot", str(tmp_path / "r.npz"), "--solver", str(monoped["relative"]),
+                                      "--out", str(tmp_path / "w.png")])  # r.png exists: the default is refused
     assert wrong.exit_code == 1 and "attach that problem's solver" in wrong.output
     assert "Traceback" not in wrong.output

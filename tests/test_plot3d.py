@@ -344,17 +344,44 @@ def test_plot_command_writes_a_filmstrip(tmp_path: Path) -> None:
     run = CliRunner().invoke(main, ["plot", str(saved), "--model", str(EXAMPLES / "monoped2d.yaml"),
                                     "--filmstrip", str(strip)], catch_exceptions=False)
     assert run.exit_code == 0, run.output
-    assert strip.read_bytes()[:4] == b"\x89PNG" and (tmp_path / "hop.png").exists()
-    assert f"and {strip}" in run.output
+    # only what was asked: the still, not the trajectories beside the result
+    assert strip.read_bytes()[:4] == b"\x89PNG" and not (tmp_path / "hop.png").exists()
+    assert f"wrote {strip}" in run.output
     run = CliRunner().invoke(main, ["plot", str(saved), "--filmstrip", str(tmp_path / "x.png")])
     assert run.exit_code == 1 and "--filmstrip needs the body geometry" in run.output
     assert not (tmp_path / "x.png").exists()
-    # the still may not land on the default --out (hop.png beside the result): refused, nothing written
-    (tmp_path / "hop.png").unlink()
+    # the still and the trajectories may not share a file: refused, nothing written
     run = CliRunner().invoke(main, ["plot", str(saved), "--model", str(EXAMPLES / "monoped2d.yaml"),
-                                    "--filmstrip", str(tmp_path / "hop.png")])
-    assert run.exit_code == 1 and "the same file as --out (default: RESULT.png)" in run.output
-    assert not (tmp_path / "hop.png").exists()
+                                    "--out", str(tmp_path / "both.png"), "--filmstrip", str(tmp_path / "both.png")])
+    assert run.exit_code == 1 and "the same file as --out" in run.output
+    assert not (tmp_path / "both.png").exists()
+
+
+def test_plot_never_writes_over_a_file_it_was_not_told_to(tmp_path: Path) -> None:
+    """The default RESULT.png is written only when absent; a named output is replaced, and the
+    message says so."""
+    from click.testing import CliRunner
+    from conftest import EXAMPLES
+
+    from absgen.cli.main import main
+    from absgen.model import load_model
+
+    model = load_model(EXAMPLES / "monoped2d.yaml")
+    s = np.linspace(0, 1, NODES)[:, None]
+    q = np.array([0.0, 0.6, 0.0, 0.3, -0.6]) + s * np.array([0.4, 0.0, 0.1, -0.3, 0.6])
+    saved, png = tmp_path / "hop.npz", tmp_path / "hop.png"
+    result_of(model, q).save(saved)
+    png.write_bytes(b"mine")
+    run = CliRunner().invoke(main, ["plot", str(saved)])
+    assert run.exit_code == 1 and "exists" in run.output and f"--out {png}" in run.output
+    assert png.read_bytes() == b"mine"
+    strip = tmp_path / "poses.png"
+    run = CliRunner().invoke(main, ["plot", str(saved), "--model", str(EXAMPLES / "monoped2d.yaml"),
+                                    "--filmstrip", str(strip)])
+    assert run.exit_code == 0 and png.read_bytes() == b"mine"  # --filmstrip leaves the PNG alone
+    run = CliRunner().invoke(main, ["plot", str(saved), "--out", str(png)])
+    assert run.exit_code == 0 and f"replaced {png}" in run.output
+    assert png.read_bytes()[:4] == b"\x89PNG"
 
 
 class KinematicsStub:

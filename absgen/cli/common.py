@@ -112,6 +112,24 @@ def check_writable_file(path: str | Path, what: str) -> Path:
     return p
 
 
+def refuse_unnamed_overwrite(path: Path, option: str, default: str) -> None:
+    """The rule for an output the user did not name (``option``'s default, ``default`` saying
+    what it is, e.g. ``RESULT.png``): it is never written over an existing file, which is
+    refused before any work; naming the file (``option PATH``) replaces it, and the command
+    says it replaced it (``replaced_or_wrote``)."""
+    if path.exists():
+        raise UsageProblem(f"{option} (default: {default}) {path}: exists, and this command writes a "
+                           f"file over another only when it is named; give {option} {path} to replace "
+                           "it, or another file")
+
+
+def replaced_or_wrote(paths: Sequence[Path], existed: set[Path]) -> str:
+    """``wrote a.png and b.gif`` / ``replaced a.png, wrote b.gif``: what a command did to each
+    output (``existed``: those that were there before it ran)."""
+    words = [f"{'replaced' if p in existed else 'wrote'} {p}" for p in paths]
+    return ", ".join(words[:-1]) + (" and " if len(words) > 1 else "") + words[-1]
+
+
 def refuse_inputs_as_outputs(outputs: Mapping[str, str | Path | None],
                              inputs: Mapping[str, str | Path | None],
                              folders: Mapping[str, str | Path | None] | None = None,

@@ -15,6 +15,8 @@ from absgen.cli.common import (
     load_result_file,
     load_solver_folder,
     refuse_inputs_as_outputs,
+    refuse_unnamed_overwrite,
+    replaced_or_wrote,
     require_matplotlib,
     write_all_atomically,
 )
@@ -23,7 +25,9 @@ from absgen.cli.common import (
 @click.command()
 @click.argument("result_file", metavar="RESULT.npz", type=click.Path(dir_okay=False))
 @click.option("--out", "-o", "png", type=click.Path(dir_okay=False), metavar="FILE.png",
-              help="Where the trajectories go (default: RESULT.png beside the result).")
+              help="Where the trajectories go (default: RESULT.png beside the result, written only "
+                   "when neither --animate nor --filmstrip is given, and never over an existing "
+                   "file: name it with --out to replace it).")
 @click.option("--animate", "gif", type=click.Path(dir_okay=False), metavar="FILE.gif",
               help="Also write an animated stick figure (needs --solver or --model).")
 @click.option("--filmstrip", "strip", type=click.Path(dir_okay=False), metavar="FILE.png",
@@ -39,12 +43,17 @@ def plot(result_file: str, png: str | None, gif: str | None, strip: str | None,
     """Plot a result saved by `absgen solve --save`: angles, base, torques, contact forces.
 
     Spatial (3D) models are drawn in 3D axes: bodies, the ground plane and, with --model, the
-    feet and their contact-force arrows.
+    feet and their contact-force arrows. A legged robot's legs are told apart: left warm, right
+    cool, front solid, hind dashed, with a legend.
+
+    Writes what is asked: --animate and --filmstrip write only their files (add --out for the
+    trajectories too). A file is replaced only when it is named (the message says "replaced");
+    the default RESULT.png is never written over an existing file.
 
     \b
     Examples:
       absgen solve generated/pendulum4 --save swing.npz
-      absgen plot swing.npz                                   writes swing.png
+      absgen plot swing.npz                                   writes swing.png (if absent)
       absgen plot swing.npz --solver generated/pendulum4 --animate swing.gif
       absgen plot hop.npz --model examples/monoped2d.yaml --animate hop.gif
       absgen plot hop.npz --model examples/monoped2d.yaml --filmstrip hop_poses.png
@@ -60,7 +69,10 @@ def plot(result_file: str, png: str | None, gif: str | None, strip: str | None,
                                "generated folder) or --model MODEL.yaml")
     if solver and model:
         raise UsageProblem("--solver and --model both give the body geometry; give one of them")
-    png_path = check_writable_file(png or Path(result_file).with_suffix(".png"), "--out")
+    want_png = png is not None or not (gif or strip)
+    png_path = check_writable_file(png or Path(result_file).with_suffix(".png"), "--out") if want_png else None
+    if want_png and png is None:
+        refuse_unnamed_overwrite(png_path, "--out", "RESULT.png")
     gif_path = check_writable_file(gif, "--animate") if gif else None
     strip_path = check_writable_file(strip, "--filmstrip") if strip else None
     refuse_inputs_as_outputs({"--out": png_path, "--animate": gif_path, "--filmstrip": strip_path},
@@ -73,7 +85,7 @@ def plot(result_file: str, png: str | None, gif: str | None, strip: str | None,
         handle = load_solver_folder(solver) if solver else None
         if handle is not None:
             result.attach(handle)  # its joint-space maps: joint angles rather than world angles
-        writes = [(png_path, lambda tmp: plots.plot_result(result, tmp), "--out")]
+        writes = [(png_path, lambda tmp: plots.plot_result(result, tmp), "--out")] if png_path else []
         if gif_path is not None or strip_path is not None:
             source = handle if handle is not None else _model_for(model or "", result)
             motion = plots.stick_motion(result, source)
@@ -82,12 +94,11 @@ def plot(result_file: str, png: str | None, gif: str | None, strip: str | None,
         if strip_path is not None:
             writes.append((strip_path, lambda tmp: plots.filmstrip_figure([motion]).savefig(
                 tmp, dpi=100, format="png"), "--filmstrip"))
+        existed = {p for p, _, _ in writes if p.exists()}
         write_all_atomically(writes)  # all or none: a refusal half-way leaves no file behind
     except (KeyError, ValueError) as exc:
         raise UsageProblem(f"{result_file}: {error_text(exc)}") from None
-    written = [str(p) for p in (png_path, gif_path, strip_path) if p is not None]
-    err.print("wrote " + ", ".join(written[:-1]) + (" and " if len(written) > 1 else "") + written[-1],
-              markup=False)
+    err.print(replaced_or_wrote([p for p, _, _ in writes], existed), markup=False)
 
 
 def _model_for(path: str, result: object) -> object:
