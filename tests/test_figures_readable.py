@@ -199,6 +199,21 @@ def test_trajectories_of_a_result_without_its_solver_fit_the_canvas() -> None:
         "hip: about z", "knee: about x", "knee: about z"]
 
 
+def test_tiny_trajectories_draw_flat_on_plain_axes() -> None:
+    """A motion of 1e-7 (rounding noise): no ×10ⁿ or offset text, every panel at least
+    1e-3 wide, so noise is not drawn as a swing."""
+    from absgen.view.plot import MIN_SPAN, plot_result
+
+    model = spatial_monoped("relative")
+    fig = plot_result(result_of(model, 1e-7 * joint_motion()))
+    fig.canvas.draw()
+    for ax in fig.axes:
+        assert ax.yaxis.get_offset_text().get_text() == ""
+        low, high = ax.get_ylim()
+        assert high - low >= MIN_SPAN * (1 - 1e-9)
+    assert clipped(fig) == []
+
+
 def relative_rotation_effect(joint: Any, axis: int, eps: float = 1e-6) -> np.ndarray:
     """d φ / d ε of the joint's rows when the child turns by ε about the joint frame's axis
     ``axis`` (parent at rest), by central differences of the rows themselves."""

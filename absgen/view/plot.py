@@ -238,7 +238,7 @@ def plot_result(result: Any, path: str | Path | None = None) -> Any:
         _contact_panel(axes["forces"], tr)
     for ax in axes.values():
         ax.grid(True, lw=0.4, alpha=0.5)
-        ax.ticklabel_format(axis="y", useOffset=False)
+        plain_y(ax)
         entries = len(ax.get_legend_handles_labels()[1])
         ax.legend(fontsize=7 if entries > LEGEND_ROWS else 8, loc="upper left", bbox_to_anchor=(1.01, 1.0),
                   borderaxespad=0, ncol=-(-entries // LEGEND_ROWS))
@@ -251,6 +251,20 @@ def plot_result(result: Any, path: str | Path | None = None) -> Any:
         with atomic_path(path) as tmp:
             fig.savefig(tmp, dpi=100, format="png")
     return fig
+
+
+MIN_SPAN = 1e-3
+"""Every panel's y range is at least this wide (rad, m, N·m or N): values smaller than that
+(rounding noise, a base that does not turn) draw flat instead of filling the panel."""
+
+
+def plain_y(ax: Any) -> None:
+    """Plain y tick labels (no offset, no ×10ⁿ multiplier) over at least ``MIN_SPAN``."""
+    lo, hi = ax.get_ylim()
+    if hi - lo < MIN_SPAN:
+        centre = 0.5 * (lo + hi)
+        ax.set_ylim(centre - 0.5 * MIN_SPAN, centre + 0.5 * MIN_SPAN)
+    ax.ticklabel_format(axis="y", style="plain", useOffset=False)
 
 
 def _lines(ax: Any, t: np.ndarray, names: Sequence[str], values: np.ndarray,
