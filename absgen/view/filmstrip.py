@@ -94,9 +94,9 @@ def top_point(motion: StickMotion, k: int) -> np.ndarray:
 
 def label_times(fig: Any, panels: Sequence[tuple[Any, StickMotion, Sequence[int]]]) -> list[Any]:
     """Each pose's time (``0.25 s``) just above its trunk (``top_point``), in the pose's fading.
-    Poses whose labels would overlap (bunched up, as after a landing) share one label listing
-    their times in order (``0.42, 0.63, 0.84 s``, at the first one's place: ``merge_labels``);
-    labels that still overlap are moved up (``spread_labels``). Returns the labels left."""
+    Poses in one place (bunched up, as after a landing) share one label listing their times in
+    order (``0.42, 0.63, 0.84 s``, at the first one's place: ``merge_labels``); labels that
+    still overlap are moved up (``spread_labels``). Returns the labels left."""
     fig.draw_without_rendering()  # places the axes and sets each 3D axis's projection
     groups = []
     for ax, m, nodes in panels:
@@ -120,13 +120,16 @@ def label_times(fig: Any, panels: Sequence[tuple[Any, StickMotion, Sequence[int]
 
 
 def merge_labels(labels: Sequence[Any], renderer: Any) -> list[Any]:
-    """Fold each time label (in time order) that overlaps an earlier one into it: one label
+    """Fold each time label (in time order) whose pose stands where an earlier label's does
+    (anchors closer than two label heights on the canvas) into that label: one label
     ``t1, t2, … s`` per bunch of poses, as opaque as its latest pose; returns those left."""
     kept: list[Any] = []
     for label in labels:
         label.update_positions(renderer)
         box = label.get_window_extent(renderer)
-        home = next((k for k in kept if box.overlaps(k.get_window_extent(renderer))), None)
+        here = label.axes.transData.transform(label.xy)
+        home = next((k for k in kept if np.hypot(*(k.axes.transData.transform(k.xy) - here)) < 2 * box.height),
+                    None)
         if home is None:
             kept.append(label)
             continue

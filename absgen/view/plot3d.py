@@ -69,7 +69,7 @@ def setup_axes(ax: Any, lo: np.ndarray, hi: np.ndarray, title: str) -> None:
     from matplotlib.ticker import MaxNLocator
 
     for axis, side in zip((ax.xaxis, ax.yaxis, ax.zaxis), hi - lo):  # a short side gets few ticks
-        axis.set_major_locator(MaxNLocator(nbins=max(2, min(6, round(8 * side / float((hi - lo).max()))))))
+        axis.set_major_locator(MaxNLocator(nbins=max(2, min(5, round(6 * side / float((hi - lo).max()))))))
     ax.set_title(title, fontsize=10)
 
 
