@@ -180,13 +180,20 @@ def test_the_gif_of_a_quadruped_carries_the_legend(tmp_path: Path) -> None:
 # ------------------------------------------------------------------ time series
 
 
-def test_trajectories_of_a_result_without_its_solver_fit_the_canvas() -> None:
+@pytest.fixture(scope="module")
+def absolute_monoped() -> tuple[Any, Any]:
+    """The spatial monoped of test_plot3d (absolute) and a Result of its hand-made motion, loaded
+    without a solver (its layout transcribed once for the module)."""
+    model = spatial_monoped("absolute")
+    return model, result_of(model, absolute_motion(model, joint_motion()))
+
+
+def test_trajectories_of_a_result_without_its_solver_fit_the_canvas(absolute_monoped) -> None:
     """A loaded absolute result: a short y label and the hint in the panel title, no offset
     text on any axis, nothing clipped; constraint torques named by what they hold."""
     from absgen.view.plot import plot_result
 
-    model = spatial_monoped("absolute")
-    res = result_of(model, absolute_motion(model, joint_motion()))
+    _, res = absolute_monoped
     fig = plot_result(res)
     assert clipped(fig) == []
     top = fig.axes[0]
@@ -199,13 +206,18 @@ def test_trajectories_of_a_result_without_its_solver_fit_the_canvas() -> None:
         "hip: about z", "knee: about x", "knee: about z"]
 
 
-def test_tiny_trajectories_draw_flat_on_plain_axes() -> None:
+def test_tiny_trajectories_draw_flat_on_plain_axes(absolute_monoped) -> None:
     """A motion of 1e-7 (rounding noise): no ×10ⁿ or offset text, every panel at least
     1e-3 wide, so noise is not drawn as a swing."""
+    from absgen.runtime import Result
     from absgen.view.plot import MIN_SPAN, plot_result
 
-    model = spatial_monoped("relative")
-    fig = plot_result(result_of(model, 1e-7 * joint_motion()))
+    model, res = absolute_monoped
+    lay = res.layout
+    nodes = res.x.reshape(lay["N"], lay["nz"]).copy()
+    q = next(b for b in lay["node"] if b["name"] == "q")
+    nodes[:, q["offset"]:q["offset"] + q["size"]] = absolute_motion(model, 1e-7 * joint_motion())
+    fig = plot_result(Result(**{**res.__dict__, "x": nodes.ravel()}))
     fig.canvas.draw()
     for ax in fig.axes:
         assert ax.yaxis.get_offset_text().get_text() == ""
