@@ -348,7 +348,7 @@ def test_plot_command_writes_a_filmstrip(tmp_path: Path) -> None:
     assert strip.read_bytes()[:4] == b"\x89PNG" and not (tmp_path / "hop.png").exists()
     assert f"wrote {strip}" in run.output
     run = CliRunner().invoke(main, ["plot", str(saved), "--filmstrip", str(tmp_path / "x.png")])
-    assert run.exit_code == 1 and "--filmstrip needs the body geometry" in run.output
+    assert run.exit_code == 1 and "--filmstrip needs the model" in run.output and "--solver DIR" in run.output
     assert not (tmp_path / "x.png").exists()
     # the still and the trajectories may not share a file: refused, nothing written
     run = CliRunner().invoke(main, ["plot", str(saved), "--model", str(EXAMPLES / "monoped2d.yaml"),

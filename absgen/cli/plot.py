@@ -79,7 +79,7 @@ def plot(result_file: str, png: str | None, gif: str | None, strip: str | None,
     result = load_result_file(result_file, "RESULT")
     if (gif_path is not None or strip_path is not None) and not (solver or model):
         option = "--animate" if gif_path is not None else "--filmstrip"
-        model = recorded_model_file(result, result_file, f"{option} (the body geometry)", " or --solver DIR")
+        model = recorded_model_file(result, result_file, option, " or --solver DIR")
     from absgen.view import plot as plots
 
     try:
