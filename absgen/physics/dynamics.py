@@ -19,12 +19,14 @@ planar prismatic joints' rows, or the spatial joints'), 2·ncontact (3·ncontact
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import casadi as ca
 
-from absgen.physics.coordinates import BodyFrame, Coordinates, build_coordinates
 from absgen.model.types import Body, Model
+from absgen.physics import rnea
+from absgen.physics.coordinates import BodyFrame, Coordinates, build_coordinates
 
 FORWARD_SOLVER = "qr"
 """CasADi's linear solver plugin behind ``Dynamics.functions()['forward']``: a numeric sparse
@@ -41,8 +43,10 @@ class Dynamics:
     phi: nc × 1 joint constraints φ(q) = 0 and Jc = ∂φ/∂q (nc × nq); Tc: nc × 1 constraint torques.
     lam: 2·ncontact world contact forces (f_x, f_z per contact, N; f_x, f_y, f_z in space) and JL = ∂(contact x, z)/∂q;
     contact_position / contact_velocity: the contact points' world (x, z) and their rates.
-    inverse: M q̈ + C q̇ + G as one expression, built without forming M (see ``_inverse_dynamics``);
-    equal to the explicit sum but several times smaller to differentiate and compile.
+    inverse: M q̈ + C q̇ + G as one expression, built without forming M: the recursive
+    Newton–Euler pass (``absgen.physics.rnea``) for spatial models in relative coordinates, the
+    closed form body by body (``_inverse_dynamics``) otherwise (``INVERSE_DYNAMICS``); equal to
+    the explicit sum but several times smaller to differentiate and compile.
     Cv is built body by body (``_coriolis``) so that its structural sparsity is its true one.
     """
 
@@ -140,8 +144,33 @@ class Dynamics:
         return ca.Function("body_points", [self.q], [ca.horzcat(*pts)], ["q"], ["points"])
 
 
-def derive(model: Model, formulation: str) -> Dynamics:
-    """Derive M, C q̇, G and B for ``model`` in ``formulation`` (``absolute`` or ``relative``)."""
+INVERSE_DYNAMICS = ("newton-euler", "lagrange")
+"""How ``Dynamics.inverse`` (the dynamics defect's M q̈ + C q̇ + G) is built: ``newton-euler``, the
+recursive pass of ``absgen.physics.rnea`` (spatial models in relative coordinates only: linear in
+the number of bodies, 5–6x fewer operations than the closed form on the quadrupeds), or
+``lagrange``, the closed form body by body (``_inverse_dynamics``; always used for planar models
+and the absolute formulation). Chosen by ``derive(..., inverse=...)`` or, for whole builds, the
+environment variable ``ABSGEN_INVERSE_DYNAMICS``; the default is ``newton-euler`` where it applies.
+M, C q̇ and G stay the closed form in both cases (the forward dynamics, the audit's terms)."""
+
+
+def inverse_dynamics_method(model: Model, formulation: str, inverse: str | None = None) -> str:
+    """The ``INVERSE_DYNAMICS`` entry ``derive`` uses: ``inverse``, else $ABSGEN_INVERSE_DYNAMICS,
+    else ``newton-euler``; ``lagrange`` wherever the Newton–Euler pass does not apply (a planar
+    model, the absolute formulation). ValueError for a name not in ``INVERSE_DYNAMICS``."""
+    choice = inverse or os.environ.get("ABSGEN_INVERSE_DYNAMICS") or INVERSE_DYNAMICS[0]
+    if choice not in INVERSE_DYNAMICS:
+        raise ValueError(f"inverse dynamics must be one of {INVERSE_DYNAMICS} "
+                         f"(argument inverse= or $ABSGEN_INVERSE_DYNAMICS), got {choice!r}")
+    if model.dimension != 3 or formulation != "relative":
+        return "lagrange"
+    return choice
+
+
+def derive(model: Model, formulation: str, inverse: str | None = None) -> Dynamics:
+    """Derive M, C q̇, G and B for ``model`` in ``formulation`` (``absolute`` or ``relative``);
+    ``inverse`` picks how M q̈ + C q̇ + G is built (``INVERSE_DYNAMICS``, ``inverse_dynamics_method``)."""
+    method = inverse_dynamics_method(model, formulation, inverse)
     coords = build_coordinates(model, formulation)
     q = coords.q
     nq = coords.nq
@@ -161,7 +190,8 @@ def derive(model: Model, formulation: str) -> Dynamics:
     return Dynamics(
         coords=coords, q=q, v=v, a=a, u=u, Tc=Tc, M=M, Cv=Cv, G=G, B=B,
         phi=phi, Jc=ca.jacobian(phi, q) if phi.numel() else ca.SX(0, nq), kinetic=kinetic, potential=potential,
-        inverse=_inverse_dynamics(terms, a, nq) + G,
+        inverse=(rnea.inverse_dynamics(model, q, v, a) if method == "newton-euler"
+                 else _inverse_dynamics(terms, a, nq) + G),
         lam=ca.SX.sym("lam", position.numel()), JL=JL,
         contact_position=position, contact_velocity=velocity,
     )
