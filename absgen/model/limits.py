@@ -20,6 +20,7 @@ the numbers). The estimate errs high: a build refused here would have taken over
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -74,7 +75,15 @@ COMPILE_SECONDS_PER_BYTE_SPATIAL = 8e-6
 # rounded up to 90 kB and 300 kB so that the estimate errs high on both; absolute 95 kB since
 # the audit's dynamics-terms kernel (quadruped3d absolute: 6.94 MB in all). A 3D contact has 8
 # friction directions (2 in the plane): 3 × the C of a planar one.
-C_BYTES_PER_COUPLING_SPATIAL = {"absolute": 95_000, "relative": 300_000}
+#
+# The relative formulation's inverse dynamics is now the recursive Newton–Euler pass
+# (absgen.physics.rnea), whose kernels are 2.4-3.8x smaller: monoped3d 1.07 MB, quadruped3d
+# 5.72 MB (Solo-12 3.88 MB, ANYmal C 5.58 MB; benchmarks/bench_rnea.py). Its size grows with the
+# bodies rather than with S, so a per-S fit is loose: 90 kB per unit of S errs high on all four
+# (1.06x the monoped, 1.2x the quadruped, 1.4x ANYmal C, 2x Solo-12). The closed form
+# (ABSGEN_INVERSE_DYNAMICS=lagrange, the value physics.dynamics reads) keeps its 300 kB.
+C_BYTES_PER_COUPLING_SPATIAL = {"absolute": 95_000, "relative": 90_000}
+C_BYTES_PER_COUPLING_SPATIAL_CLOSED_FORM = 300_000
 C_BYTES_PER_CONTACT_SPATIAL = 60_000
 FRICTION_DIRECTIONS = {2: 2, 3: 8}
 """K, the friction directions of a contact's polygonal cone, by dimension."""
@@ -139,6 +148,8 @@ def estimate_build(model: Model, nodes: int | None = None, formulation: str | No
     n_nodes = model.task.nodes if nodes is None else nodes
     spatial = model.dimension == 3
     per_coupling = (C_BYTES_PER_COUPLING_SPATIAL if spatial else C_BYTES_PER_COUPLING)[form]
+    if spatial and form == "relative" and os.environ.get("ABSGEN_INVERSE_DYNAMICS") == "lagrange":
+        per_coupling = C_BYTES_PER_COUPLING_SPATIAL_CLOSED_FORM
     per_contact = C_BYTES_PER_CONTACT_SPATIAL if spatial else C_BYTES_PER_CONTACT
     c_bytes = (C_BYTES_BASE[form] + C_BYTES_PER_LINK[form] * len(model.bodies)
                + per_contact * len(model.contacts) + per_coupling * coupling(model))
