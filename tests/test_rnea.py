@@ -144,3 +144,21 @@ def test_the_pass_refuses_a_planar_model() -> None:
     q = ca.SX.sym("q", 2)
     with pytest.raises(ValueError, match="spatial"):
         rnea.inverse_dynamics(model, q, q, q)
+
+
+def test_a_slider_on_the_world_equals_pinocchio() -> None:
+    """A prismatic root (its translation rate left out of the pass like the base's ẋ, ẏ, ż) along
+    a skew axis, under a random tree: Pinocchio's rnea at 20 states."""
+    import dataclasses
+
+    tree = random_tree(5, 5, False)
+    axis = tuple(np.array([0.6, -0.48, 0.64]))
+    root = dataclasses.replace(tree.joints[0], type="prismatic", axes=(axis,))
+    model = dataclasses.replace(tree, joints=(root, *tree.joints[1:]))
+    f = _function(derive(model, "relative", inverse="newton-euler"))
+    pm, _, index = pinocchio_model(model)
+    data = pm.createData()
+    for q, v, a in _states(model.n_coordinates, 11):
+        qp, vp, ap = np.zeros(pm.nq), np.zeros(pm.nv), np.zeros(pm.nv)
+        qp[index], vp[index], ap[index] = q, v, a
+        _close(f(q, v, a), np.asarray(pin.rnea(pm, data, qp, vp, ap))[index], "slider root")
