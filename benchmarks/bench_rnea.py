@@ -118,11 +118,13 @@ def main() -> None:
     parser.add_argument("--models", default=",".join(MODELS), help=f"comma-separated, from {', '.join(MODELS)}")
     parser.add_argument("--rounds", type=int, default=1)
     parser.add_argument("--no-solve", action="store_true", help="sizes and builds only")
+    parser.add_argument("--first-round", type=int, default=0,
+                        help="number the rounds from here (an odd number starts with newton-euler)")
     args = parser.parse_args()
     names = args.models.split(",")
     rows: list[dict] = []
     with tempfile.TemporaryDirectory() as folder:
-        for k in range(args.rounds):
+        for k in range(args.first_round, args.first_round + args.rounds):
             for name in names:
                 for method in (METHODS if k % 2 == 0 else METHODS[::-1]):
                     row = build_and_solve(name, method, Path(folder) / name, not args.no_solve)
