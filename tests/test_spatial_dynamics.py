@@ -23,7 +23,7 @@ from absgen.physics import rotations
 from absgen.physics.coordinates import build_coordinates, q_of_joints
 from absgen.physics.dynamics import derive
 from absgen.model import WORLD, Body, Joint, Model, State, Task, chain_model
-from absgen.model.joints import JointType, joint_type, joint_types
+from absgen.model.joints import JointType, floating_axes, joint_type, joint_types
 
 SPATIAL = joint_types(3)
 
@@ -157,10 +157,11 @@ def random_body(name: str, rng: np.random.Generator) -> Body:
 
 
 def random_tree(seed: int, n_bodies: int, floating: bool, kinds: tuple[str, ...] = BETWEEN_BODIES,
-                formulation: str = "relative") -> Model:
+                formulation: str = "relative", eulers: tuple[str, ...] = ()) -> Model:
     """A seeded random spatial tree: a floating base or a revolute root on the world, then bodies
     hung from random earlier bodies by joints of random ``kinds``, random axes, orientations,
-    attachment points and inertias."""
+    attachment points and inertias; body i's Euler sequence ``eulers[i % len(eulers)]`` (ZXY
+    without), the floating base's axes following its body's (the same random draws either way)."""
     rng = np.random.default_rng(seed)
     bodies = [random_body(f"b{i}", rng) for i in range(n_bodies)]
     joints = []
@@ -178,6 +179,10 @@ def random_tree(seed: int, n_bodies: int, floating: bool, kinds: tuple[str, ...]
             kind != "fixed" and not is_base, None, None, dimension=3,
             orientation=((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)) if is_base else random_rotation(rng),
             axes=random_axes(kind, rng)))
+    if eulers:
+        bodies = [dataclasses.replace(b, euler=eulers[i % len(eulers)]) for i, b in enumerate(bodies)]
+        joints = [dataclasses.replace(j, axes=floating_axes(bodies[0].euler)) if j.type == "floating" else j
+                  for j in joints]
     nq = sum(j.dofs for j in joints)
     rest = State((0.0,) * nq, (0.0,) * nq)
     return Model(f"tree{seed}", 3, formulation, 9.81, tuple(bodies), tuple(joints), Task(2, 0.1, rest, rest))
@@ -238,7 +243,7 @@ def test_a_planar_model_written_in_3d_has_the_planar_dynamics() -> None:
 
 def absolute_state(model: Model, q_rel: np.ndarray, v_rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The absolute (q, q̇) of a relative state, computed from the relative formulation's frames:
-    each joint's translations and rates as they are, then its child's world ZXY angles
+    each joint's translations and rates as they are, then its child's world angles in its sequence
     (``rotations.euler_angles`` of the child's world rotation) and their rates E(angles)⁻¹ ω."""
     rel = build_coordinates(model, "relative")
     v = ca.SX.sym("v", rel.nq)
@@ -252,8 +257,9 @@ def absolute_state(model: Model, q_rel: np.ndarray, v_rel: np.ndarray) -> tuple[
         own = model.coordinate_slice(joint.name)
         nt = len(joint.kind.translations)
         i = [b.name for b in model.bodies].index(joint.child)
-        angles = rotations.euler_angles(rotations.SPATIAL, values[2 * i])
-        E = rotations.angular_velocity_map(rotations.SPATIAL, angles)
+        sequence = rel.frames[joint.child].orientation.sequence  # the body's euler, ZXY by default
+        angles = rotations.euler_angles(sequence, values[2 * i])
+        E = rotations.angular_velocity_map(sequence, angles)
         q_abs += [*q_rel[own][:nt], *angles]
         v_abs += [*v_rel[own][:nt], *np.linalg.solve(E, values[2 * i + 1].ravel())]
     return np.array(q_abs), np.array(v_abs)

@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from absgen.model.joints import euler_triples
+
 JOINT_CONSTRAINT_BLOCK = "joint_constraint"
 """The constraint block holding φ(q) = 0 in a formulation with joint constraints (absent when
 there are none: every planar formulation)."""
@@ -85,8 +87,8 @@ def consistency(res: Any, tol: float = 1e-6) -> dict[str, float | None]:
     largest of each complementarity product (force × height, friction margin × slip, friction ×
     slip velocity), the penalty sum Σ π and its weighted value P, and max_force_off_ground, the
     largest normal force at a node whose contact point is higher than ``tol`` above the ground.
-    Spatial models, also: min_abs_cos_roll, the smallest |cos roll| of any ZXY Euler triple at
-    any node (``euler_rolls``; near 0 means near the singularity, ``singularity_warnings``), and
+    Spatial models, also: min_abs_cos_roll, the smallest |cos θ2| of any Euler triple's
+    singular angle θ2 (roll for ZXY) at any node (``euler_rolls``; near 0 means near the singularity, ``singularity_warnings``), and
     rolls_on_bound, how many (node, triple) pairs rest on their roll bound (``rolls_on_bound``,
     ``roll_bound_warnings``; 0: the roll limits shape nothing).
     """
@@ -132,44 +134,59 @@ def rolls_on_bound(res: Any, tol: float = ROLL_BOUND_TOLERANCE) -> list[tuple[st
 
 def roll_bound_warnings(res: Any, tol: float = ROLL_BOUND_TOLERANCE) -> list[str]:
     """One line per Euler triple whose roll rests on its bound at some node (``rolls_on_bound``)."""
-    return [f"{owner}: roll {roll:+.4f} rad rests on its bound at {nodes.size} node(s), first node "
-            f"{int(nodes[0])}: the optimum is limited by it (its body's roll_limit in the model "
-            "file, default 1.3 rad, keeps it off the ZXY singularity at ±π/2; raise it or set it "
-            "to null if the motion needs more roll)" for owner, nodes, roll in rolls_on_bound(res, tol)]
+    lines = []
+    rolls = euler_rolls(res.layout)
+    for owner, nodes, roll in rolls_on_bound(res, tol):
+        angle = _angle_name(res.layout, rolls[owner])
+        lines.append(f"{owner}: {angle} {roll:+.4f} rad rests on its bound at {nodes.size} node(s), first "
+                     f"node {int(nodes[0])}: the optimum is limited by it (its body's roll_limit in the "
+                     f"model file, default 1.3 rad, keeps it off its Euler sequence's singularity at "
+                     f"{angle} ±π/2; raise it or set it to null if the motion needs more {angle}, or give "
+                     "the body an euler sequence singular elsewhere)")
+    return lines
 
 
 SINGULARITY_COS = 0.1
-"""A ZXY Euler triple is reported near its singularity when |cos roll| < this (roll within
-about 5.7° of ±π/2): there the angle-rate map E loses rank (det E = cos roll for ZXY,
+"""An Euler triple is reported near its singularity when |cos θ2| < this for its middle angle θ2
+(roll for ZXY; within about 5.7° of ±π/2): there the angle-rate map E loses rank (det E = cos roll for ZXY,
 ``rotations.map_determinant``), yaw and pitch turn about the same axis, and their rates blow up."""
 
 
 def euler_rolls(layout: dict[str, Any]) -> dict[str, int]:
-    """Owner → position in q of the roll of every ZXY Euler triple of the layout's coordinates:
-    every body's world angles in absolute spatial coordinates (``<body>.yaw/.roll/.pitch``), a
-    floating base's and a ball joint's own angles in relative ones (``<joint>.yaw/...``). Read
-    by name: an entry ``X.roll`` belongs to a triple when ``X.yaw`` is a coordinate too (a
-    Hooke's joint's ``hip.roll, hip.pitch`` is no Euler triple and has no singularity). {} in
+    """Owner → position in q of the singular angle of every Euler triple of the layout's
+    coordinates: every body's world angles in absolute spatial coordinates (``<body>.yaw/.roll/
+    .pitch``), a floating base's and a ball joint's own angles in relative ones (``<joint>.yaw/
+    ...``). Read by name (``joints.euler_triples``): a triple is an owner with all three of yaw,
+    roll and pitch (a Hooke's joint's ``hip.roll, hip.pitch`` is no triple and has no
+    singularity), listed in its sequence's order, so its middle entry is the angle whose ±π/2 is
+    the singularity: the roll of the default ZXY, the pitch of a ZYX body (its ``euler``). {} in
     the plane."""
     names = layout["coordinates"]
-    return {name[:-len(".roll")]: i for i, name in enumerate(names)
-            if name.endswith(".roll") and f"{name[:-len('.roll')]}.yaw" in names}
+    return {owner: middle for owner, (_, middle, _) in euler_triples(names).items()}
+
+
+def _angle_name(layout: dict[str, Any], i: int) -> str:
+    """The angle's name of coordinate ``i`` (``roll`` of ``trunk.roll``)."""
+    return str(layout["coordinates"][i]).rpartition(".")[2]
 
 
 def singularity_warnings(res: Any, threshold: float = SINGULARITY_COS) -> list[str]:
-    """One line per Euler triple of ``res`` (``euler_rolls``) that comes near the ZXY
-    singularity (|cos roll| < threshold) at some node, naming the body (absolute) or joint
-    (relative), the first such node, the roll there and how many nodes are near; [] when none
+    """One line per Euler triple of ``res`` (``euler_rolls``) that comes near its
+    singularity (|cos θ2| < threshold for its middle angle θ2, roll for ZXY) at some node,
+    naming the body (absolute) or joint (relative), the angle, the first such node, the angle
+    there and how many nodes are near; [] when none
     is (or in the plane)."""
     q = res["q"]
     lines = []
     for owner, i in euler_rolls(res.layout).items():
         near = np.flatnonzero(np.abs(np.cos(q[:, i])) < threshold)
         if near.size:
-            k = int(near[0])
-            lines.append(f"{owner}: roll {q[k, i]:+.4f} rad at node {k} (|cos roll| = {abs(np.cos(q[k, i])):.3g} "
-                         f"< {threshold:g}; {near.size} node(s) near the ZXY singularity roll = ±π/2): its yaw "
-                         "and pitch rates are ill-conditioned there; check the motion or reorient the body frame")
+            k, angle = int(near[0]), _angle_name(res.layout, i)
+            lines.append(f"{owner}: {angle} {q[k, i]:+.4f} rad at node {k} (|cos {angle}| = "
+                         f"{abs(np.cos(q[k, i])):.3g} < {threshold:g}; {near.size} node(s) near its Euler "
+                         f"singularity {angle} = ±π/2): its other two angles' rates are ill-conditioned "
+                         "there; check the motion, reorient the body frame or give the body another "
+                         "euler sequence")
     return lines
 
 

@@ -14,9 +14,11 @@ from typing import Any
 
 from . import geometry
 from .joints import (
+    DEFAULT_EULER,
     DEFAULT_JOINT_TYPE,
     SPATIAL_ANGLE_NAMES,
     axis_suffixes,
+    floating_axes,
     joint_type,
 )
 from .raw import FREE, REST, topological_order
@@ -85,7 +87,8 @@ def _build_body(name: str, spec: Mapping[str, Any], dimension: int) -> Body:
     moments, products = geometry.principal_and_products(matrix)  # type: ignore[arg-type]
     roll_limit = spec.get("roll_limit", DEFAULT_ROLL_LIMIT)
     return Body(name=name, mass=mass, length=length, com=com, inertia=moments, products=products,
-                tip_point=tip_point, roll_limit=None if roll_limit is None else float(roll_limit))
+                tip_point=tip_point, roll_limit=None if roll_limit is None else float(roll_limit),
+                euler=str(spec.get("euler", DEFAULT_EULER)))
 
 
 def _build_joint(name: str, spec: Mapping[str, Any], bodies: Mapping[str, Body],
@@ -93,7 +96,9 @@ def _build_joint(name: str, spec: Mapping[str, Any], bodies: Mapping[str, Body],
     """A Joint with the documented defaults, from its type's row of the joint table: attached at
     the parent's tip (the origin on the world), actuated if the type can and usually is, a
     range per coordinate for a several-coordinate type (the floating base, Hooke's, ball), the
-    row's axes unless the file gives its own (normalised), the parent's frame as joint frame."""
+    row's axes unless the file gives its own (normalised), the parent's frame as joint frame; a
+    spatial floating base's angles about its body's ``euler`` axes (``joints.floating_axes``;
+    the row's own for the default ZXY)."""
     kind = joint_type(spec.get("type", DEFAULT_JOINT_TYPE), dimension)
     parent = spec["parent"]
     actuated = kind.actuatable and bool(spec.get("actuated", kind.actuated_by_default))
@@ -102,6 +107,9 @@ def _build_joint(name: str, spec: Mapping[str, Any], bodies: Mapping[str, Body],
     else:
         parent_point = ORIGIN if parent == WORLD else bodies[parent].tip
     axes = _axes(spec, dimension)
+    euler = bodies[spec["child"]].euler
+    if kind.is_floating and dimension == 3 and euler != DEFAULT_EULER:
+        axes = floating_axes(euler)
     suffixes = axis_suffixes(kind, axes)
     bounds = spec.get("range")
     limits = _per_coordinate(spec.get("torque_limit", default_limit), suffixes, default_limit) if actuated else ()

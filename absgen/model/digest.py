@@ -4,7 +4,8 @@
 bodies, joints and contacts (every number as Python writes it, exactly), plus the SHA-256 of
 every file it was read from besides the model file (``Model.inputs``: a URDF). It leaves out the
 task (nodes, step, boundary states, weights, scheme), the default formulation and the file's
-path: those are the problem's, not the robot's, and a build may override them. layout.json
+path: those are the problem's, not the robot's, and a build may override them. A field added
+later (``LATER_FIELDS``) enters only where it is not its default. layout.json
 records it as ``model_sha256``, so a result carries the hash of the robot it moved, and
 ``absgen export`` writes it into its sidecar.
 """
@@ -16,10 +17,17 @@ import hashlib
 import json
 from typing import Any
 
+from .joints import DEFAULT_EULER
 from .types import Model
 
 HASHED_FIELDS = ("name", "dimension", "gravity", "bodies", "joints", "contacts", "inputs")
 """The Model fields the hash covers (see the module docstring for what it leaves out)."""
+
+
+LATER_FIELDS: dict[str, Any] = {"euler": DEFAULT_EULER}
+"""Fields added after robots' hashes were recorded (stored results, golden layouts), by their
+default: a field enters the hash only where it differs from it, so every robot that does not use
+it keeps its hash (a body's ``euler``, issue 19)."""
 
 
 def model_sha256(model: Model) -> str:
@@ -33,7 +41,8 @@ def _plain(value: Any) -> Any:
     """Dataclasses, tuples and lists as JSON-ready dicts and lists; anything else as it is
     (a type json cannot write raises TypeError: a new field must be given a plain form here)."""
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)
+                if not (f.name in LATER_FIELDS and getattr(value, f.name) == LATER_FIELDS[f.name])}
     if isinstance(value, (tuple, list)):
         return [_plain(v) for v in value]
     if isinstance(value, dict):

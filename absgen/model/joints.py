@@ -184,17 +184,19 @@ class JointType:
         """Joint-space coordinate names: ``(hip,)`` or ``(base.x, base.z, base.pitch)``."""
         return tuple(f"{joint_name}.{s}" if s else joint_name for s in self.suffixes)
 
-    def absolute_coordinate_names(self, joint_name: str, child: str) -> tuple[str, ...]:
+    def absolute_coordinate_names(self, joint_name: str, child: str,
+                                  angle_names: tuple[str, ...] | None = None) -> tuple[str, ...]:
         """Names of the coordinates the joint owns in the absolute formulation: translations keep
         their joint-space names; the child's world angle is named after the child body in the
         plane (``shank``), its three world angles ``shank.yaw``, ``shank.roll``, ``shank.pitch``
-        in space."""
+        in space, in the order of the child's Euler sequence (``angle_names``, by default
+        ``SPATIAL_ANGLE_NAMES``, ZXY; ``euler_angle_names``)."""
         angles = self.absolute_coordinates - len(self.translations)
         translations = tuple(f"{joint_name}.{c.suffix}" if c.suffix else joint_name for c in self.translations)
         if angles == 1:
             return (*translations, child)
         if angles == len(SPATIAL_ANGLE_NAMES):
-            return (*translations, *(f"{child}.{a}" for a in SPATIAL_ANGLE_NAMES))
+            return (*translations, *(f"{child}.{a}" for a in (angle_names or SPATIAL_ANGLE_NAMES)))
         raise NotImplementedError(f"{self.name} (dimension {self.dimension}): {angles} world angles per body")
 
     def coordinate_index(self, suffix: str) -> int:
@@ -235,7 +237,59 @@ one row (a constraint torque, as a spatial weld). Its range bounds the translati
 variable in both formulations."""
 
 SPATIAL_ANGLE_NAMES: tuple[str, ...] = ("yaw", "roll", "pitch")
-"""A spatial body's world angles, the ZXY sequence ``absgen.physics.rotations.SPATIAL`` (about z, x, y)."""
+"""A spatial body's world angles in the default ZXY sequence ``absgen.physics.rotations.SPATIAL``
+(about z, x, y)."""
+
+DEFAULT_EULER = "ZXY"
+"""The Euler sequence of a spatial body's world angles when its ``euler`` field says none."""
+EULER_SEQUENCES: tuple[str, ...] = ("ZXY", "ZYX", "YXZ", "YZX", "XYZ", "XZY")
+"""The Tait–Bryan sequences a body's ``euler`` may name: three distinct axes, intrinsic (each
+rotation about the axis turned by the ones before), R = R_a1(θ1) R_a2(θ2) R_a3(θ3). Each angle
+is named after its axis (x roll, y pitch, z yaw; ``AXIS_SUFFIXES``), so every sequence has the
+angles yaw, roll and pitch, in its own order, and is singular where its middle angle is ±π/2
+(det E = ±cos θ2): ZXY at roll ±π/2, ZYX at pitch ±π/2, XZY and YZX at yaw ±π/2."""
+
+
+def euler_axes(sequence: str) -> tuple[int, ...]:
+    """The axes (0 = x, 1 = y, 2 = z) of a sequence in ``EULER_SEQUENCES``: (2, 0, 1) for ZXY;
+    ValueError naming the allowed ones for any other."""
+    if sequence not in EULER_SEQUENCES:
+        raise ValueError(f"unknown Euler sequence {sequence!r} (allowed: {', '.join(EULER_SEQUENCES)})")
+    return tuple("XYZ".index(letter) for letter in sequence)
+
+
+def euler_angle_names(sequence: str) -> tuple[str, ...]:
+    """The angles' names of a sequence in order: ("yaw", "roll", "pitch") for ZXY, ("yaw",
+    "pitch", "roll") for ZYX."""
+    return tuple(AXIS_SUFFIXES[a] for a in euler_axes(sequence))
+
+
+def singular_angle(sequence: str) -> str:
+    """The middle angle of a sequence, whose ±π/2 is its singularity: "roll" for ZXY."""
+    return euler_angle_names(sequence)[1]
+
+
+def floating_axes(sequence: str) -> tuple[Axis, ...]:
+    """A spatial floating base's six axes when its angles follow ``sequence``: world x, y, z for
+    the translations, then the sequence's rotation axes ((z, x, y) for ZXY, the row's own)."""
+    units = (X_AXIS, Y_AXIS, Z_AXIS)
+    return (X_AXIS, Y_AXIS, Z_AXIS, *(units[a] for a in euler_axes(sequence)))
+
+
+def euler_triples(names: tuple[str, ...] | list[str]) -> dict[str, tuple[int, int, int]]:
+    """Owner → positions of its three Euler angles in ``names`` (coordinate names, in q order)
+    for every owner ``X`` with all of ``X.yaw``, ``X.roll``, ``X.pitch``: a body's world angles
+    in absolute spatial coordinates, a floating base's or ball joint's own angles in relative
+    ones. Coordinates follow their sequence's order (``absolute_coordinate_names``, the floating
+    base's axes), so the middle position is the singular angle. A Hooke's joint's two angles are
+    no triple."""
+    index = {name: i for i, name in enumerate(names)}
+    triples = {}
+    for name in names:
+        owner, _, angle = name.rpartition(".")
+        if owner and angle == "yaw" and all(f"{owner}.{a}" in index for a in SPATIAL_ANGLE_NAMES):
+            triples[owner] = tuple(sorted(index[f"{owner}.{a}"] for a in SPATIAL_ANGLE_NAMES))
+    return triples  # type: ignore[return-value]
 SPATIAL_FIELDS: tuple[str, ...] = OPTIONAL_FIELDS
 """Attachment and limit fields of a spatial joint between bodies (its ``geometry`` adds axes and
 orientation)."""
@@ -344,7 +398,13 @@ def axis_suffixes(kind: JointType, axes: tuple[Axis, ...] = ()) -> tuple[str, ..
 
     A Hooke's joint about two basis axes of its joint frame names its coordinates after them
     (``roll`` about ±x, ``pitch`` about ±y, ``yaw`` about ±z): a spine turning in pitch, then
-    yaw has coordinates ``spine.pitch`` and ``spine.yaw``. Any other case keeps the row's."""
+    yaw has coordinates ``spine.pitch`` and ``spine.yaw``. A floating base whose angles follow
+    another Euler sequence (its body's ``euler``; axes x, y, z, then that sequence's) keeps x, y,
+    z and names its angles after their axes: ``base.yaw``, ``base.pitch``, ``base.roll`` for
+    ZYX. Any other case keeps the row's."""
+    if kind.is_floating and len(axes) == kind.dofs:
+        turned = axis_suffixes(SPATIAL_BALL, axes[len(kind.translations):])
+        return (*(c.suffix for c in kind.translations), *turned)
     if kind.dofs < 2 or len(axes) != kind.dofs or kind.translations:
         return kind.suffixes
     names = []

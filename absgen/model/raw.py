@@ -13,7 +13,7 @@ import math
 from collections.abc import Iterable, Iterator, Mapping
 from typing import Any
 
-from .joints import DEFAULT_JOINT_TYPE, JointType, axis_suffixes, joint_types
+from .joints import EULER_SEQUENCES, DEFAULT_JOINT_TYPE, JointType, axis_suffixes, floating_axes, joint_types
 from .types import WORLD
 
 FREE = "free"
@@ -80,7 +80,13 @@ def _kind(spec: Mapping[str, Any], data: Mapping[str, Any]) -> JointType | None:
 
 def suffixes_of(spec: Mapping[str, Any], kind: JointType, data: Mapping[str, Any]) -> tuple[str, ...]:
     """The joint's coordinate suffixes: the row's, or a Hooke's joint's named after its axes
-    (``joints.axis_suffixes``) when ``axes`` is well formed."""
+    (``joints.axis_suffixes``) when ``axes`` is well formed, a 3D floating base's angles in its
+    child body's ``euler`` order."""
+    if kind.is_floating and _dimension(data) == 3:
+        bodies = data.get("bodies")
+        body = bodies.get(spec.get("child")) if isinstance(bodies, dict) and isinstance(spec.get("child"), str) else None
+        euler = body.get("euler") if isinstance(body, dict) else None
+        return axis_suffixes(kind, floating_axes(euler)) if euler in EULER_SEQUENCES else kind.suffixes
     axes = spec.get("axes")
     if _dimension(data) != 3 or not isinstance(axes, list) or not all(
             _numbers(a, 3) and all(abs(x) <= 1e9 and not _is_nan(x) for x in a) for a in axes):

@@ -4,7 +4,8 @@ What ``checks`` does not cover and the schema cannot express:
 
 - bodies: ``length`` or ``tip`` (2D and 3D); in 3D an inertia (``inertia`` or ``radius``, not
   both) that is symmetric, positive definite and physical (the triangle inequalities), and no
-  ``roll_limit`` on a floating base whose joint's ``range`` bounds roll already;
+  ``roll_limit`` on a floating base whose joint's ``range`` bounds the angle it would (roll,
+  or the middle angle of the body's ``euler``) already;
 - joints: non-zero axes, perpendicular Hooke's axes, an orientation that is one form and a
   proper rotation; per-coordinate ``torque_limit`` / ``max_speed`` / ``range`` mappings keyed
   by the joint's coordinates, each speed with a finite torque limit; 3D joint angles' bounds
@@ -24,7 +25,7 @@ from typing import Any
 from . import geometry
 from .checks import _too_many_entries
 from .errors import Issue
-from .joints import SPATIAL_ANGLE_NAMES, JointType
+from .joints import DEFAULT_EULER, EULER_SEQUENCES, SPATIAL_ANGLE_NAMES, JointType, singular_angle
 from .raw import (
     _allowed,
     _body_names,
@@ -84,17 +85,20 @@ def _body_issues(data: dict[str, Any]) -> Iterator[Issue]:
 
 
 def _roll_limit_issues(data: dict[str, Any], name: str, spec: Mapping[str, Any]) -> Iterator[Issue]:
-    """A floating base's roll has one bound: its joint's range on roll or its body's roll_limit."""
+    """A floating base's middle Euler angle (roll for ZXY, ``joints.singular_angle``) has one
+    bound: its joint's range on that angle or its body's roll_limit."""
     if "roll_limit" not in spec:
         return
+    euler = spec.get("euler", DEFAULT_EULER)
+    angle = singular_angle(euler) if euler in EULER_SEQUENCES else "roll"
     for joint, joint_spec in _joint_specs(data).items():
         kind = _kind(joint_spec, data)
         bounds = joint_spec.get("range")
         if (kind is not None and kind.is_floating and joint_spec.get("child") == name
-                and isinstance(bounds, dict) and "roll" in bounds):
+                and isinstance(bounds, dict) and angle in bounds):
             yield ("bodies", name, "roll_limit"), (
-                f"body {name!r} is the floating base, whose joint {joint!r} already bounds its roll "
-                "(range: {roll: ...}); give one of the two")
+                f"body {name!r} is the floating base, whose joint {joint!r} already bounds its {angle} "
+                f"(range: {{{angle}: ...}}), the angle roll_limit bounds in its {euler} sequence; give one of the two")
 
 
 def _inertia_issues(path: tuple[Any, ...], spec: Mapping[str, Any]) -> Iterator[Issue]:

@@ -25,7 +25,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
-from .joints import SPATIAL_ANGLE_NAMES, JointType, axis_suffixes, joint_type
+from .joints import (DEFAULT_EULER, EULER_SEQUENCES, SPATIAL_ANGLE_NAMES, JointType, axis_suffixes,
+                     euler_angle_names, floating_axes, joint_type)
 
 Vec3 = tuple[float, float, float]
 Mat3 = tuple[Vec3, Vec3, Vec3]
@@ -46,9 +47,11 @@ STANDARD_GRAVITY = 9.81
 DEFAULT_ROLL_LIMIT = 1.3
 """rad: |world roll| ≤ this for every body of a spatial model whose world roll is a coordinate
 (every body in absolute coordinates, the floating base in both), unless its ``roll_limit`` says
-otherwise. The ZXY world angles are singular at roll ±π/2 (det E = cos roll, M(q) and the
-joint-constraint Jacobian lose rank there); 1.3 rad keeps |cos roll| ≥ 0.27 and leaves a leg
-or trunk more roll than legged motions use. The margin was measured on the monoped drop test
+otherwise; for a body whose ``euler`` sequence is not ZXY the bound is on that sequence's middle
+angle (``joints.singular_angle``: pitch for ZYX), the one whose ±π/2 is its singularity. The ZXY
+world angles are singular at roll ±π/2 (det E = cos roll, M(q) and the joint-constraint Jacobian
+lose rank there); 1.3 rad keeps |cos roll| ≥ 0.27 and leaves a leg or trunk more roll than legged
+motions use. The margin was measured on the monoped drop test
 from ten seeded starts (docs/benchmarks.md, "Drop tests from ten seeds, issue 19")."""
 
 @dataclass(frozen=True)
@@ -75,13 +78,22 @@ class Body:
     tip_point: Vec3 | None = None
     """Where the link ends in the body frame, if not at (0, 0, −length) (e.g. a trunk along +x)."""
     roll_limit: float | None = DEFAULT_ROLL_LIMIT
-    """|world roll| ≤ roll_limit (rad) wherever the body's world roll is a variable of a spatial
-    NLP (every body in absolute coordinates; the floating base's roll in both, unless its joint's
-    range gives one); None: unbounded, the body may reach its Euler singularity at roll ±π/2.
-    Unused in the plane."""
+    """|θ2| ≤ roll_limit (rad) on the middle angle θ2 of the body's ``euler`` sequence (its world
+    roll for the default ZXY) wherever that angle is a variable of a spatial NLP (every body in
+    absolute coordinates; the floating base's in both, unless its joint's range gives one); None:
+    unbounded, the body may reach its Euler singularity at θ2 = ±π/2. Unused in the plane."""
+    euler: str = DEFAULT_EULER
+    """The Tait–Bryan sequence of the body's world angles in a spatial model (``joints.EULER_SEQUENCES``):
+    its coordinates in the absolute formulation, and a floating base's own angles in both. The
+    angles are named after their axes (yaw z, roll x, pitch y) in the sequence's order. Unused
+    in the plane."""
 
     def __post_init__(self) -> None:
-        """Internal invariant (the loader checks user input first): a physical, PSD tensor."""
+        """Internal invariant (the loader checks user input first): a physical, PSD tensor, a
+        registered Euler sequence."""
+        if self.euler not in EULER_SEQUENCES:
+            raise ValueError(f"body {self.name}: unknown Euler sequence {self.euler!r} "
+                             f"(allowed: {', '.join(EULER_SEQUENCES)})")
         eigenvalues = _symmetric_eigenvalues(self.inertia_matrix)
         if min(eigenvalues) < -_TOLERANCE * max(1.0, max(eigenvalues)):
             raise ValueError(f"body {self.name}: inertia {self.inertia_matrix} is not positive semi-definite")
@@ -118,7 +130,10 @@ class Joint:
     whose columns are the joint frame's axes in the parent's frame (identity by default; a
     planar joint's is always the identity). A floating base's joint frame is the world's.
     axes: the coordinates' axes in the joint frame (unit vectors), or () for the row's default
-    axes (``kind.axes``); a Hooke's joint's two must be perpendicular. ``joint_axes`` answers
+    axes (``kind.axes``); a Hooke's joint's two must be perpendicular. A spatial floating base's
+    are x, y, z and then its body's Euler sequence (``joints.floating_axes``; the loader sets
+    them from the body's ``euler``), so its angles are that body's world angles in both
+    formulations. ``joint_axes`` answers
     either way. With every coordinate at zero the child's body frame is the joint frame.
     base_range: a floating joint's (lower, upper) per coordinate x, z, pitch (m, m, rad), None
     for an unlimited coordinate; () for a revolute joint. The base coordinates are the same in
@@ -170,8 +185,10 @@ class Joint:
             raise ValueError(f"joint {self.name}: {len(self.axes)} axes for {kind.dofs} coordinates")
         if any(abs(_norm(a) - 1.0) > _TOLERANCE for a in self.axes):
             raise ValueError(f"joint {self.name}: axes {self.axes} must be unit vectors")
-        if kind.is_floating and (self.orientation != IDENTITY or self.axes):
-            raise ValueError(f"joint {self.name}: a floating base's joint frame and axes are the world's")
+        if kind.is_floating and (self.orientation != IDENTITY or (
+                self.axes and self.axes not in {floating_axes(e) for e in EULER_SEQUENCES})):
+            raise ValueError(f"joint {self.name}: a floating base's joint frame is the world's and its "
+                             "axes x, y, z then an Euler sequence's (joints.floating_axes)")
         if kind.constraint == "perpendicular" and abs(_dot(*self.joint_axes)) > _TOLERANCE:
             raise ValueError(f"joint {self.name}: a {kind.name} joint's axes {self.joint_axes} must be perpendicular")
 
@@ -331,20 +348,31 @@ class Model:
     changed URDF is a different build."""
 
     def __post_init__(self) -> None:
-        """Internal invariants: every joint is of the model's dimension, and a spatial body's
-        inertia is positive definite (a planar thin rod may have Izz = 0)."""
+        """Internal invariants: every joint is of the model's dimension, a spatial body's inertia
+        is positive definite (a planar thin rod may have Izz = 0), and a spatial floating base's
+        angles are its body's ``euler`` sequence."""
         if any(j.dimension != self.dimension for j in self.joints):
             raise ValueError(f"model {self.name}: every joint must have dimension {self.dimension}")
         if self.dimension == 3:
             for body in self.bodies:
                 if min(_symmetric_eigenvalues(body.inertia_matrix)) <= 0.0:
                     raise ValueError(f"body {body.name}: a spatial body's inertia must be positive definite")
+            base = self.floating_base
+            if base is not None and base.joint_axes != floating_axes(self.body(base.child).euler):
+                raise ValueError(f"joint {base.name}: a floating base's angles follow its body's Euler "
+                                 f"sequence {self.body(base.child).euler} (axes joints.floating_axes)")
 
     @property
     def world_angle_names(self) -> tuple[str, ...]:
         """Names of a body's world Euler angles: ("pitch",) in the plane, ("yaw", "roll",
-        "pitch") in space (the ZXY sequence, ``absgen.model.joints.SPATIAL_ANGLE_NAMES``)."""
+        "pitch") in space (the ZXY sequence, ``absgen.model.joints.SPATIAL_ANGLE_NAMES``; a body
+        of another ``euler`` has the same three in its own order, ``body_angle_names``)."""
         return SPATIAL_ANGLE_NAMES if self.dimension == 3 else ("pitch",)
+
+    def body_angle_names(self, body_name: str) -> tuple[str, ...]:
+        """Body ``body_name``'s world angles in the order of its sequence (its orientation's
+        angles): ("pitch",) in the plane, ``joints.euler_angle_names(body.euler)`` in space."""
+        return euler_angle_names(self.body(body_name).euler) if self.dimension == 3 else ("pitch",)
 
     @property
     def n_joints(self) -> int:

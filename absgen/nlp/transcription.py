@@ -14,6 +14,7 @@ from dataclasses import replace
 
 import casadi as ca
 
+from absgen.model.joints import euler_triples
 from absgen.model.types import Joint, Model, State
 from absgen.nlp import collocation, schemes
 from absgen.nlp.problem import Block, ConstraintBlock, CostBlock, ParamBlock, Problem
@@ -174,24 +175,26 @@ def _node_bounds(dyn: Dynamics, sizes: dict[str, int]) -> tuple[tuple[float, ...
 
 
 def roll_limits(dyn: Dynamics) -> dict[int, float]:
-    """Position in q → ``Body.roll_limit`` of every world roll that is a coordinate of a spatial
-    formulation: each body's ``<body>.roll`` in absolute coordinates, the floating base's
-    ``<joint>.roll`` in relative ones (a body whose roll_limit is None has none). The variable
-    bounds apply them where no range bounds that entry already (a floating base's range on
-    roll wins), so no body reaches its ZXY singularity at roll ±π/2 unless the model asks for
-    it (``DEFAULT_ROLL_LIMIT``). {} in the plane."""
+    """Position in q → ``Body.roll_limit`` of every singular Euler angle that is a coordinate of a
+    spatial formulation: the middle angle of each body's own sequence (``euler``; its world roll
+    ``<body>.roll`` for the default ZXY, ``<body>.pitch`` for ZYX) in absolute coordinates, the
+    floating base's ``<joint>.<middle angle>`` in relative ones (a body whose roll_limit is None
+    has none; ``joints.euler_triples``: the middle of a triple in q order). The variable bounds
+    apply them where no range bounds that entry already (a floating base's range on it wins),
+    so no body reaches its Euler singularity (middle angle ±π/2) unless the model asks for it
+    (``DEFAULT_ROLL_LIMIT``). {} in the plane."""
     model = dyn.coords.model
     if model.dimension != 3:
         return {}
-    names = dyn.coords.names
+    triples = euler_triples(dyn.coords.names)
     owners = {joint.child: joint.name for joint in model.joints if joint.kind.is_floating}
     limits = {}
     for body in model.bodies:
         if body.roll_limit is None:
             continue
         owner = body.name if dyn.formulation == "absolute" else owners.get(body.name)
-        if owner is not None and f"{owner}.roll" in names and f"{owner}.yaw" in names:
-            limits[names.index(f"{owner}.roll")] = float(body.roll_limit)
+        if owner in triples:
+            limits[triples[owner][1]] = float(body.roll_limit)
     return limits
 
 
@@ -330,7 +333,7 @@ def _final_bounds(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, N: int) -> Con
             raise ValueError(f"final bound on {body!r} {angle!r}: expected a body and one of "
                              f"{', '.join(angle_names)}")
     joint_rows = [joint_space.index(name) for name, _, _ in task.final_joint_bounds]
-    body_angles = [(body, angle_names.index(angle)) for body, angle, _, _ in task.final_body_bounds]
+    body_angles = [(body, model.body_angle_names(body).index(angle)) for body, angle, _, _ in task.final_body_bounds]
     kernel = collocation.final_bounds_kernel(dyn, sizes, p, joint_rows, body_angles)
     bounds = [(lo, hi) for _, lo, hi in task.final_joint_bounds] + \
         [(lo, hi) for _, _, lo, hi in task.final_body_bounds]

@@ -32,8 +32,10 @@ work u·δd). A cart-pole is a cart on a prismatic joint on the world carrying a
 Spatial models (dimension 3; ``_spatial_child``, the per-joint maths in
 ``absgen.physics.joint_kinematics``): relative q are the joints' own coordinates (translations, then
 angles about the joints' axes); absolute q give each joint its translations and its child's
-three world angles in the ZXY sequence ``rotations.SPATIAL`` (yaw, roll, pitch), and the joints'
-rules add orientation constraints φ(q) = 0 (``Coordinates.constraints``, seed eqs. 3.2, 3.3).
+three world angles in the sequence its body's ``euler`` names (default ZXY, ``rotations.SPATIAL``:
+yaw, roll, pitch; ``rotations.sequence_named``), and the joints' rules add orientation
+constraints φ(q) = 0 (``Coordinates.constraints``, seed eqs. 3.2, 3.3). A floating base's own
+angles follow its body's sequence in both formulations (its joint's axes, ``joints.floating_axes``).
 
 Each body's orientation is carried as a rotation (``Orientation``: world Euler angles, the
 world-from-body matrix and the angular-velocity Jacobian, from ``absgen.physics.rotations``); which
@@ -160,12 +162,13 @@ def coordinate_names(model: Model, formulation: str) -> tuple[str, ...]:
     The joint table names them (``JointType.absolute_coordinate_names``): a floating base's x
     and z, and a prismatic joint's translation, keep their joint-coordinate names in both
     formulations; the base's pitch is a world angle in both, named after the body in the
-    absolute formulation, where a prismatic joint's child's angle is named after the child.
+    absolute formulation, where a prismatic joint's child's angle is named after the child. A
+    spatial body's three angles come in the order of its ``euler`` sequence.
     """
     if formulation == "relative":
         return model.coordinate_names
-    return tuple(name for joint in model.joints
-                 for name in joint.kind.absolute_coordinate_names(joint.name, joint.child))
+    return tuple(name for joint in model.joints for name in joint.kind.absolute_coordinate_names(
+        joint.name, joint.child, model.body_angle_names(joint.child) if model.dimension == 3 else None))
 
 
 def build_coordinates(model: Model, formulation: str) -> Coordinates:
@@ -317,7 +320,8 @@ def _build_spatial(model: Model, formulation: str) -> Coordinates:
     parts, rates, rows, row_names = [], [], [], []
     for joint in model.joints:
         own = q[_slice_in(model, formulation, joint.name)]
-        frame, joint_coordinates, joint_rates, phi = _spatial_child(joint, own, frames, absolute, q)
+        sequence = rotations.sequence_named(model.body(joint.child).euler)
+        frame, joint_coordinates, joint_rates, phi = _spatial_child(joint, own, frames, absolute, q, sequence)
         frames[joint.child] = frame
         parts.append(joint_coordinates)
         rates.append(joint_rates)
@@ -332,12 +336,13 @@ def _build_spatial(model: Model, formulation: str) -> Coordinates:
 
 
 def _spatial_child(joint: Joint, own: ca.SX, frames: dict[str, BodyFrame], absolute: bool,
-                   q: ca.SX) -> tuple[BodyFrame, ca.SX, ca.SX, ca.SX]:
+                   q: ca.SX, sequence: EulerSequence = rotations.SPATIAL) -> tuple[BodyFrame, ca.SX, ca.SX, ca.SX]:
     """(child frame, joint-space coordinates, their rate Jacobian, constraint rows) of one
-    spatial joint.
+    spatial joint whose child's world angles follow ``sequence`` (its body's ``euler``; a
+    floating base's axes are that sequence's, so its own angles are its world angles).
 
     R_pj = R_parent · orientation is the joint frame; relative: R = R_pj R_rel(θ) and
-    ω = ω_parent + R_pj E_rel θ̇; absolute: R = R_ZXY(child's world angles), ω = E(angles) angleṡ
+    ω = ω_parent + R_pj E_rel θ̇; absolute: R = R_sequence(child's world angles), ω = E(angles) angleṡ
     and the joint's rows φ(R_pj, R) (see ``absgen.physics.joint_kinematics``).
     """
     kind = joint.kind
@@ -350,8 +355,8 @@ def _spatial_child(joint: Joint, own: ca.SX, frames: dict[str, BodyFrame], absol
     J_parent = ca.SX(3, q.numel()) if parent is None else parent.orientation.omega_jacobian
     if absolute:
         angles = own[nt:]
-        world = _orientation(rotations.SPATIAL, angles, q)
-        body = rotations.angular_velocity_map(rotations.SPATIAL, angles, "body") @ ca.jacobian(angles, q)
+        world = _orientation(sequence, angles, q)
+        body = rotations.angular_velocity_map(sequence, angles, "body") @ ca.jacobian(angles, q)
         orientation = Orientation(world.sequence, angles, world.matrix, world.omega_jacobian, body)
         R = orientation.matrix
         phi = joint_kinematics.constraint_rows(joint, R_pj, R)
@@ -368,8 +373,8 @@ def _spatial_child(joint: Joint, own: ca.SX, frames: dict[str, BodyFrame], absol
         omega_jacobian = J_parent + R_pj @ rates
         body_parent = ca.SX(3, q.numel()) if parent is None else parent.orientation.body_omega_jacobian
         body = R_rel.T @ (ca.DM(joint.orientation).T @ body_parent + rates)
-        angles = own[nt:] if kind.is_floating else rotations.euler_angles(rotations.SPATIAL, R)
-        orientation = Orientation(rotations.SPATIAL, angles, R, omega_jacobian, body)
+        angles = own[nt:] if kind.is_floating else rotations.euler_angles(sequence, R)
+        orientation = Orientation(sequence, angles, R, omega_jacobian, body)
         phi, joint_coordinates, joint_rates = ca.SX(0, 1), own, ca.jacobian(own, q)
     origin = anchor + R_pj @ t - R @ ca.DM(joint.child_point)
     return BodyFrame(joint.child, orientation, origin), joint_coordinates, joint_rates, phi
@@ -405,7 +410,8 @@ def q_of_joints(model: Model, formulation: str) -> ca.Function:
 
     Relative: the identity. Absolute: each joint's translations, then its child's world angles
     read off the relative formulation's world rotation (the planar angle, a prismatic child's
-    being its parent's; ``rotations.euler_angles`` in space, valid away from roll ±π/2);
+    being its parent's; ``rotations.euler_angles`` in the child's sequence in space, valid away
+    from its middle angle ±π/2);
     v = ∂q/∂joints · joint_rates.
     """
     relative = build_coordinates(model, "relative")
@@ -419,7 +425,7 @@ def q_of_joints(model: Model, formulation: str) -> ca.Function:
             nt = len(joint.kind.translations)
             orientation = relative.frames[joint.child].orientation
             angles = (orientation.angles if model.dimension == 2
-                      else rotations.euler_angles(rotations.SPATIAL, orientation.matrix))
+                      else rotations.euler_angles(orientation.sequence, orientation.matrix))
             parts += [own[:nt], angles]
         q = _stacked(parts)
     v = ca.jtimes(q, joints, rates)

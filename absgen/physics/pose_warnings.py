@@ -13,9 +13,10 @@ them stops a build, since each can be meant. Each is a ``(field path, message)``
   angle) of magnitude above 2π rad (``DEGREES_THRESHOLD``) — angles are radians;
 - **a straight-line start near an Euler singularity** (3D): the straight-line guess interpolates
   the joint coordinates from ``task.initial.q`` to ``task.final.q``; where a body's world roll
-  on it comes within the body's ``roll_limit`` of ±π/2, or beyond ``SINGULARITY_COS`` for a body
-  without one, the absolute formulation (every body's own ZXY world angles, singular at roll
-  ±π/2) starts at or near a posture where M(q) and the joint-constraint Jacobian lose rank.
+  (the middle angle of its ``euler`` sequence: roll for the default ZXY, pitch for ZYX) on it
+  goes beyond the body's ``roll_limit``, or beyond ``SINGULARITY_COS`` for a body without one,
+  the absolute formulation (every body's own world angles, singular where that angle is ±π/2)
+  starts at or near a posture where M(q) and the joint-constraint Jacobian lose rank.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ import numpy as np
 from absgen.model.errors import Issue
 from absgen.model.types import Model
 
+from . import rotations
 from .coordinates import build_coordinates
 
 DEGREES_THRESHOLD = 2 * math.pi
@@ -123,19 +125,23 @@ def _singular_start(model: Model) -> Iterator[Issue]:
     where = ("task", "final", "q") if any(v is not None for v in model.task.final.q) else ("task", "initial", "q")
     line = np.linspace(start, final, GUESS_POINTS)
     for body in model.bodies:
-        sin_roll = ca.Function("sin_roll", [coords.q], [coords.frames[body.name].rotation[2, 1]])
-        rolls = np.arcsin(np.clip(np.asarray(sin_roll.map(GUESS_POINTS)(line.T)).ravel(), -1.0, 1.0))
+        orientation = coords.frames[body.name].orientation
+        angle = orientation.sequence.angle_names[1]  # the middle angle: singular at ±π/2
+        middle = ca.Function("middle", [coords.q], [rotations.euler_angles(orientation.sequence, orientation.matrix)[1]])
+        rolls = np.asarray(middle.map(GUESS_POINTS)(line.T)).ravel()
         if body.roll_limit is not None and body.roll_limit < math.pi / 2:
             near = np.flatnonzero(np.abs(rolls) > body.roll_limit)
             why = f"beyond its roll_limit {body.roll_limit:g} rad"
         else:
             near = np.flatnonzero(np.abs(np.cos(rolls)) < SINGULARITY_COS)
-            why = f"|cos roll| < {SINGULARITY_COS:g}"
+            why = f"|cos {angle}| < {SINGULARITY_COS:g}"
         if near.size:
             k = int(near[0])
             yield where, (
                 "warning: the straight-line start (joint coordinates from task.initial.q to task.final.q) "
-                f"turns body {body.name!r} to world roll {rolls[k]:+.3f} rad at {k / (GUESS_POINTS - 1):.0%} "
-                f"of the way ({why}): near roll = +-pi/2, where the absolute formulation's ZXY world "
-                "angles are singular; give an end posture with less roll, turn the body's frame "
-                "(the joint's orientation) so that the motion is a pitch, or start from another guess")
+                f"turns body {body.name!r} to world {angle} {rolls[k]:+.3f} rad at {k / (GUESS_POINTS - 1):.0%} "
+                f"of the way ({why}): near {angle} = +-pi/2, where the absolute formulation's "
+                f"{orientation.sequence.name} world angles (the body's euler) are singular; give an end "
+                f"posture with less {angle}, give the body an euler sequence singular elsewhere (ZYX is "
+                "singular at pitch, XZY at yaw), turn the body's frame (the joint's orientation), or start "
+                "from another guess")

@@ -26,6 +26,10 @@ Sequences:
   hanging, standing and level poses have φ = 0, where |det E| = 1 is largest. Pitch is
   applied last, so with ψ = φ = 0 the matrix is the planar ``rotation_y(θ)``: a 2D model
   written in 3D has the same pitch.
+- ``TAIT_BRYAN``: every sequence of three distinct axes (ZXY, ZYX, YXZ, YZX, XYZ, XZY), each
+  angle named after its axis (x roll, y pitch, z yaw), singular where its middle angle is ±π/2:
+  a body whose motion passes ZXY's singularity (turned on its side) names another in its
+  model file's ``euler`` (ZYX is singular at pitch ±π/2, XZY and YZX at yaw ±π/2).
 
 Every function takes either CasADi (SX, MX or DM) or numpy/float angles and answers in kind.
 """
@@ -73,13 +77,31 @@ SPATIAL = EulerSequence("ZXY", (2, 0, 1), ("yaw", "roll", "pitch"))
 """absgen's 3D world angles: yaw, roll, pitch (singular at roll ±π/2; see the module docstring)."""
 
 
+_ANGLE_NAMES = ("roll", "pitch", "yaw")
+"""The name of an angle about x, y, z (``absgen.model.joints.AXIS_SUFFIXES``)."""
+TAIT_BRYAN: dict[str, EulerSequence] = {
+    name: SPATIAL if name == SPATIAL.name else EulerSequence(
+        name, tuple("XYZ".index(c) for c in name), tuple(_ANGLE_NAMES["XYZ".index(c)] for c in name))
+    for name in ("ZXY", "ZYX", "YXZ", "YZX", "XYZ", "XZY")}
+"""Every Tait–Bryan sequence by name (``absgen.model.joints.EULER_SEQUENCES``), ``SPATIAL`` for
+ZXY; each angle named after its axis, singular where the middle angle is ±π/2."""
+
+
+def sequence_named(name: str) -> EulerSequence:
+    """The spatial sequence called ``name`` (a body's ``euler``): ``SPATIAL`` for "ZXY"."""
+    try:
+        return TAIT_BRYAN[name]
+    except KeyError:
+        raise ValueError(f"unknown Euler sequence {name!r} (allowed: {', '.join(TAIT_BRYAN)})") from None
+
+
 def sequence_about(axes: tuple[tuple[float, float, float], ...]) -> EulerSequence:
     """The sequence of rotations about the given unit axes: ``PLANAR`` for ((0, 1, 0),);
     ValueError for axes that are not a registered sequence."""
-    for sequence in (PLANAR, SPATIAL):
+    for sequence in (PLANAR, *TAIT_BRYAN.values()):
         if tuple(axes) == sequence.unit_axes:
             return sequence
-    raise ValueError(f"no Euler sequence about the axes {axes} (known: {PLANAR.name}, {SPATIAL.name})")
+    raise ValueError(f"no Euler sequence about the axes {axes} (known: {PLANAR.name}, {', '.join(TAIT_BRYAN)})")
 
 
 def elementary(axis: int, angle: Any) -> Any:
@@ -166,16 +188,19 @@ def rotation_about(axis: tuple[float, float, float], angle: Any) -> Any:
 
 def euler_angles(sequence: EulerSequence, R: Any) -> Any:
     """The angles θ of ``sequence`` with R(θ) = R (the inverse of ``rotation_matrix``), for the
-    two registered sequences. ZXY: R's bottom row is (−cos φ sin θ, sin φ, cos φ cos θ) and its
-    middle column (−sin ψ cos φ, cos ψ cos φ, sin φ), so φ = asin R21 ∈ [−π/2, π/2],
-    θ = atan2(−R20, R22), ψ = atan2(−R01, R11) (valid away from the singularity cos φ = 0).
-    PLANAR: θ = atan2(R02, R00)."""
+    planar and every Tait–Bryan sequence. With axes (a, b, c) and ε = +1 for a cyclic order
+    (xyz, yzx, zxy), −1 otherwise: θ2 = asin(ε R_ac) ∈ [−π/2, π/2], θ1 = atan2(−ε R_bc, R_cc),
+    θ3 = atan2(−ε R_ab, R_aa) (valid away from the singularity cos θ2 = 0). ZXY: φ = asin R21,
+    θ = atan2(−R20, R22), ψ = atan2(−R01, R11). PLANAR: θ = atan2(R02, R00)."""
     casadi = _is_casadi(R)
     atan2, asin = (ca.atan2, ca.asin) if casadi else (np.arctan2, np.arcsin)
     if sequence is PLANAR:
         angles = [atan2(R[0, 2], R[0, 0])]
-    elif sequence is SPATIAL:
-        angles = [atan2(-R[0, 1], R[1, 1]), asin(R[2, 1]), atan2(-R[2, 0], R[2, 2])]
+    elif sequence.name in TAIT_BRYAN and sequence == TAIT_BRYAN[sequence.name]:
+        a, b, c = sequence.axes
+        cyclic = (b - a) % 3 == 1  # ε = +1: the signs as written, so ZXY's expressions stay as they were
+        angles = ([atan2(-R[b, c], R[c, c]), asin(R[a, c]), atan2(-R[a, b], R[a, a])] if cyclic
+                  else [atan2(R[b, c], R[c, c]), asin(-R[a, c]), atan2(R[a, b], R[a, a])])
     else:
         raise ValueError(f"no inverse for the Euler sequence {sequence.name}")
     return ca.vertcat(*angles) if casadi else np.array(angles, dtype=float)

@@ -52,21 +52,21 @@ class BodyStyle:
     listed last)."""
 
 
-def base_frame_origins(origins: np.ndarray, base: np.ndarray | None) -> np.ndarray:
+def base_frame_origins(origins: np.ndarray, base: np.ndarray | None, euler: str = "ZXY") -> np.ndarray:
     """Body origins (nb × d) in the frame of body 0 (the floating base): relative to its origin
-    and turned back by its world angles ``base`` (yaw, roll, pitch in space; pitch in the plane;
-    None: not turned). Planar (x, z) points come back as (x, 0, z)."""
+    and turned back by its world angles ``base`` (in space in the sequence ``euler``, yaw, roll,
+    pitch for ZXY; pitch in the plane; None: not turned). Planar (x, z) points come back as (x, 0, z)."""
     pts = np.asarray(origins, dtype=float)
     if pts.shape[1] == 2:
         pts = np.column_stack([pts[:, 0], np.zeros(len(pts)), pts[:, 1]])
     rel = pts - pts[0]
     if base is None:
         return rel
-    from absgen.physics.rotations import SPATIAL, rotation_matrix, rotation_y
+    from absgen.physics.rotations import rotation_matrix, rotation_y, sequence_named
 
     angles = np.asarray(base, dtype=float)
-    R = np.asarray(rotation_matrix(SPATIAL, angles) if angles.size == 3 else rotation_y(float(angles[0])),
-                   dtype=float)
+    R = np.asarray(rotation_matrix(sequence_named(euler), angles) if angles.size == 3
+                   else rotation_y(float(angles[0])), dtype=float)
     return rel @ R  # rows: Rᵀ p
 
 
@@ -137,7 +137,11 @@ def motion_styles(result: Any, segments: np.ndarray, trunk: int | None,
     d = segments.shape[-1]
     q0 = np.asarray(result["q"])[0]
     base = q0[3:6] if d == 3 else q0[2:3]
-    return body_styles(names, base_frame_origins(segments[0, :, 0], base), trunk, colour)
+    axis = {"roll": "X", "pitch": "Y", "yaw": "Z"}  # the base's angles in its sequence's order
+    suffixes = [str(n).rpartition(".")[2] for n in (lay.get("coordinates") or [])[3:6]]
+    euler = "".join(axis[s] for s in suffixes) if d == 3 and all(s in axis for s in suffixes) and len(
+        set(suffixes)) == 3 else "ZXY"
+    return body_styles(names, base_frame_origins(segments[0, :, 0], base, euler), trunk, colour)
 
 
 def legend_handles(styles: Sequence[BodyStyle]) -> list[Any]:
