@@ -170,6 +170,17 @@ def test_the_singular_start_warning_and_bounds_follow_the_sequence() -> None:
     bounded = {names[i] for i in roll_limits(problem.dynamics)}
     assert bounded == {"body.roll", "thigh.pitch", "shank.pitch"}
     assert euler_rolls({"coordinates": list(names)}) == {"body": 4, "thigh": 7, "shank": 10}
+    # final_bounds on a world angle pick it by name in either formulation: the ZYX thigh's pitch
+    # (the drop test bounds it) is q's thigh.pitch, and in relative coordinates the same value
+    i = zyx.body_angle_names("thigh").index("pitch")
+    coords = problem.dynamics.coords
+    pitch = ca.Function("pitch", [coords.q], [ca.jacobian(coords.frames["thigh"].orientation.angles[i], coords.q)])
+    assert np.flatnonzero(np.array(pitch(np.zeros(coords.nq))).ravel()).tolist() == [names.index("thigh.pitch")]
+    rel = build_coordinates(zyx, "relative")
+    joints = np.array([0, 0, 1.0, 0.2, 0.1, -0.2, 0.7, 0.4, 0.3])
+    value = float(ca.Function("p", [rel.q], [rel.frames["thigh"].orientation.angles[i]])(joints))
+    q_abs = np.array(q_of_joints(zyx, "absolute")(joints, 0 * joints)[0]).ravel()
+    assert abs(value - q_abs[names.index("thigh.pitch")]) < 1e-12 and abs(value) > 0.05
     # a ZYX thigh pitched to the vertical on the straight line: the warning names its pitch
     pitched = _with_euler(MONOPED.replace("  final:\n    q: free\n", "  final:\n    q: [0, 0, 1.0, 0.2, 0, 0, 0, 1.5, 0]\n", 1),
                           {"thigh": "ZYX"})
@@ -301,3 +312,22 @@ def test_the_robot_hash_changes_only_for_a_body_that_names_another_sequence() ->
     default = parse_model(MONOPED)
     assert model_sha256(parse_model(_with_euler(MONOPED, {"thigh": "ZXY"}))) == model_sha256(default)
     assert model_sha256(parse_model(_with_euler(MONOPED, {"thigh": "ZYX"}))) != model_sha256(default)
+
+
+def test_the_generated_solver_of_a_zyx_body_swings_it_to_the_side(tmp_path: Path) -> None:
+    """absgen build (generated C, about 2 s) of the ZYX swing: the compiled absolute solver
+    reaches CasADi nlpsol's relative optimum from its default start, its coordinates in ZYX order
+    and the arm's middle angle, pitch, at 0 throughout (|cos| = 1, no bound reached)."""
+    from absgen.analysis.consistency import consistency
+    from absgen.build.pipeline import build
+    from absgen.runtime import load
+
+    model = parse_model(SIDEWAYS.replace("EULER", "ZYX"))
+    solver = load(build(model, formulation="absolute", out=tmp_path, name="sideways_zyx").path)
+    res = solver.solve()
+    assert res.success, res.status_name
+    assert list(res.layout["coordinates"]) == ["arm.yaw", "arm.pitch", "arm.roll"]
+    report = consistency(res)
+    assert report["min_abs_cos_roll"] > 1 - 1e-9 and report["rolls_on_bound"] == 0
+    reference = _solve(transcribe(model, "relative")).objective
+    assert abs(res.objective - reference) <= 1e-6 * reference
