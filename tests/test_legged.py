@@ -523,8 +523,11 @@ def test_row_names_of_one_and_two_contacts_by_hand() -> None:
     biped = {c["name"]: c["row_names"] for c in lay["constraints"]}
     joint_space = ["base.x", "base.z", "base.pitch", "lhip", "lknee", "rhip", "rknee"]
     absolute = ["base.x", "base.z", "trunk", "lthigh", "lshank", "rthigh", "rshank"]
-    assert list(biped) == ["initial", "final", "dynamics", "defect", "contact",
+    assert list(biped) == ["initial", "final", "dynamics", "defect", "start_point", "contact",
                            "contact_complementarity", "clearance", "distance"]
+    feet = ("lfoot", "rfoot")
+    assert biped["start_point"] == [f"a.{n}" for n in absolute] + [f"u.{n}" for n in joint_space[3:6]] + \
+        [f"{b}.{c}" for b in ("f_n", "f_pos", "f_neg") for c in feet]  # backward Euler's node 0
     assert biped["initial"] == [f"q.{n}" for n in joint_space] + [f"v.{n}" for n in joint_space]
     assert biped["final"] == [f"v.{n}" for n in joint_space]                     # final q is free
     assert biped["dynamics"] == absolute
@@ -935,7 +938,7 @@ def test_forward_simulation_follows_the_first_flight(legged: Legged) -> None:
     res = legged.cold("hop2d", "relative")
     sim = Simulation(res, legged.model("hop2d"), "relative")
     start, stop = sim.first_flight()
-    assert (start, stop) == (8, 18), "another optimum: measure its flight drift again"
+    assert (start, stop) == (9, 17), "another optimum: measure its flight drift again"
     drift = sim.drift(start, stop)
     assert drift <= FLIGHT_DRIFT
     assert drift > 1e-3  # it is the O(h) error of implicit Euler, not nothing

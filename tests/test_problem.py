@@ -108,7 +108,8 @@ def test_sizes_follow_the_documented_formula(case: str, formulation: str) -> Non
     assert (problem.N, problem.dynamics.nq, problem.dynamics.nu, problem.dynamics.nc) == (N, nq, nu, nc)
     assert problem.nz == 3 * nq + nu + nc
     assert problem.n_x == N * (3 * nq + nu + nc)
-    assert problem.n_g == 4 * nj + N * nq + 2 * (N - 1) * nq + N * nr
+    # backward Euler: no dynamics rows at node 0, whose a and u are held at 0 (start_point)
+    assert problem.n_g == 4 * nj + (N - 1) * nq + 2 * (N - 1) * nq + (nq + nu) + N * nr
     assert problem.n_p == 1 + 4 * nj + 1
     x, p, f, g = problem.flat_nlp()
     assert (x.numel(), p.numel(), f.numel(), g.numel()) == (problem.n_x, problem.n_p, 1, problem.n_g)
@@ -139,7 +140,7 @@ def test_bounds(case: str, formulation: str) -> None:
     for k in range(N):
         np.testing.assert_array_equal(lo[k], expected_lo)
         np.testing.assert_array_equal(hi[k], expected_hi)
-    n_eq = 4 * nj + N * nq + 2 * (N - 1) * nq
+    n_eq = 4 * nj + (N - 1) * nq + 2 * (N - 1) * nq + nq + nu  # node 0: start_point, no dynamics
     np.testing.assert_array_equal(lbg[:n_eq], 0.0)
     np.testing.assert_array_equal(ubg[:n_eq], 0.0)
     if formulation == "absolute" and ranged:
@@ -203,18 +204,20 @@ def test_flat_nlp_rows_match_an_independent_recomputation(case: str, formulation
     dynamics = np.concatenate([
         np.array(fs["mass_matrix"](q[k]).full()) @ a[k] + np.array(fs["bias"](q[k], v[k]).full()).ravel()
         - np.array(fs["actuation"](q[k]).full()) @ u[k]
-        for k in range(N)
+        for k in range(1, N)  # backward Euler: node 0's a_0 enters no defect, so no dynamics there
     ])
     defect = np.concatenate([
         np.concatenate([q[k] - q[k - 1] - h * v[k], v[k] - v[k - 1] - h * a[k]]) for k in range(1, N)
     ])
+    start = np.concatenate([a[0], u[0]])  # start_point: held at 0
     ranges = theta[:, ranged].ravel() if nr else np.zeros(0)
 
-    expected = np.concatenate([initial, final, dynamics, defect, ranges])
+    expected = np.concatenate([initial, final, dynamics, defect, start, ranges])
     assert g.shape == expected.shape
+    nd = (N - 1) * nq
     np.testing.assert_allclose(g[:4 * nj], expected[:4 * nj], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(g[4 * nj:4 * nj + N * nq], dynamics, rtol=1e-12, atol=1e-10)
-    np.testing.assert_allclose(g[4 * nj + N * nq:], expected[4 * nj + N * nq:], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(g[4 * nj:4 * nj + nd], dynamics, rtol=1e-12, atol=1e-10)
+    np.testing.assert_allclose(g[4 * nj + nd:], expected[4 * nj + nd:], rtol=0, atol=1e-12)
     assert f == pytest.approx(w * h * float(np.sum(u**2)), rel=1e-12)
 
 
@@ -222,12 +225,14 @@ def test_constraint_blocks_tile_g_in_the_documented_order() -> None:
     model = parse_model(RANGED)
     problem = transcribe(model, "absolute")
     N, nj = problem.N, model.n_joints
+    nu = len(model.actuated_joints)
+    dyn, dfc = 4 * nj + (N - 1) * nj, 4 * nj + 3 * (N - 1) * nj
     expected = [("initial", 0, 2 * nj), ("final", 2 * nj, 2 * nj), ("dynamics", 4 * nj, nj),
-                ("defect", 4 * nj + N * nj, 2 * nj),
-                ("range_of_motion", 4 * nj + N * nj + 2 * (N - 1) * nj, 2)]
+                ("defect", dyn, 2 * nj), ("start_point", dfc, nj + nu),
+                ("range_of_motion", dfc + nj + nu, 2)]
     assert [(c.name, c.offset, c.rows) for c in problem.constraints] == expected
     assert [(c.first, c.count, c.arity) for c in problem.constraints] == [
-        (0, 1, 1), (N - 1, 1, 1), (0, N, 1), (0, N - 1, 2), (0, N, 1)]
+        (0, 1, 1), (N - 1, 1, 1), (1, N - 1, 1), (0, N - 1, 2), (0, 1, 2), (0, N, 1)]
 
 
 # --------------------------------------------------------------------------------------------
@@ -256,18 +261,22 @@ def test_formulations_are_one_problem_under_a_change_of_variables(case: str) -> 
         f_abs, g_abs = evaluate(nlp_abs, x_abs, p)
         assert f_abs == pytest.approx(f_rel, rel=1e-12)
 
-        o_dyn, o_def = 4 * nj, 4 * nj + N * nq
-        o_end = o_def + 2 * (N - 1) * nq
+        o_dyn, o_def = 4 * nj, 4 * nj + (N - 1) * nq  # no dynamics rows at node 0
+        o_start = o_def + 2 * (N - 1) * nq
+        o_end = o_start + nq + nu  # start_point: a_0 and u_0
         # boundary rows are in joint space in both
         np.testing.assert_allclose(g_abs[:o_dyn], g_rel[:o_dyn], rtol=0, atol=1e-12)
         # dynamics residual: virtual work r_relᵀ δq_rel = r_absᵀ δq_abs, so r_abs = L⁻ᵀ r_rel
-        r_rel = g_rel[o_dyn:o_def].reshape(N, nq)
-        r_abs = g_abs[o_dyn:o_def].reshape(N, nq)
+        r_rel = g_rel[o_dyn:o_def].reshape(N - 1, nq)
+        r_abs = g_abs[o_dyn:o_def].reshape(N - 1, nq)
         np.testing.assert_allclose(r_abs, r_rel @ Linv_T.T, rtol=0, atol=1e-9)
         # defects are linear in q, v, a: d_abs = L d_rel (q part and v part)
-        d_rel = g_rel[o_def:o_end].reshape(N - 1, 2, nq)
-        d_abs = g_abs[o_def:o_end].reshape(N - 1, 2, nq)
+        d_rel = g_rel[o_def:o_start].reshape(N - 1, 2, nq)
+        d_abs = g_abs[o_def:o_start].reshape(N - 1, 2, nq)
         np.testing.assert_allclose(d_abs, d_rel @ L.T, rtol=0, atol=1e-12)
+        # the start rows are a_0 (mapped like a) and u_0
+        np.testing.assert_allclose(g_abs[o_start:o_start + nq], L @ g_rel[o_start:o_start + nq], atol=1e-12)
+        np.testing.assert_array_equal(g_abs[o_start + nq:o_end], g_rel[o_start + nq:o_end])
         # absolute range rows are the relative coordinates that relative bounds directly
         if ranged:
             np.testing.assert_allclose(g_abs[o_end:].reshape(N, -1),
@@ -318,7 +327,7 @@ def test_feasible_relative_point_maps_to_a_feasible_absolute_point() -> None:
     q, v = np.zeros((N, nq)), np.zeros((N, nq))
     a = np.zeros((N, nq))
     q[0], v[0] = rng.normal(size=nq), rng.normal(size=nq)
-    a[0] = np.array(fs["forward"](q[0], v[0], u[0]).full()).ravel()
+    u[0] = 0.0  # backward Euler's node 0: a_0 and u_0 enter no defect and are held at 0
     # implicit step: v_k = v_{k-1} + h a(q_{k-1} + h v_k, v_k, u_k)
     vk = ca.MX.sym("vk", nq)  # MX: 'forward' solves numerically, so it takes numbers or MX
     v_prev, q_prev, uk = ca.MX.sym("vp", nq), ca.MX.sym("qp", nq), ca.MX.sym("uk", nq)

@@ -109,16 +109,17 @@ def test_sizes_at_other_meshes_equal_a_transcription_at_that_node_count(
 
 def test_pendulum_sizes_by_the_formula_of_the_problem_docstring() -> None:
     """Relative pendulum2 (nj = nq = 2, an elbow range as a bound, no torque-speed rows):
-    n_g = 4 nj + N nq + 2 (N − 1) nq with N = m + 1."""
+    n_g = 4 nj + (N − 1) nq + 2 (N − 1) nq + nq + nu with N = m + 1 (no dynamics rows at node 0,
+    whose a_0 and u_0 the start_point block holds at 0)."""
     model = load_model(EXAMPLES / "pendulum2.yaml")
     problem = transcribe(model)
     base = layout_of(problem, kernel_functions(problem))
-    assert [c["name"] for c in base["constraints"]] == ["initial", "final", "dynamics", "defect"]
+    assert [c["name"] for c in base["constraints"]] == ["initial", "final", "dynamics", "defect", "start_point"]
     for m in (1, 3, 10, 1000):
         N = m + 1
         lay = mesh.layout_at_mesh(base, m)
         assert lay["N"] == N and lay["n_x"] == N * base["nz"]
-        assert lay["n_g"] == 4 * 2 + N * 2 + 2 * (N - 1) * 2
+        assert lay["n_g"] == 4 * 2 + (N - 1) * 2 + 2 * (N - 1) * 2 + 2 + 2
 
 
 @pytest.mark.slow
@@ -380,7 +381,8 @@ def test_create_mesh_in_c_returns_null_on_bad_input(solvers: dict[str, Any]) -> 
         out = ffi.new("double[]", 3)
         lib.pendulum2_get_mesh(handle, out)
         assert list(out) == [0.1, 0.7, 0.2]
-        assert lib.pendulum2_block_offset(handle, lib.PENDULUM2_G_DEFECT_INDEX) == 4 + 4 + 2 * 4
+        # boundary 4 + 4, then dynamics at nodes 1 … 3 (none at node 0: start_point)
+        assert lib.pendulum2_block_offset(handle, lib.PENDULUM2_G_DEFECT_INDEX) == 4 + 4 + 3 * 2
         assert lib.pendulum2_block_count(handle, lib.PENDULUM2_G_DEFECT_INDEX) == 3
         assert lib.pendulum2_block_offset(handle, 99) == -1
     finally:

@@ -231,12 +231,18 @@ def test_default_scheme_is_implicit_euler_and_leaves_the_layout_as_it_was() -> N
 @pytest.mark.parametrize("name,stride", [("trapezoidal", 1), ("hermite_simpson", 2), ("radau3", 3)])
 def test_points_and_blocks_by_hand(name: str, stride: int) -> None:
     """pendulum2 (nq = 2, nu = 2), 6 mesh nodes = 5 intervals: 5·stride + 1 points; dynamics at
-    every point; one defect instance per interval with 2·nq rows per point after the start,
-    read every ``stride`` points; Radau adds the start_control rows (nu)."""
+    every point (Radau: every point but the first, whose a is held at 0 by start_point); one
+    defect instance per interval with 2·nq rows per point after the start, read every
+    ``stride`` points; Radau adds the start_control rows (nu)."""
     problem = transcribe(load_model(REPO / "examples" / "pendulum2.yaml"), nodes=6, scheme=name)
     blocks = {c.name: c for c in problem.constraints}
     assert problem.N == 5 * stride + 1 and problem.intervals == 5
-    assert blocks["dynamics"].count == problem.N and blocks["dynamics"].stride == 1
+    first = 1 if name == "radau3" else 0
+    assert (blocks["dynamics"].first, blocks["dynamics"].count) == (first, problem.N - first)
+    assert blocks["dynamics"].stride == 1
+    assert ("start_point" in blocks) == (name == "radau3")
+    if name == "radau3":
+        assert blocks["start_point"].row_names == ("a.shoulder", "a.elbow")
     defect = blocks["defect"]
     assert (defect.arity, defect.count, defect.stride, defect.rows) == (stride + 1, 5, stride, 4 * stride)
     assert blocks["final"].first == problem.N - 1

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from absgen.build.pipeline import BuildReport
+from absgen.runtime.blocks import held_at_start
 from absgen.runtime import load
 
 
@@ -31,7 +32,12 @@ def test_shifting_moves_nodes_and_per_node_multipliers_and_holds_the_end(swing: 
     start = solver.shifted(res, k)
     N, nz = lay["N"], lay["nz"]
     x, sx = res.x.reshape(N, nz), start.x.reshape(N, nz)
-    assert np.array_equal(sx[:N - k], x[k:]) and all(np.array_equal(row, x[-1]) for row in sx[N - k:])
+    # the new first node's a and u are held at 0 (backward Euler's start_point), the rest moves
+    held = held_at_start(lay)
+    assert held and np.all(sx[0, held] == 0.0)
+    moved = x[k:].copy()
+    moved[0, held] = 0.0
+    assert np.array_equal(sx[:N - k], moved) and all(np.array_equal(row, x[-1]) for row in sx[N - k:])
     lx, slx = res.lam_x.reshape(N, nz), start.lam_x.reshape(N, nz)
     assert np.array_equal(slx[:N - k], lx[k:])
     for block in lay["constraints"]:

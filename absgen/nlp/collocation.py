@@ -9,7 +9,8 @@ Backward Euler between nodes k−1 and k, with step h_k = h·s_k (s_k ≡ 1 with
 
     q_k = q_{k−1} + h_k q̇_k,    q̇_k = q̇_{k−1} + h_k q̈_k
 
-and the dynamics (seed eq. 3.1) hold at every node: M q̈_k + C q̇_k + G − B u_k − J_Lᵀ λ_k = 0.
+and the dynamics (seed eq. 3.1) hold at every node but the first: M q̈_k + C q̇_k + G − B u_k −
+J_Lᵀ λ_k = 0 (q̈_0 enters no defect, so node 0's rows would tie nothing: ``start_point_blocks``).
 
 Ground contact (contact-implicit, one point per contact, per node), around a polygonal friction
 basis of K unit tangent directions d_1 … d_K in the ground plane (``FrictionBasis``; K = 2 in the
@@ -44,7 +45,8 @@ from absgen.nlp.schemes import DEFAULT_SCHEME, SCHEMES, Scheme, control_weights
 
 MAX_NORMAL_FORCE = 10.0
 """Upper bound of a normal force in body weights: ample for landings at the time steps used
-here, and it keeps the force at the first node (which only its own dynamics row sees) finite."""
+here. (The first node's force, which only its own dynamics row saw, sat on it before issue 19;
+``start_point_blocks`` holds it at 0 now.)"""
 
 MAX_SLIP = 50.0
 """Upper bound of the slip speed γ, m/s: in flight nothing else bounds it."""
@@ -236,6 +238,39 @@ def start_control_kernel(sizes: dict[str, int], p: ca.SX, scheme: Scheme) -> ca.
     pts = [node_symbols(sizes, str(j)) for j in range(scheme.arity)]
     weights = control_weights(scheme, 0.0)
     return kernel("start_control", pts, p, pts[0]["u"] - combine(weights, [pt["u"] for pt in pts]))
+
+
+def start_point_blocks(sizes: dict[str, int], scheme: Scheme, forces: tuple[str, ...]) -> tuple[str, ...]:
+    """The node blocks held at 0 at the first node (in node order): for a scheme whose start
+    point is not collocated (``Scheme.start_collocated`` False: backward Euler, Radau IIA) a_0
+    enters no defect, so node 0's dynamics rows could always be met by a_0 and would tie
+    nothing; the transcription drops them and holds a_0, T_c,0 and the contact forces
+    ``forces`` (f_n and the friction blocks) at 0, and u_0 too unless ``start_control_kernel``
+    interpolates it (Radau). Nothing reads them: backward Euler's u and forces act over
+    (t_{k−1}, t_k] from node k, Radau's are the polynomial through its collocation points.
+    () for the other schemes (every a_k enters a defect)."""
+    if scheme.start_collocated:
+        return ()
+    interpolated = scheme.control_interpolation == "lagrange" and 0 not in scheme.control_points
+    held = ("a", *(() if interpolated else ("u",)), "Tc", *forces)
+    return tuple(name for name in sizes if name in held and sizes[name])
+
+
+def start_point_kernel(sizes: dict[str, int], p: ca.SX, blocks: tuple[str, ...]) -> ca.Function:
+    """The first node's rows (arity 2: nodes 0 and 1): every entry of ``blocks``
+    (``start_point_blocks``) at node 0, = 0, then with time scaling s_0 − s_1 = 0 (the first
+    point's time scale is read by no step: it is tied to the first interval's)."""
+    pts = [node_symbols(sizes, str(j)) for j in range(2)]
+    rows = [pts[0][name] for name in blocks]
+    if "s" in sizes:
+        rows.append(pts[0]["s"] - pts[1]["s"])
+    return kernel("start_point", pts, p, ca.vertcat(*rows) if rows else ca.SX(0, 1))
+
+
+def start_point_row_names(names: dict[str, tuple[str, ...]], blocks: tuple[str, ...],
+                          time_scaling: bool) -> tuple[str, ...]:
+    """``<block>.<entry>`` per held entry (``names``: a node block's entry names), then ``s``."""
+    return (*(f"{b}.{n}" for b in blocks for n in names[b]), *(("s",) if time_scaling else ()))
 
 
 def effort_quadrature_kernel(sizes: dict[str, int], p: ca.SX, h: ca.SX, weight: ca.SX,

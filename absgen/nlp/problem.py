@@ -8,10 +8,12 @@ where the dots are the time scale s_k and the per-contact variables when the tas
 (collocation.node_sizes), so n_x = N · nz. Constraint vector, block-major (all instances of
 one block, then the next); for a fixed-base chain::
 
-    g = [initial (2 nj) | final (2 nj) | dynamics (nq per node, N nodes)
-         | defect (2 nq per interval, N − 1 intervals) | range_of_motion (nr per node, absolute only)]
+    g = [initial (2 nj) | final (2 nj) | dynamics (nq per node, nodes 1 … N − 1)
+         | defect (2 nq per interval, N − 1 intervals) | start_point (a_0, u_0: nq + nu)
+         | range_of_motion (nr per node, absolute only)]
 
-so n_g = 4 nj + N nq + 2 (N − 1) nq (+ N nr). Objective: Σ_k effort_weight · h · ‖u_k‖².
+so n_g = 4 nj + (N − 1) nq + 2 (N − 1) nq + nq + nu (+ N nr) with backward Euler, whose node 0
+has no dynamics rows (its a_0 enters no defect; transcription._start_point holds it at 0). Objective: Σ_k effort_weight · h · ‖u_k‖².
 Runtime parameters p = [h, q_init, v_init, q_final, v_final, effort_weight] (1 + 4 nj + 1).
 Legged tasks add blocks and parameters; docs/architecture.md tabulates all of them.
 

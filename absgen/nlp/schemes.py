@@ -4,8 +4,8 @@ Every scheme splits the horizon into intervals of duration h_k = h·s_k (the mes
 interval ends) and puts ``stride`` collocation POINTS in each interval after its start, at
 fractions ``tau[1:]`` of the interval; the start (``tau[0] = 0``) is the previous interval's
 last point. Every point is a node of the NLP with the full per-node layout (q, v, a, u, Tc,
-contact variables …) and the dynamics hold at every point. One defect kernel per interval reads
-its ``stride + 1`` points and imposes, for the state x = (q, v) with derivative f = (v, a),
+contact variables …) and the dynamics hold at every point (but the first where
+``start_collocated`` is False). One defect kernel per interval reads its ``stride + 1`` points and imposes, for the state x = (q, v) with derivative f = (v, a),
 
     x_i = x_0 + h_k Σ_j A[i−1][j] f_j,   i = 1 … stride,  j = 0 … stride
 
@@ -66,6 +66,15 @@ class Scheme:
     def stride(self) -> int:
         """Points per interval after its start (= nodes between two mesh nodes, + 1)."""
         return len(self.tau) - 1
+
+    @property
+    def start_collocated(self) -> bool:
+        """True when the interval's start point enters the defects through its rates: A's first
+        column is not all zero (trapezoidal, Hermite–Simpson). False for backward Euler and
+        Radau IIA, whose first point's acceleration enters no defect, so the problem's first node
+        carries no dynamics (``transcription``: its a, T_c and forces are held at 0, see
+        ``collocation.start_point_kernel``)."""
+        return any(row[0] != 0.0 for row in self.A)
 
     @property
     def arity(self) -> int:

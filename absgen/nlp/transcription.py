@@ -267,13 +267,15 @@ def _constraint_specs(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, ps: dict[s
     task = dyn.coords.model.task
     coords = dyn.coords.names
     every, last = scheme.stride, scheme.stride  # count_m of a per-point block, first_m at the last node
+    start = 0 if scheme.start_collocated else 1  # the first node with dynamics rows (_start_point)
     specs = [
         _boundary("initial", dyn, sizes, p, ps["q_init"], ps["v_init"], task.initial, 0),
         replace(_boundary("final", dyn, sizes, p, ps["q_final"], ps["v_final"], task.final, N - 1),
                 first_m=last),
-        replace(_equality("dynamics", collocation.dynamics_kernel(dyn, sizes, p), 1, 0, N, tuple(coords)),
-                count_m=every),
+        replace(_equality("dynamics", collocation.dynamics_kernel(dyn, sizes, p), 1, start, N - start,
+                          tuple(coords)), count_m=every),
         *_defect_specs(sizes, p, ps, N, scheme, tuple(coords), actuated_coordinates(dyn.coords.model)),
+        _start_point(dyn, sizes, p, scheme),
     ]
     if dyn.nc:
         specs.append(replace(_equality(JOINT_CONSTRAINT, collocation.joint_constraint_kernel(dyn, sizes, p),
@@ -308,6 +310,21 @@ def _defect_specs(sizes: dict[str, int], p: ca.SX, ps: dict[str, ca.SX], N: int,
         specs.append(_equality("start_control", start, scheme.arity, 0, 1,
                                tuple(f"u.{c}" for c in controls)))
     return specs
+
+
+def _start_point(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, scheme: Scheme) -> ConstraintBlock:
+    """The first node's ``start_point`` block (collocation.start_point_kernel): where the
+    scheme's start point is not collocated (backward Euler, Radau IIA) node 0 has no dynamics
+    rows and its a, T_c, contact forces (and backward Euler's u) are held at 0; with time scaling
+    s_0 = s_1. Without rows (trapezoidal or Hermite–Simpson, no time scaling) ``_assign_offsets``
+    leaves it out. docs/architecture.md, "Collocation schemes", derives which variables enter no
+    defect; tests/test_free_variables.py finds them from the NLP's sparsity."""
+    forces = ("f_n", *collocation.friction_basis(dyn).blocks) if dyn.coords.model.contacts else ()
+    blocks = collocation.start_point_blocks(sizes, scheme, forces)
+    names = {b.name: b.names for b in _node_blocks(dyn, sizes)}
+    kernel = collocation.start_point_kernel(sizes, p, blocks)
+    return _equality("start_point", kernel, 2, 0, 1,
+                     collocation.start_point_row_names(names, blocks, "s" in sizes))
 
 
 JOINT_CONSTRAINT = "joint_constraint"

@@ -99,3 +99,20 @@ def x_place(layout: Mapping[str, Any], i: int) -> str:
             label = f" {names[k]!r}" if k < len(names) else ""
             return f"node {node}, {b['name']}[{k}]{label}"
     return f"node {node}"
+
+
+def held_at_start(layout: Mapping[str, Any]) -> list[int]:
+    """Positions in the node vector of the entries the ``start_point`` block holds at 0 at node 0
+    (backward Euler's and Radau's a_0, T_c,0, contact forces, backward Euler's u_0: they enter no
+    defect; docs/architecture.md, "The first node"); [] when the layout has none (other schemes,
+    layouts of before)."""
+    block = next((c for c in layout.get("constraints", ()) if c["name"] == "start_point"), None)
+    if block is None:
+        return []
+    nodes = {b["name"]: b for b in layout["node"]}
+    held = []
+    for row in block["row_names"]:
+        name, _, entry = row.partition(".")
+        if name in nodes and entry:
+            held.append(nodes[name]["offset"] + list(nodes[name]["names"]).index(entry))
+    return held

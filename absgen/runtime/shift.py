@@ -2,8 +2,9 @@
 
 After one step of a controller has been applied, the next problem starts where the previous
 solution was ``k`` intervals later; its best guess is that solution shifted by k intervals, with
-the last points held at the previous final point. Every per-point variable block and every
-multiplier of a block placed along the mesh moves with it; the multipliers of single-instance
+the last points held at the previous final point (and the new first node's entries that the
+``start_point`` block holds at 0, backward Euler's a_0, u_0 and forces, at 0). Every per-point
+variable block and every multiplier of a block placed along the mesh moves with it; the multipliers of single-instance
 blocks (initial, final conditions) stay.
 """
 
@@ -13,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from .blocks import held_at_start
 from .mesh import stride_of
 from .result import Start
 
@@ -42,7 +44,9 @@ def shifted_start(layout: dict[str, Any], x: np.ndarray, lam_g: np.ndarray, lam_
         raise ValueError(f"shifted: intervals must be an integer from 0 to {intervals_total - 1}, got {intervals!r}")
     N, nz = layout["N"], layout["nz"]
     by = int(intervals) * stride
-    new_x = _shift_rows(np.asarray(x, dtype=float).reshape(N, nz), by).ravel()
+    nodes = _shift_rows(np.asarray(x, dtype=float).reshape(N, nz), by)
+    nodes[0, held_at_start(layout)] = 0.0  # what start_point holds at 0 stays 0 at the new node 0
+    new_x = nodes.ravel()
     new_lam_x = _shift_rows(np.asarray(lam_x, dtype=float).reshape(N, nz), by).ravel()
     new_lam_g = np.array(lam_g, dtype=float)
     moved: list[str] = []

@@ -49,7 +49,7 @@ BUNDLED_INCLUDE = HERE / "include" / "coin-or"
 BUNDLED = "bundled"
 UNITS = [
     ("pendulum2_kernels.c", ["-O2"]),  # 40466 bytes
-    ("pendulum2_kernels_cold.c", ["-O0"]),  # 35709 bytes
+    ("pendulum2_kernels_cold.c", ["-O0"]),  # 44154 bytes
     ("pendulum2_solver.c", ["-O2"]),
 ]
 """Every C file of the module with its optimisation flags, in the order they start compiling: the
@@ -73,13 +73,13 @@ CDEF = """
 #define PENDULUM2_NC 0
 #define PENDULUM2_NL 0
 #define PENDULUM2_NX 320
-#define PENDULUM2_NG 244
+#define PENDULUM2_NG 246
 #define PENDULUM2_NP 10
-#define PENDULUM2_NNZ_JAC 1080
-#define PENDULUM2_NNZ_HESS 600
+#define PENDULUM2_NNZ_JAC 1069
+#define PENDULUM2_NNZ_HESS 587
 #define PENDULUM2_INTERVALS 39
 #define PENDULUM2_MAX_INTERVALS 1000000
-#define PENDULUM2_N_CONSTRAINT_BLOCKS 4
+#define PENDULUM2_N_CONSTRAINT_BLOCKS 5
 #define PENDULUM2_N_POINTS 4
 #define PENDULUM2_POINT_DIM 2
 #define PENDULUM2_ABSOLUTE 1
@@ -115,12 +115,16 @@ CDEF = """
 #define PENDULUM2_G_FINAL_INDEX 1
 #define PENDULUM2_G_DYNAMICS_OFFSET 8
 #define PENDULUM2_G_DYNAMICS_ROWS 2
-#define PENDULUM2_G_DYNAMICS_COUNT 40
+#define PENDULUM2_G_DYNAMICS_COUNT 39
 #define PENDULUM2_G_DYNAMICS_INDEX 2
-#define PENDULUM2_G_DEFECT_OFFSET 88
+#define PENDULUM2_G_DEFECT_OFFSET 86
 #define PENDULUM2_G_DEFECT_ROWS 4
 #define PENDULUM2_G_DEFECT_COUNT 39
 #define PENDULUM2_G_DEFECT_INDEX 3
+#define PENDULUM2_G_START_POINT_OFFSET 242
+#define PENDULUM2_G_START_POINT_ROWS 4
+#define PENDULUM2_G_START_POINT_COUNT 1
+#define PENDULUM2_G_START_POINT_INDEX 4
 #define PENDULUM2_ERROR_OPTION -1000
 #define PENDULUM2_ERROR_MEMORY -1001
 #define PENDULUM2_ERROR_IPOPT -1002

@@ -63,7 +63,7 @@ typedef struct {
     kernel hess;   /* tril of the Hessian of lam' g or sigma f, sparse */
 } block;
 
-#define N_BLOCKS 5
+#define N_BLOCKS 6
 #define MESH_STRIDE 1     /* nodes per interval after its start */
 #define FRACTION_SUM_TOLERANCE 1e-9
 
@@ -78,7 +78,7 @@ static const block BLOCKS[N_BLOCKS] = {
      {pendulum2_final_g, pendulum2_final_g_work, pendulum2_final_g_sparsity_out},
      {pendulum2_final_jac, pendulum2_final_jac_work, pendulum2_final_jac_sparsity_out},
      {pendulum2_final_hess, pendulum2_final_hess_work, pendulum2_final_hess_sparsity_out}},
-    {"dynamics", BLOCK_CONSTRAINT, 1, 0, 0, 1, 1, 2, 1, 0,
+    {"dynamics", BLOCK_CONSTRAINT, 1, 1, 0, 0, 1, 2, 1, 0,
 
      {pendulum2_dynamics_g, pendulum2_dynamics_g_work, pendulum2_dynamics_g_sparsity_out},
      {pendulum2_dynamics_jac, pendulum2_dynamics_jac_work, pendulum2_dynamics_jac_sparsity_out},
@@ -88,6 +88,11 @@ static const block BLOCKS[N_BLOCKS] = {
      {pendulum2_defect_g, pendulum2_defect_g_work, pendulum2_defect_g_sparsity_out},
      {pendulum2_defect_jac, pendulum2_defect_jac_work, pendulum2_defect_jac_sparsity_out},
      {pendulum2_defect_hess, pendulum2_defect_hess_work, pendulum2_defect_hess_sparsity_out}},
+    {"start_point", BLOCK_CONSTRAINT, 2, 0, 0, 1, 0, 4, 1, 0,
+
+     {pendulum2_start_point_g, pendulum2_start_point_g_work, pendulum2_start_point_g_sparsity_out},
+     {pendulum2_start_point_jac, pendulum2_start_point_jac_work, pendulum2_start_point_jac_sparsity_out},
+     {pendulum2_start_point_hess, pendulum2_start_point_hess_work, pendulum2_start_point_hess_sparsity_out}},
     {"effort", BLOCK_COST, 1, 0, 0, 1, 1, 1, 1, 1,
 
      {pendulum2_effort_f, pendulum2_effort_f_work, pendulum2_effort_f_sparsity_out},
@@ -117,6 +122,8 @@ static const double DYNAMICS_LOWER[2] = { 0.0, 0.0 };
 static const double DYNAMICS_UPPER[2] = { 0.0, 0.0 };
 static const double DEFECT_LOWER[4] = { 0.0, 0.0, 0.0, 0.0 };
 static const double DEFECT_UPPER[4] = { 0.0, 0.0, 0.0, 0.0 };
+static const double START_POINT_LOWER[4] = { 0.0, 0.0, 0.0, 0.0 };
+static const double START_POINT_UPPER[4] = { 0.0, 0.0, 0.0, 0.0 };
 
 /* For the straight-line initial guess (layout.json "boundary"): NJ joint coordinates, mapped to q
  * by the generated pendulum2_q_of_joints_kernel; FINAL_Q_GIVEN[j] is 0 where the task leaves the
@@ -124,8 +131,8 @@ static const double DEFECT_UPPER[4] = { 0.0, 0.0, 0.0, 0.0 };
 #define NJ PENDULUM2_NJ
 static const int FINAL_Q_GIVEN[NJ] = { 1, 1 };
 
-static const double* const BLOCK_LOWER[N_BLOCKS] = { INITIAL_LOWER, FINAL_LOWER, DYNAMICS_LOWER, DEFECT_LOWER, NULL };
-static const double* const BLOCK_UPPER[N_BLOCKS] = { INITIAL_UPPER, FINAL_UPPER, DYNAMICS_UPPER, DEFECT_UPPER, NULL };
+static const double* const BLOCK_LOWER[N_BLOCKS] = { INITIAL_LOWER, FINAL_LOWER, DYNAMICS_LOWER, DEFECT_LOWER, START_POINT_LOWER, NULL };
+static const double* const BLOCK_UPPER[N_BLOCKS] = { INITIAL_UPPER, FINAL_UPPER, DYNAMICS_UPPER, DEFECT_UPPER, START_POINT_UPPER, NULL };
 
 enum option_type { OPTION_STR, OPTION_NUM, OPTION_INT };
 
