@@ -19,6 +19,15 @@ instead of solving: one per step of this route, computed already (the sprint's r
 an hour per formulation), the last one stored; the meta records each step and says so. The test
 module never trusts this script: it checks each file against the NLP transcribed today and
 against its own kinematics.
+
+``--from-stored`` re-solves each case from its stored file instead of from the straight line:
+the file's x and multipliers, carried onto today's layout as they were before issue 19 (item 4)
+gave the first node its ``start_point`` block (node 0's dynamics rows dropped, a_0, u_0, T_c,0
+and the forces of node 0 held at 0, s_0 tied to s_1), a warm start of the same problem at the
+same parameters. The meta says so (``source``) and keeps the earlier file's meta (``previous``,
+with ``first_node``: the values the earlier file had at node 0 in the entries now held at 0).
+
+    .venv/bin/python tests/solved/make_solved.py quadruped3d relative --from-stored
 """
 
 from __future__ import annotations
@@ -86,12 +95,13 @@ def solve(solver: absgen.Solver, route: list[tuple[Any, ...]], label: str) -> tu
     return result, records
 
 
-def save(example: str, form: str, result: Result, records: list[dict[str, Any]], source: str) -> Path:
+def save(example: str, form: str, result: Result, records: list[dict[str, Any]], source: str,
+         extra: dict[str, Any] | None = None) -> Path:
     """Write the case's file (compressed npz: x, lam_g, lam_x, params, meta)."""
     meta = {"example": f"examples/{example}.yaml", "formulation": form,
             "route": [list(step) for step in ROUTES[(example, form)]], "steps": records, "source": source,
             "status": result.status_name, "iterations": result.iterations, "objective": result.objective,
-            "commit": commit(), "made": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
+            "commit": commit(), "made": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), **(extra or {})}
     path = HERE / f"{example}_{form}.npz"
     with open(path, "wb") as f:
         np.savez_compressed(f, x=result.x, lam_g=result.lam_g, lam_x=result.lam_x, params=result.params,
@@ -108,8 +118,47 @@ def from_file(example: str, form: str, path: Path) -> Result:
     return result
 
 
+def from_stored(solver: absgen.Solver, path: Path) -> tuple[Any, dict[str, np.ndarray], dict[str, Any]]:
+    """The stored file at ``path`` as a warm Start of ``solver``'s problem (see the module
+    docstring): x with the start_point entries at 0, its multipliers by block, the dropped
+    dynamics instance at node 0 and the new start_point rows at 0; its parameters by name; and
+    the file's meta."""
+    from absgen.runtime.blocks import held_at_start
+    from absgen.runtime.result import Start
+
+    lay = solver.layout
+    stored = np.load(path)
+    x, lam_x = stored["x"].copy(), stored["lam_x"].copy()
+    if x.size != lay["n_x"]:
+        raise SystemExit(f"{path}: n_x {x.size}, today's layout {lay['n_x']}")
+    nodes = x.reshape(lay["N"], lay["nz"])
+    z = lam_x.reshape(lay["N"], lay["nz"])
+    held = held_at_start(lay)
+    names = [f"{b['name']}.{n}" for b in lay["node"] for n in b["names"]]
+    first = {names[i]: float(nodes[0, i]) for i in held}  # what the earlier file had there
+    nodes[0, held], z[0, held] = 0.0, 0.0
+    if any(b["name"] == "s" for b in lay["node"]):  # s_0 = s_1: the first point's time scale is tied
+        s = next(b for b in lay["node"] if b["name"] == "s")["offset"]
+        nodes[0, s], z[0, s] = nodes[1, s], 0.0
+    lam_g, offset = np.zeros(lay["n_g"]), 0
+    for c in lay["constraints"]:
+        count = c["count"] + (1 if c["name"] == "dynamics" and c["first"] == 1 else 0)
+        if c["name"] == "start_point":
+            continue  # new rows: no multipliers stored
+        old = stored["lam_g"][offset:offset + count * c["rows"]].reshape(count, c["rows"])
+        lam_g[c["offset"]:c["offset"] + c["count"] * c["rows"]] = old[count - c["count"]:].ravel()
+        offset += count * c["rows"]
+    if offset != stored["lam_g"].size:
+        raise SystemExit(f"{path}: {stored['lam_g'].size} stored multipliers, {offset} mapped")
+    start = Start(dict(lay), nodes.ravel(), lam_g, z.ravel(), ("x", "lam_g", "lam_x"), (), solver)
+    params = {b["name"]: stored["params"][b["offset"]:b["offset"] + b["size"]] for b in lay["params"]}
+    return start, params, {**json.loads(str(stored["meta"])), "first_node": first}
+
+
 def main(argv: list[str]) -> int:
     result_files: list[Path] = []
+    warm = "--from-stored" in argv
+    argv = [a for a in argv if a != "--from-stored"]
     if "--result" in argv:
         i = argv.index("--result")
         result_files, argv = [Path(f) for f in argv[i + 1].split(",")], argv[:i] + argv[i + 2:]
@@ -124,15 +173,26 @@ def main(argv: list[str]) -> int:
                 steps = [from_file(example, form, path) for path in result_files]
                 result, records = steps[-1], [record(r) for r in steps]
                 source = "saved results " + ", ".join(path.name for path in result_files)
+                extra = {}
             else:
                 name = f"{example}_{form}"
                 absgen.build(EXAMPLES / f"{example}.yaml", form, out=tmp, name=name)
-                result, records = solve(absgen.load(Path(tmp) / name), ROUTES[(example, form)], name)
-                source = "solved by this script"
+                solver = absgen.load(Path(tmp) / name)
+                if warm:
+                    start, params, previous = from_stored(solver, HERE / f"{example}_{form}.npz")
+                    result = solver.solve(params=params, guess=start, options=ROUTES[(example, form)][-1][-1])
+                    records = [record(result)]
+                    print(f"{name} from stored: {records[-1]}", flush=True)
+                    source = (f"warm-started from the stored {name}.npz of commit {previous.get('commit')} "
+                              "(issue 19: node 0's start_point), same parameters")
+                    extra = {"previous": previous}
+                else:
+                    result, records = solve(solver, ROUTES[(example, form)], name)
+                    source, extra = "solved by this script", {}
             if not result.success:
                 print(f"{example} {form}: not solved ({result.status_name}); nothing written", file=sys.stderr)
                 return 1
-            print(f"wrote {save(example, form, result, records, source)}")
+            print(f"wrote {save(example, form, result, records, source, extra)}")
     return 0
 
 
