@@ -162,14 +162,14 @@ def names_of(problem: Problem) -> tuple[str, ...]:
 # --------------------------------------------------------------------------------- tests
 
 
-NOT_REGENERATED = {("quadruped3d_sprint", "absolute"), ("quadruped3d_sprint", "relative")}
+NOT_REGENERATED = {("quadruped3d_sprint", "absolute")}
 """Cases whose stored file is of the transcription before issue 19's start_point (node 0's dynamics
 rows, a_0, u_0, T_c,0 and its forces free): a different n_g, so today's NLP cannot read them.
-Regenerate (minutes from the stored file, half an hour or more from the straight line) with
-``tests/solved/make_solved.py quadruped3d_sprint relative --from-stored`` (and ``absolute``; the
-absolute one is past the roll limit too, see PAST_THE_ROLL_LIMIT) and drop them from this set."""
+Regenerate with ``tests/solved/make_solved.py quadruped3d_sprint absolute --from-stored`` (the
+relative one took 424 iterations that way; the absolute file is past the roll limit too, see
+PAST_THE_ROLL_LIMIT, so expect more) and drop it from this set."""
 OLD_FILE = pytest.mark.xfail(strict=True, reason="stored before issue 19's start_point: regenerate with "
-                             "tests/solved/make_solved.py quadruped3d_sprint <formulation> --from-stored")
+                             "tests/solved/make_solved.py quadruped3d_sprint absolute --from-stored")
 
 
 def marked(cases: list[tuple[str, str]]) -> list[Any]:
@@ -290,6 +290,7 @@ BEFORE_AFTER = {
     ("monoped3d_sprint", "absolute"): (7.010925067572243, 6.988584794936301),
     ("quadruped3d", "absolute"): (-0.0009599751416082943, -0.0009599739423048337),
     ("quadruped3d", "relative"): (-0.000959975916513836, -0.0009599747166495138),
+    ("quadruped3d_sprint", "relative"): (46.87941488631696, 44.35290526040493),
 }
 """Objective of each regenerated file before and after issue 19's start_point (meta ``previous``
 and ``objective``), each warm-started from the earlier optimum with node 0 held (make_solved.py
@@ -298,8 +299,10 @@ complementarity row held them), only a_0, u_0 and T_c,0 were free, and the optim
 (4 and 30 iterations, objective within 1.3e-6 relative). The sprints start standing: the earlier
 files had 9.22 body weights on the monoped's foot at t = 0, held by nothing, and from there Ipopt
 walked on to another local optimum (185 and 210 iterations; the earlier motion, node 0 aside, is
-feasible for today's NLP, but its multipliers of node 0's contact rows are not today's): the
-relative monoped sprint costs 13.05 instead of 18.66, the absolute 6.99 instead of 7.01."""
+feasible for today's NLP with the same objective, but its multipliers of node 0's contact rows
+are not today's): the relative monoped sprint costs 13.05 instead of 18.66, the absolute 6.99
+instead of 7.01; the relative quadruped sprint (9.23 body weights on every foot at t = 0 before)
+44.35 instead of 46.88 (424 iterations, 469 s on a loaded machine)."""
 STANDING = {"monoped3d_sprint", "quadruped3d_sprint"}
 """Examples whose feet stand on the ground at t = 0 (a drop test's are in the air)."""
 
@@ -310,8 +313,8 @@ def test_the_first_node_holds_nothing_free_and_the_file_says_what_changed(exampl
     and the forces of node 0, which enter no defect) is 0 in the stored file, and s_0 = s_1. The
     regenerated file keeps the earlier one's meta (``previous``) with what it had there: a free
     a_0, and on a foot standing at t = 0 a normal force held by nothing (the relative quadruped
-    sprint's had the cap, 10 body weights, on every foot), and the objective it changed from
-    (BEFORE_AFTER)."""
+    sprint's had 9.23 body weights, 2,519 N, on every foot; the monoped sprints' 9.22), and the
+    objective it changed from (BEFORE_AFTER)."""
     from absgen.runtime.blocks import held_at_start
 
     c = case(example, form)
