@@ -458,7 +458,7 @@ def _forge(saved: Path, **changes) -> Path:
     ({"layout": lambda d: {**d, "N": "40"}}, "layout N: expected an integer"),
     ({"params": np.zeros(0)}, "params: expected 10 values"),
     ({"x": np.zeros(320, complex)}, "x: expected real numbers, got dtype complex128"),
-    ({"lam_g": np.zeros(5)}, "lam_g: expected 244 values"),
+    ({"lam_g": np.zeros(5)}, "lam_g: expected 246 values"),
     ({"layout": lambda d: {**d, "dimension": 3}}, "layout dimension: says 3D"),
     ({"meta": lambda d: {**d, "status": "Solve_Succeeded"}}, "meta status: not a valid value"),
 ], ids=["layout-list", "N-string", "params-empty", "x-complex", "lam_g-short", "2d-labelled-3d", "status-text"])
