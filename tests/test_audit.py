@@ -430,10 +430,12 @@ def test_terms_and_contact_forces_reproduce_the_nlps_dynamics_rows(folders: dict
                  params=solver.param_vector(), status=0, status_name="Random", iterations=0, objective=0.0,
                  constr_viol=0.0, dual_inf=0.0, solve_time=0.0, eval_time=0.0, solver=solver)
     lam = audit_module.contact_forces(res)
-    for k in range(lay["N"]):
+    block = next(c for c in lay["constraints"] if c["name"] == "dynamics")
+    assert (block["first"], block["count"]) == (1, lay["N"] - 1)  # backward Euler: none at node 0
+    for i, k in enumerate(range(block["first"], lay["N"])):
         t = solver.dynamics_terms(res["q"][k], res["v"][k])
         mine = t["M"] @ res["a"][k] + t["h"] - t["B"] @ res["u"][k] - t["JL"].T @ lam[k] - t["Jc"].T @ res["Tc"][k]
-        assert np.allclose(mine, res.constraint("dynamics")[k], rtol=1e-12, atol=1e-11)
+        assert np.allclose(mine, res.constraint("dynamics")[i], rtol=1e-12, atol=1e-11)
 
 
 def test_an_interval_that_cannot_be_re_simulated_fails_and_is_named(folders: dict[str, Any]) -> None:
