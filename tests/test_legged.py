@@ -686,7 +686,7 @@ def test_consistency_reads_the_monoped_rows_by_name(legged: Legged) -> None:
     entry = {c["name"]: c for c in lay["constraints"]}
     raw = res.g[entry["contact"]["offset"]:entry["contact"]["offset"] + N * 6 * n].reshape(N, n, 6)
     comp = res.g[entry["contact_complementarity"]["offset"]:][:N * n].reshape(N, n)
-    dyn = res.g[entry["dynamics"]["offset"]:][:N * lay["nq"]]
+    dyn = res.g[entry["dynamics"]["offset"]:][:entry["dynamics"]["count"] * lay["nq"]]  # nodes 1 … N − 1
     scale, f_n = lay["force_scale"], res["f_n"]
     weights = res.param("contact_penalties")
     pens = [res["pen_contact"], res["pen_friction"], res["pen_slip"]]

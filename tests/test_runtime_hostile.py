@@ -594,7 +594,7 @@ FORGERIES = {
     "x-complex": ({"x": np.zeros(320, complex)}, r"x: expected real numbers, got dtype complex128"),
     "x-nan": ({"x": np.full(320, np.nan)}, r"x: expected finite numbers, got nan at x\[0\]"),
     "x-2d": ({"x": np.zeros((40, 8))}, r"x: expected 320 values \(layout n_x\), got shape \(40, 8\)"),
-    "lam_g-short": ({"lam_g": np.zeros(3)}, r"lam_g: expected 244 values"),
+    "lam_g-short": ({"lam_g": np.zeros(3)}, r"lam_g: expected 246 values"),
     "x-missing": ({"x": None}, r"x: missing"),
     "labelled-3d": ({"layout": _set("dimension", 3)}, r"layout dimension: says 3D"),
     "dimension-7": ({"layout": _set("dimension", 7)}, r"layout dimension: expected 2 or 3"),
