@@ -42,8 +42,9 @@ MAX_MEMORY_BYTES = 24 * 2**30
 # fitted (rounded up) to chains of 2..24 links, stars of 16 and 32 links and the examples; the
 # base includes about 12 kB for the three joint-space map kernels and 12 kB for the dynamics-terms
 # kernel of the audit (absgen.nlp.kernels; 7–11 kB for the planar examples, growing with S), and the
-# driver (about 43 kB since it places its blocks at a run-time mesh and carries NAME_tune_process).
-C_BYTES_BASE = {"absolute": 96_000, "relative": 96_000}
+# driver (about 43 kB since it places its blocks at a run-time mesh and carries NAME_tune_process),
+# and about 10 kB for the first node's start_point kernel (issue 19: 9.5 kB on chain4, 10 kB on hop2d).
+C_BYTES_BASE = {"absolute": 106_000, "relative": 106_000}
 C_BYTES_PER_LINK = {"absolute": 12_000, "relative": 20_000}
 C_BYTES_PER_CONTACT = 20_000
 C_BYTES_PER_COUPLING = {"absolute": 2_000, "relative": 5_500}
