@@ -162,31 +162,7 @@ def names_of(problem: Problem) -> tuple[str, ...]:
 # --------------------------------------------------------------------------------- tests
 
 
-NOT_REGENERATED = {("quadruped3d_sprint", "absolute")}
-"""Cases whose stored file is of the transcription before issue 19's start_point (node 0's dynamics
-rows, a_0, u_0, T_c,0 and its forces free): a different n_g, so today's NLP cannot read them.
-Regenerate with ``tests/solved/make_solved.py quadruped3d_sprint absolute --from-stored`` (the
-relative one took 424 iterations that way; the absolute file is past the roll limit too, see
-PAST_THE_ROLL_LIMIT, so expect more) and drop it from this set."""
-OLD_FILE = pytest.mark.xfail(strict=True, reason="stored before issue 19's start_point: regenerate with "
-                             "tests/solved/make_solved.py quadruped3d_sprint absolute --from-stored")
-
-
-def marked(cases: list[tuple[str, str]]) -> list[Any]:
-    return [pytest.param(*c, marks=OLD_FILE) if c in NOT_REGENERATED else c for c in cases]
-
-
-PAST_THE_ROLL_LIMIT = pytest.mark.xfail(
-    strict=True, reason="the stored absolute sprint optimum turns both tail segments to world roll 1.76-1.77 "
-    "rad, past the Euler singularity at pi/2 (docs/results.md, section 9), which the default roll limit of "
-    "issue 19 (1.3 rad) now bounds: it is no longer feasible for today's NLP; regenerate it with "
-    "tests/solved/make_solved.py (about 6500 iterations) and drop this mark")
-FEASIBILITY_CASES = [pytest.param(*c, marks=OLD_FILE) if c in NOT_REGENERATED
-                     else pytest.param(*c, marks=PAST_THE_ROLL_LIMIT) if c == ("quadruped3d_sprint", "absolute") else c
-                     for c in CASES]
-
-
-@pytest.mark.parametrize(("example", "form"), FEASIBILITY_CASES)
+@pytest.mark.parametrize(("example", "form"), CASES)
 def test_stored_solution_is_feasible_for_todays_nlp(example: str, form: str) -> None:
     c = case(example, form)
     lbx, ubx, lbg, ubg = c["problem"].bounds()
@@ -197,7 +173,7 @@ def test_stored_solution_is_feasible_for_todays_nlp(example: str, form: str) -> 
     assert c["f"] == pytest.approx(c["meta"]["objective"], rel=1e-9, abs=1e-12)
 
 
-@pytest.mark.parametrize(("example", "form"), marked(CASES))
+@pytest.mark.parametrize(("example", "form"), CASES)
 def test_stored_solution_is_stationary_for_todays_nlp(example: str, form: str) -> None:
     c = case(example, form)
     residual = stationarity(c["problem"], c["x"], c["lam_g"], c["lam_x"], c["params"])
@@ -208,8 +184,7 @@ def test_stored_solution_is_stationary_for_todays_nlp(example: str, form: str) -
         f"|dL/dx| = {abs(residual[worst]):.3g} at node {node}, entry {entry} (multipliers up to {scale:.3g})")
 
 
-@pytest.mark.parametrize("example", [pytest.param(e, marks=OLD_FILE) if (e, "absolute") in NOT_REGENERATED else e
-                                     for e in ("monoped3d_sprint", "quadruped3d", "quadruped3d_sprint")])
+@pytest.mark.parametrize("example", ["monoped3d_sprint", "quadruped3d", "quadruped3d_sprint"])
 def test_joint_axes_hold_at_every_node(example: str) -> None:
     c = case(example, "absolute")
     model, names = c["model"], names_of(c["problem"])
@@ -228,7 +203,7 @@ def test_joint_axes_hold_at_every_node(example: str) -> None:
     assert worst <= AXIS_TOL
 
 
-@pytest.mark.parametrize(("example", "form"), marked(CASES))
+@pytest.mark.parametrize(("example", "form"), CASES)
 def test_feet_above_ground_and_no_force_in_the_air(example: str, form: str) -> None:
     c = case(example, form)
     model, problem = c["model"], c["problem"]
@@ -243,7 +218,7 @@ def test_feet_above_ground_and_no_force_in_the_air(example: str, form: str) -> N
     assert pushing.any() and float(np.max(np.abs(height[pushing]))) <= ON_GROUND
 
 
-@pytest.mark.parametrize(("example", "form"), marked(CASES))
+@pytest.mark.parametrize(("example", "form"), CASES)
 def test_the_task_is_met(example: str, form: str) -> None:
     c = case(example, form)
     model, task, q = c["model"], c["model"].task, c["q"]
@@ -266,7 +241,7 @@ def test_the_task_is_met(example: str, form: str) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("example", "form"), marked(CASES))
+@pytest.mark.parametrize(("example", "form"), CASES)
 def test_consistency_report_agrees(example: str, form: str) -> None:
     c = case(example, form)
     problem = c["problem"]
@@ -286,35 +261,40 @@ def test_consistency_report_agrees(example: str, form: str) -> None:
 
 
 BEFORE_AFTER = {
-    ("monoped3d_sprint", "relative"): (18.663239430599837, 13.049475568740647),
-    ("monoped3d_sprint", "absolute"): (7.010925067572243, 6.988584794936301),
-    ("quadruped3d", "absolute"): (-0.0009599751416082943, -0.0009599739423048337),
-    ("quadruped3d", "relative"): (-0.000959975916513836, -0.0009599747166495138),
-    ("quadruped3d_sprint", "relative"): (46.87941488631696, 44.35290526040493),
+    ("monoped3d_sprint", "relative"): (18.663239430599837, 13.049475568740647, 9.224358242561834),
+    ("monoped3d_sprint", "absolute"): (7.010925067572243, 6.988584794936301, 9.224358122788471),
+    ("quadruped3d", "absolute"): (-0.0009599751416082943, -0.0009599739423048337, -6.541875949631578e-09),
+    ("quadruped3d", "relative"): (-0.000959975916513836, -0.0009599747166495138, -6.541706390481324e-09),
+    ("quadruped3d_sprint", "relative"): (46.87941488631696, 44.35290526040493, 9.229071603072420),
+    ("quadruped3d_sprint", "absolute"): (11.866467099935033, 10.149373056153227, 3.1777204196212705e-07),
 }
-"""Objective of each regenerated file before and after issue 19's start_point (meta ``previous``
-and ``objective``), each warm-started from the earlier optimum with node 0 held (make_solved.py
---from-stored). The drop tests start in the air: their node-0 forces were 0 already (the
-complementarity row held them), only a_0, u_0 and T_c,0 were free, and the optimum is the same
-(4 and 30 iterations, objective within 1.3e-6 relative). The sprints start standing: the earlier
-files had 9.22 body weights on the monoped's foot at t = 0, held by nothing, and from there Ipopt
-walked on to another local optimum (185 and 210 iterations; the earlier motion, node 0 aside, is
-feasible for today's NLP with the same objective, but its multipliers of node 0's contact rows
-are not today's): the relative monoped sprint costs 13.05 instead of 18.66, the absolute 6.99
-instead of 7.01; the relative quadruped sprint (9.23 body weights on every foot at t = 0 before)
-44.35 instead of 46.88 (424 iterations, 469 s on a loaded machine)."""
+"""(objective before, objective after, the largest normal force on a foot at node 0 before, body
+weights) of each file regenerated for issue 19's start_point (meta ``previous``), each
+warm-started from the earlier optimum with node 0 held (make_solved.py --from-stored).
+
+The drop tests start in the air: their node-0 forces were 0 already (the complementarity row
+held them), only a_0, u_0 and T_c,0 were free, and the optimum is the same (4 and 30 iterations,
+objective within 1.3e-6 relative). The sprints start standing, and nothing held the force at
+t = 0: the relative files had 9.22 (monoped) and 9.23 (quadruped, 2,519 N on every foot) body
+weights there, the absolute quadruped's happened to be 3e-7. Each earlier motion, node 0 held,
+is feasible for today's NLP with the same objective (node 0's variables tied nothing), but its
+multipliers of node 0's rows are not today's, and from there Ipopt walked on to another local
+optimum: monoped relative 18.66 → 13.05 (210 iterations), absolute 7.01 → 6.99 (185); quadruped
+relative 46.88 → 44.35 (424 iterations, 469 s on a loaded machine), absolute 11.87 → 10.15 (3326
+iterations, 2090 s loaded), which also brought the absolute sprint's tail segments (world roll
+1.76–1.77 rad before, past the singularity) inside the default roll limit of 1.3 rad."""
 STANDING = {"monoped3d_sprint", "quadruped3d_sprint"}
 """Examples whose feet stand on the ground at t = 0 (a drop test's are in the air)."""
 
 
-@pytest.mark.parametrize(("example", "form"), [c for c in CASES if c not in NOT_REGENERATED])
+@pytest.mark.parametrize(("example", "form"), CASES)
 def test_the_first_node_holds_nothing_free_and_the_file_says_what_changed(example: str, form: str) -> None:
     """Issue 19, item 4: every entry the start_point block holds (backward Euler's a_0, u_0, T_c,0
     and the forces of node 0, which enter no defect) is 0 in the stored file, and s_0 = s_1. The
     regenerated file keeps the earlier one's meta (``previous``) with what it had there: a free
     a_0, and on a foot standing at t = 0 a normal force held by nothing (the relative quadruped
     sprint's had 9.23 body weights, 2,519 N, on every foot; the monoped sprints' 9.22), and the
-    objective it changed from (BEFORE_AFTER)."""
+    objective it changed from (BEFORE_AFTER: every stored file was regenerated)."""
     from absgen.runtime.blocks import held_at_start
 
     c = case(example, form)
@@ -328,11 +308,10 @@ def test_the_first_node_holds_nothing_free_and_the_file_says_what_changed(exampl
     first = previous["first_node"]
     assert max(abs(v) for k, v in first.items() if k.startswith("a.")) > 1.0  # a_0 was anything
     forces = [v for k, v in first.items() if k.startswith("f_n.")]
-    if example in STANDING:
-        assert max(forces) > 1.0, "a standing foot's node-0 force (body weights) was free"
-    else:
+    before, after, force = BEFORE_AFTER[(example, form)]
+    assert max(forces) == pytest.approx(force, rel=1e-9, abs=1e-15)
+    if example not in STANDING:
         assert max(abs(f) for f in forces) < 1e-6  # in the air: complementarity held it at 0
-    before, after = BEFORE_AFTER[(example, form)]
     assert previous["objective"] == pytest.approx(before, rel=1e-12)
     assert c["meta"]["objective"] == pytest.approx(after, rel=1e-12)
     if example not in STANDING:
