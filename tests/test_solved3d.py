@@ -162,16 +162,7 @@ def names_of(problem: Problem) -> tuple[str, ...]:
 # --------------------------------------------------------------------------------- tests
 
 
-PAST_THE_ROLL_LIMIT = pytest.mark.xfail(
-    strict=True, reason="the stored absolute sprint optimum turns both tail segments to world roll 1.76-1.77 "
-    "rad, past the Euler singularity at pi/2 (docs/results.md, section 9), which the default roll limit of "
-    "issue 19 (1.3 rad) now bounds: it is no longer feasible for today's NLP; regenerate it with "
-    "tests/solved/make_solved.py (about 6500 iterations) and drop this mark")
-FEASIBILITY_CASES = [pytest.param(*c, marks=PAST_THE_ROLL_LIMIT) if c == ("quadruped3d_sprint", "absolute") else c
-                     for c in CASES]
-
-
-@pytest.mark.parametrize(("example", "form"), FEASIBILITY_CASES)
+@pytest.mark.parametrize(("example", "form"), CASES)
 def test_stored_solution_is_feasible_for_todays_nlp(example: str, form: str) -> None:
     c = case(example, form)
     lbx, ubx, lbg, ubg = c["problem"].bounds()
@@ -267,3 +258,61 @@ def test_consistency_report_agrees(example: str, form: str) -> None:
     weight = sum(b.mass for b in c["model"].bodies) * c["model"].gravity
     assert report["min_height"] >= -HEIGHT_TOL
     assert report["max_force_off_ground"] <= FORCE_TOL * weight          # newtons in the report
+
+
+BEFORE_AFTER = {
+    ("monoped3d_sprint", "relative"): (18.663239430599837, 13.049475568740647, 9.224358242561834),
+    ("monoped3d_sprint", "absolute"): (7.010925067572243, 6.988584794936301, 9.224358122788471),
+    ("quadruped3d", "absolute"): (-0.0009599751416082943, -0.0009599739423048337, -6.541875949631578e-09),
+    ("quadruped3d", "relative"): (-0.000959975916513836, -0.0009599747166495138, -6.541706390481324e-09),
+    ("quadruped3d_sprint", "relative"): (46.87941488631696, 44.35290526040493, 9.229071603072420),
+    ("quadruped3d_sprint", "absolute"): (11.866467099935033, 10.149373056153227, 3.1777204196212705e-07),
+}
+"""(objective before, objective after, the largest normal force on a foot at node 0 before, body
+weights) of each file regenerated for issue 19's start_point (meta ``previous``), each
+warm-started from the earlier optimum with node 0 held (make_solved.py --from-stored).
+
+The drop tests start in the air: their node-0 forces were 0 already (the complementarity row
+held them), only a_0, u_0 and T_c,0 were free, and the optimum is the same (4 and 30 iterations,
+objective within 1.3e-6 relative). The sprints start standing, and nothing held the force at
+t = 0: the relative files had 9.22 (monoped) and 9.23 (quadruped, 2,519 N on every foot) body
+weights there, the absolute quadruped's happened to be 3e-7. Each earlier motion, node 0 held,
+is feasible for today's NLP with the same objective (node 0's variables tied nothing), but its
+multipliers of node 0's rows are not today's, and from there Ipopt walked on to another local
+optimum: monoped relative 18.66 → 13.05 (210 iterations), absolute 7.01 → 6.99 (185); quadruped
+relative 46.88 → 44.35 (424 iterations, 469 s on a loaded machine), absolute 11.87 → 10.15 (3326
+iterations, 2090 s loaded), which also brought the absolute sprint's tail segments (world roll
+1.76–1.77 rad before, past the singularity) inside the default roll limit of 1.3 rad."""
+STANDING = {"monoped3d_sprint", "quadruped3d_sprint"}
+"""Examples whose feet stand on the ground at t = 0 (a drop test's are in the air)."""
+
+
+@pytest.mark.parametrize(("example", "form"), CASES)
+def test_the_first_node_holds_nothing_free_and_the_file_says_what_changed(example: str, form: str) -> None:
+    """Issue 19, item 4: every entry the start_point block holds (backward Euler's a_0, u_0, T_c,0
+    and the forces of node 0, which enter no defect) is 0 in the stored file, and s_0 = s_1. The
+    regenerated file keeps the earlier one's meta (``previous``) with what it had there: a free
+    a_0, and on a foot standing at t = 0 a normal force held by nothing (the relative quadruped
+    sprint's had 9.23 body weights, 2,519 N, on every foot; the monoped sprints' 9.22), and the
+    objective it changed from (BEFORE_AFTER: every stored file was regenerated)."""
+    from absgen.runtime.blocks import held_at_start
+
+    c = case(example, form)
+    problem = c["problem"]
+    layout = layout_of(problem, kernel_functions(problem))
+    held = held_at_start(layout)
+    assert held and np.all(np.abs(c["nodes"][0, held]) <= 1e-9)
+    s = problem.node_block("s").offset
+    assert c["nodes"][0, s] == pytest.approx(c["nodes"][1, s], abs=1e-9)
+    previous = c["meta"]["previous"]
+    first = previous["first_node"]
+    assert max(abs(v) for k, v in first.items() if k.startswith("a.")) > 1.0  # a_0 was anything
+    forces = [v for k, v in first.items() if k.startswith("f_n.")]
+    before, after, force = BEFORE_AFTER[(example, form)]
+    assert max(forces) == pytest.approx(force, rel=1e-9, abs=1e-15)
+    if example not in STANDING:
+        assert max(abs(f) for f in forces) < 1e-6  # in the air: complementarity held it at 0
+    assert previous["objective"] == pytest.approx(before, rel=1e-12)
+    assert c["meta"]["objective"] == pytest.approx(after, rel=1e-12)
+    if example not in STANDING:
+        assert after == pytest.approx(before, rel=1e-5)  # the same optimum
