@@ -18,19 +18,19 @@ import casadi as ca
 import numpy as np
 import pytest
 from pinocchio_models import mass_and_bias, pinocchio_model
+from test_examples3d import nlpsol_plain
 from test_spatial_dynamics import absolute_state, accelerations, body_points, random_tree, rk4
 
 from absgen.analysis.consistency import euler_rolls, roll_bound_warnings, singularity_warnings
 from absgen.model import ModelError, load_model, parse_model
 from absgen.model.joints import EULER_SEQUENCES, euler_angle_names, singular_angle
-from absgen.nlp.kernels import joint_map_functions, kernel_functions
+from absgen.nlp.kernels import kernel_functions
 from absgen.nlp.layout import layout_of
 from absgen.nlp.transcription import roll_limits, transcribe
 from absgen.physics import rotations
 from absgen.physics.coordinates import build_coordinates, q_of_joints
 from absgen.physics.dynamics import derive
 from absgen.physics.pose_warnings import model_warnings
-from absgen.runtime.result import Result
 
 ROOT = Path(__file__).resolve().parent.parent
 OTHERS = tuple(s for s in EULER_SEQUENCES if s != "ZXY")
@@ -251,30 +251,6 @@ task:
 (+y): at the end its world roll is π/2, ZXY's singular attitude."""
 
 
-def _solve(problem) -> Result:
-    """nlpsol from the straight line in joint space (every node mapped), Ipopt's defaults."""
-    task = problem.model.task
-    q0, q1 = np.array(task.initial.q, float), np.array(task.final.q, float)
-    qmap = joint_map_functions(problem)["q_of_joints"]
-    z = np.zeros((problem.N, problem.nz))
-    for k, j in enumerate(np.linspace(q0, q1, problem.N)):
-        q, v = qmap(j, (q1 - q0) / (task.time_step * (problem.N - 1)))
-        z[k, problem.node_block("q").slice] = np.asarray(q).ravel()
-        z[k, problem.node_block("v").slice] = np.asarray(v).ravel()
-    x, p, f, g = problem.flat_nlp()
-    lbx, ubx, lbg, ubg = problem.bounds()
-    solver = ca.nlpsol("sideways", "ipopt", {"x": x, "p": p, "f": f, "g": g},
-                       {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False, "ipopt.tol": 1e-10})
-    sol = solver(x0=z.ravel(), p=problem.param_defaults(), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-    status = solver.stats()["return_status"]
-    return Result(layout=layout_of(problem, kernel_functions(problem)), x=np.asarray(sol["x"]).ravel(),
-                  g=np.asarray(sol["g"]).ravel(), lam_g=np.asarray(sol["lam_g"]).ravel(),
-                  lam_x=np.asarray(sol["lam_x"]).ravel(), params=problem.param_defaults(),
-                  status=0 if status == "Solve_Succeeded" else -1, status_name=status,
-                  iterations=int(solver.stats()["iter_count"]), objective=float(sol["f"]),
-                  constr_viol=0.0, dual_inf=float("nan"), solve_time=0.0, eval_time=0.0)
-
-
 def test_a_swing_to_the_side_is_singular_in_zxy_and_solves_in_zyx() -> None:
     """ZXY: the check warns (the arm's roll passes its 1.3 rad limit on the way to π/2), and
     without that bound Ipopt stops at its first iterate (Invalid_Number_Detected). ZYX: no warning, the arm's middle angle (pitch)
@@ -284,10 +260,10 @@ def test_a_swing_to_the_side_is_singular_in_zxy_and_solves_in_zyx() -> None:
     assert "body 'arm' to world roll" in warning[1] and "ZXY" in warning[1]
     # unbounded, ZXY cannot even start: the last node sits on roll = π/2, where E is singular
     unbounded = parse_model(SIDEWAYS.replace("euler: EULER", "euler: ZXY, roll_limit: null"))
-    assert _solve(transcribe(unbounded, "absolute")).status != 0
+    assert nlpsol_plain(transcribe(unbounded, "absolute")).status != 0
     model = parse_model(SIDEWAYS.replace("EULER", "ZYX"))
     assert model_warnings(model) == []
-    results = {form: _solve(transcribe(model, form)) for form in ("absolute", "relative")}
+    results = {form: nlpsol_plain(transcribe(model, form)) for form in ("absolute", "relative")}
     assert all(r.status == 0 for r in results.values()), {f: r.status_name for f, r in results.items()}
     absolute = results["absolute"]
     names = list(absolute.layout["coordinates"])
@@ -329,5 +305,5 @@ def test_the_generated_solver_of_a_zyx_body_swings_it_to_the_side(tmp_path: Path
     assert list(res.layout["coordinates"]) == ["arm.yaw", "arm.pitch", "arm.roll"]
     report = consistency(res)
     assert report["min_abs_cos_roll"] > 1 - 1e-9 and report["rolls_on_bound"] == 0
-    reference = _solve(transcribe(model, "relative")).objective
+    reference = nlpsol_plain(transcribe(model, "relative")).objective
     assert abs(res.objective - reference) <= 1e-6 * reference
