@@ -432,10 +432,14 @@ def test_solved_motion_is_physical(legged: Legged, stem: str, formulation: str) 
     assert np.all(f_n * heights <= res["pen_contact"] + 1e-7)
     assert np.all(f_pos * (slip + xdot) + f_neg * (slip - xdot) <= res["pen_slip"] + 1e-6)
 
-    # the dynamics at every node, from the explicit terms
+    # the dynamics at every node that has its rows (backward Euler: all but node 0, whose a_0 enters
+    # no defect and is held at 0 with its forces and torques), from the explicit terms
     fs = dynamics_functions(derive(model, formulation))
     lam = forces(res, model)
-    for k in range(N):
+    dynamics = next(c for c in res.layout["constraints"] if c["name"] == "dynamics")
+    assert (dynamics["first"], dynamics["count"]) == (1, N - 1)
+    assert max(np.abs(a[0]).max(), np.abs(u[0]).max(), np.abs(lam[0]).max()) <= 1e-12
+    for k in range(1, N):
         r = (dm(fs["M"](q[k])) @ a[k] + dm(fs["Cv"](q[k], v[k])).ravel() + dm(fs["G"](q[k])).ravel()
              - dm(fs["B"](q[k])) @ u[k] - dm(fs["JL"](q[k])).T @ lam[k])
         assert np.max(np.abs(r)) <= DYNAMICS_TOL, k
