@@ -86,7 +86,8 @@ def test_carried_constraint_torques_balance_the_absolute_dynamics(solvers: dict[
     # node 1 holds the first dynamics rows (node 0's a_0 enters no defect and is held at 0): there
     # the carried torques balance what zero torques miss (measured 5e-6 against 0.026). Later
     # nodes balance only to 0.02 of 0.1: the carried a is the relative a through the joint
-    # Jacobian alone, without the J̇ v term that grows with the speed (runtime/carry.py).
+    # Jacobian alone, without the J̇ v term that grows with the speed (left out on purpose, to
+    # keep the scheme's velocity defects consistent: runtime/carry.py, _mapped_kinematics).
     assert float(np.max(np.abs(filled[0]))) <= 10 * DYNAMICS_TOL < 1e-2 < float(np.max(np.abs(unfilled[0])))
     assert np.all(np.linalg.norm(filled, axis=1) <= np.linalg.norm(unfilled, axis=1) + 1e-12)
     assert "Tc (least squares on the dynamics rows)" in start.carried and "Tc" not in start.reset
