@@ -66,7 +66,10 @@ def sizes(model, method: str) -> dict:
     lam = ca.SX.sym("lam", r.numel())
     J = ca.jacobian(r, x)
     H = ca.hessian(ca.dot(lam, r), x)[0]
-    count = lambda inputs, out: ca.Function("f", inputs, [out]).n_instructions()
+
+    def count(inputs: list, out: ca.SX) -> int:
+        return ca.Function("f", inputs, [out]).n_instructions()
+
     return {"inverse_ops": count([dyn.q, dyn.v, dyn.a], dyn.inverse), "jacobian_ops": count([x], J),
             "hessian_ops": count([x, lam], H), "jacobian_nnz": J.nnz(), "hessian_nnz": H.nnz()}
 

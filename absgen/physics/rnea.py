@@ -115,10 +115,10 @@ class _Link:
         nt = len(joint.kind.translations)
         axes = joint.joint_axes
         R_rel, E_rel = joint_kinematics.relative_rotation(axes[nt:], own[nt:])
-        O = ca.sparsify(ca.DM(joint.orientation))
+        orient = ca.sparsify(ca.DM(joint.orientation))  # the docstring's O
         t = joint_kinematics.translation(axes[:nt], own[:nt])
-        rotation = O @ R_rel  # parent from child
-        r = ca.DM(joint.parent_point) + O @ t - rotation @ ca.DM(joint.child_point)
+        rotation = orient @ R_rel  # parent from child
+        r = ca.DM(joint.parent_point) + orient @ t - rotation @ ca.DM(joint.child_point)
         self.transform = _Transform(rotation.T, r)
         if not joint.dofs:
             self.S = ca.SX(6, 0)
