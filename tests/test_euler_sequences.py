@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from pinocchio_models import mass_and_bias, pinocchio_model
 from test_examples3d import nlpsol_plain
-from test_spatial_dynamics import absolute_state, accelerations, body_points, random_tree, rk4
+from test_spatial_dynamics import absolute_state, accelerations, assert_same_motion, body_points, random_tree, rk4
 
 from absgen.analysis.consistency import euler_rolls, roll_bound_warnings, singularity_warnings
 from absgen.model import ModelError, load_model, parse_model
@@ -100,23 +100,15 @@ def test_absolute_angles_in_another_sequence_map_to_the_relative_state(name: str
     for joint in model.joints:
         angles = absolute.names[absolute.coordinate_slice(joint.name)][-3:]
         assert angles == tuple(f"{joint.child}.{a}" for a in euler_angle_names(model.body(joint.child).euler))
-    to_q = q_of_joints(model, "absolute")
-    f = ca.Function("f", [absolute.q, dyn_abs.v], [absolute.constraints, dyn_abs.Jc @ dyn_abs.v,
-                                                     absolute.joint_angle, absolute.joint_rates @ dyn_abs.v])
-    rng = np.random.default_rng(30)
+    assert_same_motion(model, dyn_abs, dyn_rel, np.random.default_rng(30))
+    to_q = q_of_joints(model, "absolute")   # and q_of_joints is that map
+    rng = np.random.default_rng(31)
     for _ in range(3):
         q_rel, v_rel = rng.uniform(-0.6, 0.6, dyn_rel.nq), rng.uniform(-1, 1, dyn_rel.nq)
         q_abs, v_abs = absolute_state(model, q_rel, v_rel)
         mapped_q, mapped_v = (np.array(x).ravel() for x in to_q(q_rel, v_rel))
         np.testing.assert_allclose(mapped_q, q_abs, atol=1e-12)
         np.testing.assert_allclose(mapped_v, v_abs, atol=1e-12)
-        phi, phi_rate, joints, rates = (np.array(x).ravel() for x in f(q_abs, v_abs))
-        np.testing.assert_allclose(phi, 0.0, atol=1e-12)
-        np.testing.assert_allclose(phi_rate, 0.0, atol=1e-12)
-        np.testing.assert_allclose(joints, q_rel, atol=1e-12)
-        np.testing.assert_allclose(rates, v_rel, atol=1e-12)
-        np.testing.assert_allclose(np.array(body_points(dyn_abs)(q_abs)), np.array(body_points(dyn_rel)(q_rel)),
-                                   atol=1e-12)
 
 
 @pytest.mark.parametrize("name", ["ZYX", "XZY"])

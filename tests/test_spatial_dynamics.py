@@ -287,11 +287,18 @@ def test_absolute_constraints_vanish_at_mapped_relative_states(seed: int, n_bodi
             joint.name, joint.child)
         assert relative.coordinate_slice(joint.name) == model.coordinate_slice(joint.name)
     assert absolute.constraints.numel() == len(absolute.constraint_names) == sum(k.absolute_constraints for k in kinds)
+    assert_same_motion(model, dyn_abs, dyn_rel, np.random.default_rng(200 + seed))
+
+
+def assert_same_motion(model: Model, dyn_abs, dyn_rel, rng: np.random.Generator, states: int = 3) -> None:
+    """At ``states`` random relative states mapped to absolute ones (``absolute_state``): φ = 0
+    and J_c q̇ = 0, the joint-space map gives back the relative q and its rate Jacobian the
+    relative q̇, and the bodies are where the relative formulation puts them (all to 1e-12)."""
+    absolute = dyn_abs.coords
     phi = ca.Function("phi", [absolute.q, dyn_abs.v], [absolute.constraints, absolute.joint_angle,
                                                          dyn_abs.Jc @ dyn_abs.v, absolute.joint_rates @ dyn_abs.v])
-    rng = np.random.default_rng(200 + seed)
-    for _ in range(3):
-        q_rel, v_rel = rng.uniform(-0.6, 0.6, relative.nq), rng.uniform(-1, 1, relative.nq)
+    for _ in range(states):
+        q_rel, v_rel = rng.uniform(-0.6, 0.6, dyn_rel.nq), rng.uniform(-1, 1, dyn_rel.nq)
         q_abs, v_abs = absolute_state(model, q_rel, v_rel)
         residual, joints, residual_rate, joint_rates = (np.array(x).ravel() for x in phi(q_abs, v_abs))
         np.testing.assert_allclose(residual, 0.0, atol=1e-12)
