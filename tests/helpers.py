@@ -117,3 +117,15 @@ def valid_option_value(name: str, entry: dict) -> str | int | float:
     if lo is not None and hi is not None:
         return (lo + hi) / 2
     return 1.0 if lo is None and hi is None else lo + 1.0 if hi is None else hi - 1.0
+
+
+class QResult:
+    """The two things the roll-bound checks (``absgen.analysis.consistency``) read of a Result:
+    its layout and its q."""
+
+    def __init__(self, layout: dict, q: np.ndarray) -> None:
+        self.layout, self._q = layout, q
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        assert name == "q"
+        return self._q

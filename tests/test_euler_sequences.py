@@ -17,6 +17,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
+from helpers import QResult
 from pinocchio_models import mass_and_bias, pinocchio_model
 from test_examples3d import nlpsol_plain
 from test_spatial_dynamics import absolute_state, accelerations, assert_same_motion, body_points, random_tree, rk4
@@ -195,21 +196,12 @@ def test_a_floating_base_in_zyx_names_and_bounds_its_pitch() -> None:
     layout = layout_of(problem, kernel_functions(problem))
     q = np.zeros((layout["N"], layout["nq"]))
     q[3, 4] = 1.3
-    res = _Fake(layout, q)
+    res = QResult(layout, q)
     (line,) = roll_bound_warnings(res)
     assert line.startswith("base: pitch +1.3000 rad rests on its bound at 1 node(s)")
     q[3, 4] = math.pi / 2 - 0.01
     (line,) = singularity_warnings(res)
     assert line.startswith("base: pitch +1.5608 rad at node 3") and "singularity pitch = ±π/2" in line
-
-
-class _Fake:
-    def __init__(self, layout: dict, q: np.ndarray) -> None:
-        self.layout, self._q = layout, q
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        assert name == "q"
-        return self._q
 
 
 def test_bad_and_misplaced_sequences_are_refused_with_the_fix() -> None:

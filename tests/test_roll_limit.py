@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import QResult
 
 from absgen.analysis.consistency import consistency, roll_bound_warnings, rolls_on_bound
 from absgen.model import ModelError, load_model, parse_model
@@ -109,28 +110,16 @@ def test_a_planar_body_has_no_roll_limit() -> None:
         parse_model(text)
 
 
-
-class _Res:
-    """The two things rolls_on_bound reads of a Result: its layout and q."""
-
-    def __init__(self, layout: dict, q: np.ndarray) -> None:
-        self.layout, self._q = layout, q
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        assert name == "q"
-        return self._q
-
-
 def test_the_consistency_check_names_a_roll_resting_on_its_bound() -> None:
     layout = _layout(transcribe(load_model(EXAMPLES / "monoped3d.yaml"), "absolute"))
     names = layout["coordinates"]
     q = np.zeros((layout["N"], layout["nq"]))
-    assert rolls_on_bound(_Res(layout, q)) == []
+    assert rolls_on_bound(QResult(layout, q)) == []
     q[7:10, names.index("thigh.roll")] = -1.3 + 1e-9   # on the bound, inside Ipopt's relaxation
     q[12, names.index("shank.roll")] = 1.299            # near it, not on it
-    found = rolls_on_bound(_Res(layout, q))
+    found = rolls_on_bound(QResult(layout, q))
     assert [(owner, list(nodes)) for owner, nodes, _ in found] == [("thigh", [7, 8, 9])]
-    (line,) = roll_bound_warnings(_Res(layout, q))
+    (line,) = roll_bound_warnings(QResult(layout, q))
     assert line.startswith("thigh: roll -1.3000 rad rests on its bound at 3 node(s), first node 7")
     assert "roll_limit" in line
 
@@ -144,7 +133,7 @@ def test_the_consistency_report_counts_rolls_on_bound() -> None:
     nodes[3:5, q["offset"] + names.index("base.roll")] = 1.3
     blocks = {b["name"]: b for b in layout["node"]}
 
-    class Res(_Res):
+    class Res(QResult):
         g = np.zeros(layout["n_g"])
         constr_viol = 0.0
 
