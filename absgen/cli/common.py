@@ -98,9 +98,10 @@ def load_model_file(path: str) -> Any:
         raise UsageProblem(f"{path}: no such file") from None
 
 
-def recorded_model_file(result: Any, result_file: str, wanted_for: str, alternative: str = "") -> str:
-    """The model file ``result`` names (``Result.model_file``, recorded by ``absgen solve
-    MODEL.yaml``), for a command run without --model; a UsageProblem when it names none, or one
+def recorded_model(result: Any, result_file: str, wanted_for: str, alternative: str = "") -> tuple[str, Any]:
+    """(path, Model) of the model file ``result`` names (``Result.model_file``, recorded by
+    ``absgen solve MODEL.yaml``), for a command run without --model, read once; a UsageProblem
+    when it names none, or one
     that no longer exists or no longer describes the result's robot (its hash is not the
     layout's ``model_sha256``). ``wanted_for`` says what the model is needed for, ``alternative``
     another option that would do (" or --solver DIR")."""
@@ -119,7 +120,7 @@ def recorded_model_file(result: Any, result_file: str, wanted_for: str, alternat
         raise UsageProblem(f"{result_file}: was solved for {path}, whose bodies, joints or contacts have "
                            "changed since; give --model with the file it was solved for")
     err.print(f"model: {path} (the file {result_file} was solved for)", markup=False)
-    return path
+    return path, model
 
 
 def check_writable_file(path: str | Path, what: str) -> Path:

@@ -24,7 +24,7 @@ from absgen.cli.common import (
     load_model_file,
     load_result_file,
     load_solver_folder,
-    recorded_model_file,
+    recorded_model,
     refuse_inputs_as_outputs,
     write_all_atomically,
 )
@@ -103,11 +103,11 @@ def export_command(result_file: str, table: str, rate: float | None, model: str 
     if kind == "parquet":
         _require_pyarrow()
     result = load_result_file(result_file, "RESULT")
-    if model is None and _needs_model(result.layout, solver):
-        model = (recorded_model_file(result, result_file, "the contact positions") if result.layout.get("contacts")
-                 else recorded_model_file(result, result_file, "the joint angles", " or --solver DIR"))
-        refuse_inputs_as_outputs({"--out": out_path, "--out (sidecar)": sidecar}, {"--model": model})
     loaded = load_model_file(model) if model else None
+    if model is None and _needs_model(result.layout, solver):
+        model, loaded = (recorded_model(result, result_file, "the contact positions") if result.layout.get("contacts")
+                         else recorded_model(result, result_file, "the joint angles", " or --solver DIR"))
+        refuse_inputs_as_outputs({"--out": out_path, "--out (sidecar)": sidecar}, {"--model": model})
     if solver:
         try:
             result.attach(load_solver_folder(solver))

@@ -14,7 +14,7 @@ from absgen.cli.common import (
     load_model_file,
     load_result_file,
     load_solver_folder,
-    recorded_model_file,
+    recorded_model,
     refuse_inputs_as_outputs,
     refuse_unnamed_overwrite,
     replaced_or_wrote,
@@ -79,7 +79,9 @@ def plot(result_file: str, png: str | None, gif: str | None, strip: str | None,
     result = load_result_file(result_file, "RESULT")
     if (gif_path is not None or strip_path is not None) and not (solver or model):
         option = "--animate" if gif_path is not None else "--filmstrip"
-        model = recorded_model_file(result, result_file, option, " or --solver DIR")
+        model, recorded = recorded_model(result, result_file, option, " or --solver DIR")
+    else:
+        recorded = None
     from absgen.view import plot as plots
 
     try:
@@ -88,7 +90,8 @@ def plot(result_file: str, png: str | None, gif: str | None, strip: str | None,
             result.attach(handle)  # its joint-space maps: joint angles rather than world angles
         writes = [(png_path, lambda tmp: plots.plot_result(result, tmp), "--out")] if png_path else []
         if gif_path is not None or strip_path is not None:
-            source = handle if handle is not None else _model_for(model or "", result)
+            source = (handle if handle is not None else recorded if recorded is not None
+                      else _model_for(model or "", result))
             motion = plots.stick_motion(result, source)
         if gif_path is not None:
             writes.append((gif_path, lambda tmp: plots.write_gif([motion], tmp), "--animate"))

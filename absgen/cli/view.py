@@ -13,7 +13,7 @@ from absgen.cli.common import (
     error_text,
     load_model_file,
     load_result_file,
-    recorded_model_file,
+    recorded_model,
     refuse_inputs_as_outputs,
     write_atomically,
 )
@@ -70,10 +70,11 @@ def view_command(result_file: str, model_file: str | None, html_file: str | None
             raise UsageProblem(f"--html {target}: exists; pass --force to replace it, or give another file")
     result = load_result_file(result_file, "RESULT")
     if model_file is None:
-        model_file = recorded_model_file(result, result_file, "absgen view")
+        model_file, model = recorded_model(result, result_file, "absgen view")
+    else:
+        model = load_model_file(model_file)
     if target is not None:
         refuse_inputs_as_outputs({"--html": target}, {"RESULT": result_file, "--model": model_file})
-    model = load_model_file(model_file)
     try:
         shown = browser.view_result(result, model, meshes=not no_meshes, open_browser=False)
     except (KeyError, ValueError) as exc:
