@@ -204,6 +204,13 @@ def test_a_floating_base_in_zyx_names_and_bounds_its_pitch() -> None:
     assert line.startswith("base: pitch +1.5608 rad at node 3") and "singularity pitch = ±π/2" in line
 
 
+@pytest.mark.parametrize("value", ["1e308", ".nan", '"ZYX\\n"', "zyx", "[Z, Y, X]", '"ZY\\"X"', "null"])
+def test_hostile_sequence_values_are_refused_at_the_field(value: str) -> None:
+    with pytest.raises(ModelError) as error:
+        parse_model(_with_euler(MONOPED, {"thigh": value}))
+    assert "bodies.thigh.euler" in str(error.value)
+
+
 def test_bad_and_misplaced_sequences_are_refused_with_the_fix() -> None:
     with pytest.raises(ModelError) as error:
         parse_model(_with_euler(MONOPED, {"thigh": "ZXZ"}))
