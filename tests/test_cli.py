@@ -387,6 +387,23 @@ def test_an_unknown_ipopt_option_is_reported_once(built) -> None:
     assert text.count("no_such_option") == 1, text
 
 
+@pytest.mark.compile
+def test_a_notebook_cell_gets_plain_progress_not_spinner_frames(built) -> None:
+    """A Jupyter kernel runs `!absgen solve` with FORCE_COLOR=1 and stderr a pipe (ipykernel
+    sets it, measured): rich takes that for a terminal, so the status line would be printed
+    frame by frame. The progress must be the plain lines of a non-terminal instead."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "FORCE_COLOR": "1", "CLICOLOR_FORCE": "1", "TERM": "xterm-color"}
+    proc = subprocess.run([sys.executable, "-m", "absgen.cli", "solve", str(built(1, "relative").path)],
+                          capture_output=True, text=True, timeout=120, env=env)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "\x1b[2K" not in proc.stderr and "\r" not in proc.stderr, proc.stderr[:400]
+    assert "solving " in proc.stderr and "): iteration    0 " in proc.stderr
+
+
 def test_save_with_both_formulations_names_two_files_checked_up_front(tmp_path: Path) -> None:
     from absgen.cli.common import UsageProblem
     from absgen.cli.solve import save_paths

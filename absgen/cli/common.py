@@ -21,8 +21,19 @@ from rich.markup import escape
 EXIT_OK, EXIT_USER, EXIT_BUILD, EXIT_NOT_CONVERGED = 0, 1, 2, 3
 """Exit statuses of every command (each command's --help lists those it can return)."""
 
-err = Console(stderr=True, highlight=False, soft_wrap=True)
-out = Console(highlight=False, soft_wrap=True)
+
+def _animated(stream: Any) -> bool | None:
+    """Whether rich may animate (spinners, rewritten status lines) on ``stream``: only on a real
+    terminal. A Jupyter kernel sets FORCE_COLOR=1, which rich takes for a terminal; without this,
+    ``!absgen build`` in a notebook cell prints every spinner frame. None: rich decides."""
+    try:
+        return None if stream.isatty() else False
+    except (AttributeError, ValueError):
+        return False
+
+
+err = Console(stderr=True, highlight=False, soft_wrap=True, force_interactive=_animated(sys.stderr))
+out = Console(highlight=False, soft_wrap=True, force_interactive=_animated(sys.stdout))
 
 
 class UsageProblem(click.ClickException):

@@ -68,12 +68,12 @@ def solve_display(console: Console, label: str, quiet: bool,
                   live: bool | None = None) -> Iterator[SolveProgress | None]:
     """The progress callback for one solve (None when ``quiet``), with its status line open.
 
-    live defaults to whether ``console`` is a terminal.
+    live defaults to whether ``console`` may animate (an interactive terminal).
     """
     if quiet:
         yield None
         return
-    show = SolveProgress(console, label, console.is_terminal if live is None else live)
+    show = SolveProgress(console, label, console.is_interactive if live is None else live)
     if show.live:
         with console.status(f"solving {escape(label)}") as status:
             show.status = status
@@ -102,7 +102,7 @@ class RunDisplay:
         import time
 
         self.console = console
-        self.live = console.is_terminal if live is None else live
+        self.live = console.is_interactive if live is None else live
         self.interval = interval
         self._clock = time.monotonic
         self._progress: Any = None

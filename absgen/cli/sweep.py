@@ -165,7 +165,7 @@ def sweep_command(folder: str, axes: Sequence[str], fixed: Sequence[str], seeds:
     load_solver_folder(folder)  # a clear message for a folder that is not a (sound) build
     target = Path(out_dir) if out_dir else Path("sweeps") / Path(folder).resolve().name
     plot_path = _checked_outputs(folder, target, plot_file)
-    display = SweepDisplay(f"sweep {Path(folder).name}", live=err.is_terminal)
+    display = SweepDisplay(f"sweep {Path(folder).name}", live=err.is_interactive)
     try:
         with display if not quiet else _Null():
             table = sweep(folder, grid, seeds, params=params, options=ipopt, out=target, jobs=jobs,
