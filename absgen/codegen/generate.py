@@ -6,7 +6,9 @@ Three kinds of output:
    block, body kinematics, the joint-space maps), as CasADi's code generator writes it. One copy per block, never
    per node; each large kernel in a translation unit of its own and the kernels a solve evaluates
    at every node apart from the others (``kernel_units``), each file compiled at an optimisation
-   level chosen by its size and that evaluation share (``optimisation_flags``).
+   level chosen by its size and that evaluation share (``optimisation_flags``); a large hot kernel
+   that gcc's full register allocators would take long on is written with CasADi's work vector
+   instead of locals (``codegen.gcc_cost``).
 2. Files rendered by jinja2 from the top-level ``templates/`` folder, one template per output
    file, all from one JSON-ready context (see ``render_context``).
 3. ``layout.json`` (the context's layout part) and a verbatim copy of the runtime package (``absgen/runtime/``) so
@@ -29,6 +31,7 @@ import jinja2
 
 from absgen._version import __version__
 from absgen.codegen import escape
+from absgen.codegen.gcc_cost import kernel_shape, uses_work_vector
 from absgen.codegen.template_cache import template_cache
 from absgen.nlp.kernels import (
     JOINT_MAP_ROLES,
@@ -110,11 +113,18 @@ def kernel_list(problem: Problem, functions: dict[str, dict[str, ca.Function]]) 
     return added
 
 
-def _dump(stem: str, fs: list[ca.Function]) -> str:
+def codegen_options(work_vector: bool = False) -> dict[str, Any]:
+    """CasADi's CodeGenerator options of every kernels unit; ``work_vector``: temporaries in the
+    caller's work vector ``w`` rather than locals (``avoid_stack``, see codegen.gcc_cost)."""
+    return {"with_header": True, "casadi_int": "int", "casadi_real": "double",
+            **({"avoid_stack": True} if work_vector else {})}
+
+
+def _dump(stem: str, fs: list[ca.Function], work_vector: bool = False) -> str:
     """One translation unit's C, as ``CodeGenerator.generate`` would write ``<stem>.c``: CasADi's
     helpers (casadi_sq, sparsity tables, ...) are static or carry the ``<stem>_`` prefix, so
     units link together without clashes."""
-    cg = ca.CodeGenerator(f"{stem}.c", {"with_header": True, "casadi_int": "int", "casadi_real": "double"})
+    cg = ca.CodeGenerator(f"{stem}.c", codegen_options(work_vector))
     for f in fs:
         cg.add(f)
     return _casadi_prolog() + cg.dump() + _CASADI_EPILOG
@@ -143,8 +153,8 @@ def kernel_units(problem: Problem, functions: dict[str, dict[str, ca.Function]]
     kernels' evaluation share calls for (compile_units). First the shared units of the small hot
     kernels (``<name>_kernels``, then ``<name>_kernels_shared_<i>``: shared_units), then those of
     the small cold kernels (``<name>_kernels_cold``, ``<name>_kernels_cold_shared_<i>``), then one
-    unit per function over SPLIT_BYTES in kernel_list order. Sizes are those of the function's C
-    alone, so the split is a pure function of the problem."""
+    unit per function over SPLIT_BYTES in kernel_list order (its C from _large_kernel_text). Sizes
+    are those of the function's C alone, so the split is a pure function of the problem."""
     stem = f"{problem.name}_kernels"
     hot = hot_kernels(problem, functions)
     small: dict[bool, list[tuple[ca.Function, int]]] = {True: [], False: []}
@@ -153,7 +163,7 @@ def kernel_units(problem: Problem, functions: dict[str, dict[str, ca.Function]]
         own_stem = f"{stem}_{_unit_suffix(problem.name, f.name())}"
         text = _dump(own_stem, [f])
         if len(text) > SPLIT_BYTES:
-            large.append((own_stem, [f], text))
+            large.append((own_stem, [f], _large_kernel_text(own_stem, f, text, f.name() in hot)))
         else:
             small[f.name() in hot].append((f, len(text)))
     grouped = shared_units(stem, small[True]) + shared_units(f"{stem}_cold", small[False])
@@ -162,6 +172,16 @@ def kernel_units(problem: Problem, functions: dict[str, dict[str, ca.Function]]
     if len(set(stems)) != len(stems):  # a kernel named like a shared unit: never silently overwrite
         raise RuntimeError(f"two kernels translation units would share a name: {sorted(stems)}")
     return [*shared, *large]
+
+
+def _large_kernel_text(stem: str, f: ca.Function, text: str, hot: bool) -> str:
+    """The C of a kernel in a unit of its own: ``text`` (its C with locals), or its C with the work
+    vector where gcc_cost.uses_work_vector says so for a hot kernel that compiles at -O1 either way
+    (optimisation_flags of both texts' sizes: the work vector's C is about 18 % larger)."""
+    if not (hot and optimisation_flags(len(text)) == ["-O1"] and uses_work_vector(*kernel_shape(text))):
+        return text
+    work = _dump(stem, [f], work_vector=True)
+    return work if optimisation_flags(len(work)) == ["-O1"] else text
 
 
 def shared_units(stem: str, small: list[tuple[ca.Function, int]]) -> list[tuple[str, list[ca.Function]]]:
@@ -240,7 +260,8 @@ int {f}_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, ca
 
 def _work_sizes(c_text: str, name: str) -> dict[str, str]:
     """sz_arg, sz_res, sz_iw, sz_w as the generated ``<name>_work`` function sets them (the
-    code generator's own sizes: SX work variables become locals, so sz_w is usually 0)."""
+    code generator's own sizes: SX work variables become locals, so sz_w is 0, unless the kernel
+    is written with the work vector: then its temporaries' count)."""
     match = re.search(rf"^CASADI_SYMBOL_EXPORT int {name}_work\(.*\{{\n"
                       r"  if \(sz_arg\) \*sz_arg = (\d+);\n  if \(sz_res\) \*sz_res = (\d+);\n"
                       r"  if \(sz_iw\) \*sz_iw = (\d+);\n  if \(sz_w\) \*sz_w = (\d+);\n", c_text, re.MULTILINE)
@@ -386,7 +407,10 @@ def optimisation_flags(size: int, hot: bool = True) -> list[str]:
     where -O1 alone would take a minute or more. A cold file compiles at -O0 whatever its size:
     its kernels run at most once per iteration, so their slower evaluation (2.75x -O1's on the
     spatial monoped) does not show in a solve, while -O1 would cost 2-3x the compile time
-    (docs/benchmarks.md, "First build and rebuilds").
+    (docs/benchmarks.md, "First build and rebuilds"). The byte size does not predict gcc's -O1
+    time well (Solo-12's 1.76 MB relative Hessian: 61 s, quadruped3d's 2.53 MB one: 11 s); the
+    kernels where it would be long are written with the work vector instead (codegen.gcc_cost,
+    kernel_units), which keeps their -O1.
     """
     if not hot:
         return ["-O0"]
