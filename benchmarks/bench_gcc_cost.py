@@ -6,9 +6,9 @@ Subcommands (run with the worktree's absgen on PYTHONPATH):
 
 * ``shape FILE.c...``: each CasADi C file's statements and conditionals (gcc_cost.kernel_shape),
   their product against gcc 12's 2^26, and whether the rule writes it with the work vector.
-* ``run [--cases solo12:relative,...] [--rounds 2] [--no-solve] [--rules locals,rule]``: for each case and round, a cold
-  build (``absgen.build.pipeline.build``, forced, ``ABSGEN_OBJECT_CACHE=0``) under each rule,
-  their order flipping every round (``locals``: gcc_cost.WORK_VECTOR_MIN_STATEMENTS set out of
+* ``run [--cases solo12:relative,...] [--rounds 2] [--no-solve] [--rules locals,rule]``: for
+  each case and round, a cold build (``absgen.build.pipeline.build``, forced,
+  ``ABSGEN_OBJECT_CACHE=0``) under each rule, their order flipping every round (``locals``: gcc_cost.WORK_VECTOR_MIN_STATEMENTS set out of
   reach, which is the rule before 2026-12-22; ``rule``: as shipped), then a solve from the model's
   default start. Printed per build: the kernels written with the work vector, the build's CPU
   seconds (this process, ``RUSAGE_SELF``, plus gcc, ``RUSAGE_CHILDREN``), the solve's CPU seconds
