@@ -10,7 +10,10 @@ Solved_To_Acceptable_Level), the median iterations with quartiles and range over
 solve (``time.process_time`` around it: the machine is shared, so no wall times), then the
 per-seed statuses.
 
-``--roll-bound R`` replaces the bounds on every ZXY Euler triple's roll in q (every body's
+``--start`` chooses the random start: ``default`` (``random_guess(seed)`` as a user gets it: the
+smooth, lifted start in space), ``smooth`` or ``white`` (``random_guess(seed, smooth=True/False)``;
+white is independent N(0, 0.5²) noise per node, the start of the measurements before
+2026-12-22 13:00 UTC). ``--roll-bound R`` replaces the bounds on every ZXY Euler triple's roll in q (every body's
 world roll in absolute coordinates, a floating base's and a ball joint's own roll in relative
 ones; ``absgen.analysis.consistency.euler_rolls``) by ±R through ``Solver.set_bounds`` (no
 rebuild), ``--roll-bound none`` removes them: how the margin of the default roll bound
@@ -65,11 +68,15 @@ def phi_at_start(solver: Solver, x: np.ndarray) -> float | None:
     return float(np.max(np.abs(g[block["offset"]:block["offset"] + block["count"] * block["rows"]])))
 
 
-def run_one(solver: Solver, seeds: int, max_iter: int, first: int = 0) -> dict[str, Any]:
-    """Seeds first … first + seeds − 1 of one solver: statuses, iterations, CPU seconds, start residuals."""
+STARTS = {"default": None, "smooth": True, "white": False}
+
+
+def run_one(solver: Solver, seeds: int, max_iter: int, first: int = 0, start: str = "default") -> dict[str, Any]:
+    """Seeds first … first + seeds − 1 of one solver from the ``start`` kind of random start
+    (STARTS): statuses, iterations, CPU seconds, start residuals."""
     runs = []
     for seed in range(first, first + seeds):
-        guess = solver.random_guess(seed)
+        guess = solver.random_guess(seed, smooth=STARTS[start])
         phi = phi_at_start(solver, guess)
         t0 = time.process_time()
         res = solver.solve(guess=guess, options={"max_iter": max_iter, "print_level": 0})
@@ -98,10 +105,12 @@ def main() -> None:
     parser.add_argument("--max-iter", type=int, default=1000)
     parser.add_argument("--roll-bound", default=None,
                         help="replace the roll bounds by ±R (rad), or 'none' to remove them")
+    parser.add_argument("--start", default="default", choices=sorted(STARTS),
+                        help="the random start: default (random_guess's own), smooth or white")
     parser.add_argument("--json", type=Path, help="also write every number here")
     args = parser.parse_args()
     record: dict[str, Any] = {"seeds": args.seeds, "max_iter": args.max_iter, "roll_bound": args.roll_bound,
-                              "results": {}}
+                              "start": args.start, "results": {}}
     for name in args.models:
         model = load_model(EXAMPLES / f"{name}.yaml")
         for form in args.formulations:
@@ -110,9 +119,10 @@ def main() -> None:
             if args.roll_bound is not None:
                 roll_bounds(solver, None if args.roll_bound == "none" else float(args.roll_bound))
             print(f"{name} {form}:", flush=True)
-            record["results"][f"{name} {form}"] = run_one(solver, args.seeds, args.max_iter, args.first_seed)
+            record["results"][f"{name} {form}"] = run_one(solver, args.seeds, args.max_iter, args.first_seed,
+                                                                 args.start)
     print(f"\nseeds {args.first_seed}..{args.first_seed + args.seeds - 1}, max_iter {args.max_iter}, roll bound "
-          f"{'default' if args.roll_bound is None else args.roll_bound}")
+          f"{'default' if args.roll_bound is None else args.roll_bound}, start {args.start}")
     print(f"{'model, formulation':<24} {'converged':>9} {'median it':>9} {'IQR':>11} {'range':>10} "
           f"{'median it (conv.)':>17} {'median CPU s':>12}")
     for key, r in record["results"].items():
