@@ -13,7 +13,9 @@ per-seed statuses.
 ``--start`` chooses the random start: ``default`` (``random_guess(seed)`` as a user gets it: the
 smooth, lifted start in space), ``smooth`` or ``white`` (``random_guess(seed, smooth=True/False)``;
 white is independent N(0, 0.5²) noise per node, the start of the measurements before
-2026-12-22 13:00 UTC). ``--roll-bound R`` replaces the bounds on every ZXY Euler triple's roll in q (every body's
+2026-12-22 13:00 UTC; docs/benchmarks.md, "A smooth, lifted random start").
+
+``--roll-bound R`` replaces the bounds on every ZXY Euler triple's roll in q (every body's
 world roll in absolute coordinates, a floating base's and a ball joint's own roll in relative
 ones; ``absgen.analysis.consistency.euler_rolls``) by ±R through ``Solver.set_bounds`` (no
 rebuild), ``--roll-bound none`` removes them: how the margin of the default roll bound
@@ -22,6 +24,7 @@ ten seeds").
 
     PYTHONPATH=. python benchmarks/bench_convergence.py --out /tmp/conv --models monoped3d
     PYTHONPATH=. python benchmarks/bench_convergence.py --models monoped3d --roll-bound 1.2 --formulations absolute
+    PYTHONPATH=. python benchmarks/bench_convergence.py --models monoped3d --start white --first-seed 10
 """
 
 from __future__ import annotations
