@@ -139,6 +139,9 @@ def test_the_white_start_is_per_node_and_the_smooth_one_moves_less(monoped: Solv
     smooth = monoped.random_guess(3).reshape(lay["N"], lay["nz"])
     rates = slice(lay["nq"], 2 * lay["nq"])
     assert np.abs(smooth[:, rates]).max() < np.abs(white[:, rates]).max() / 3
+    for bad in ("yes", 1, 0.0):
+        with pytest.raises(TypeError, match="smooth: expected None, True or False"):
+            monoped.random_guess(0, smooth=bad)
 
 
 @pytest.mark.slow

@@ -123,6 +123,8 @@ class Guesses(CompiledFunctions):
         rotation, not a continuation of the previous node's (measured against the
         alternatives in the same section). Same seed, same joint-space postures, in either
         formulation."""
+        if smooth is not None and not isinstance(smooth, (bool, np.bool_)):
+            raise TypeError(f"smooth: expected None, True or False, got {describe(smooth)}")
         lay = self.layout
         p = self.param_vector(params)
         N, h = lay["N"], self._step(p)
@@ -133,7 +135,7 @@ class Guesses(CompiledFunctions):
         if lay.get("mesh") is not None:  # each point's own interval step
             dt = np.repeat(_mesh.layout_steps(lay, h), _mesh.stride_of(lay))[:, None]
             dt = dt if spacing is None else dt * spacing[:, None]
-        smooth = lay.get("dimension") == 3 if smooth is None else smooth
+        smooth = lay.get("dimension") == 3 if smooth is None else bool(smooth)
         rng = np.random.default_rng(seed)
         if smooth:
             noise = smooth_noise(rng, np.broadcast_to(dt, (N, 1))[1:, 0], spread, lay["nj"])
