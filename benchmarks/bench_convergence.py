@@ -74,15 +74,17 @@ def phi_at_start(solver: Solver, x: np.ndarray) -> float | None:
 STARTS = {"default": None, "smooth": True, "white": False}
 
 
-def run_one(solver: Solver, seeds: int, max_iter: int, first: int = 0, start: str = "default") -> dict[str, Any]:
+def run_one(solver: Solver, seeds: int, max_iter: int, first: int = 0, start: str = "default",
+            options: dict[str, Any] | None = None) -> dict[str, Any]:
     """Seeds first … first + seeds − 1 of one solver from the ``start`` kind of random start
-    (STARTS): statuses, iterations, CPU seconds, start residuals."""
+    (STARTS), with Ipopt ``options`` on top of the runtime's: statuses, iterations, CPU
+    seconds, start residuals."""
     runs = []
     for seed in range(first, first + seeds):
         guess = solver.random_guess(seed, smooth=STARTS[start])
         phi = phi_at_start(solver, guess)
         t0 = time.process_time()
-        res = solver.solve(guess=guess, options={"max_iter": max_iter, "print_level": 0})
+        res = solver.solve(guess=guess, options={**(options or {}), "max_iter": max_iter, "print_level": 0})
         cpu = time.process_time() - t0
         runs.append({"seed": seed, "status": res.status_name, "iterations": res.iterations,
                      "cpu_s": cpu, "objective": res.objective, "start_phi": phi,
@@ -98,6 +100,16 @@ def run_one(solver: Solver, seeds: int, max_iter: int, first: int = 0, start: st
             "median_cpu_s": statistics.median(r["cpu_s"] for r in runs) if runs else None}
 
 
+def _number(text: str) -> Any:
+    """An option's value as Ipopt takes it: an int, a float, or the string itself."""
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("/tmp/bench_convergence"))
@@ -110,10 +122,13 @@ def main() -> None:
                         help="replace the roll bounds by ±R (rad), or 'none' to remove them")
     parser.add_argument("--start", default="default", choices=sorted(STARTS),
                         help="the random start: default (random_guess's own), smooth or white")
+    parser.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                        help="an Ipopt option for every solve (repeatable), e.g. bound_relax_factor=0")
     parser.add_argument("--json", type=Path, help="also write every number here")
     args = parser.parse_args()
+    options = {k: _number(v) for k, v in (item.split("=", 1) for item in args.option)}
     record: dict[str, Any] = {"seeds": args.seeds, "max_iter": args.max_iter, "roll_bound": args.roll_bound,
-                              "start": args.start, "results": {}}
+                              "start": args.start, "options": options, "results": {}}
     for name in args.models:
         model = load_model(EXAMPLES / f"{name}.yaml")
         for form in args.formulations:
@@ -123,9 +138,9 @@ def main() -> None:
                 roll_bounds(solver, None if args.roll_bound == "none" else float(args.roll_bound))
             print(f"{name} {form}:", flush=True)
             record["results"][f"{name} {form}"] = run_one(solver, args.seeds, args.max_iter, args.first_seed,
-                                                                 args.start)
+                                                                 args.start, options)
     print(f"\nseeds {args.first_seed}..{args.first_seed + args.seeds - 1}, max_iter {args.max_iter}, roll bound "
-          f"{'default' if args.roll_bound is None else args.roll_bound}, start {args.start}")
+          f"{'default' if args.roll_bound is None else args.roll_bound}, start {args.start}, options {options}")
     print(f"{'model, formulation':<24} {'converged':>9} {'median it':>9} {'IQR':>11} {'range':>10} "
           f"{'median it (conv.)':>17} {'median CPU s':>12}")
     for key, r in record["results"].items():
