@@ -178,16 +178,19 @@ def roll_limits(dyn: Dynamics) -> dict[int, float]:
     """Position in q → ``Body.roll_limit`` of every singular Euler angle that is a coordinate of a
     spatial formulation: the middle angle of each body's own sequence (``euler``; its world roll
     ``<body>.roll`` for the default ZXY, ``<body>.pitch`` for ZYX) in absolute coordinates, the
-    floating base's ``<joint>.<middle angle>`` in relative ones (a body whose roll_limit is None
-    has none; ``joints.euler_triples``: the middle of a triple in q order). The variable bounds
-    apply them where no range bounds that entry already (a floating base's range on it wins),
-    so no body reaches its Euler singularity (middle angle ±π/2) unless the model asks for it
+    floating base's ``<joint>.<middle angle>`` and a ball joint's own ``<joint>.roll`` (its ZXY
+    angles in the joint frame, singular at roll ±π/2 like a body's) in relative ones, each with
+    the joint's child's limit (a body whose roll_limit is None has none; ``joints.euler_triples``:
+    the middle of a triple in q order). The variable bounds apply them where no range bounds that
+    entry already (a floating base's or ball joint's range on it wins), so no body or ball joint
+    reaches its Euler singularity (middle angle ±π/2) unless the model asks for it
     (``DEFAULT_ROLL_LIMIT``). {} in the plane."""
     model = dyn.coords.model
     if model.dimension != 3:
         return {}
     triples = euler_triples(dyn.coords.names)
-    owners = {joint.child: joint.name for joint in model.joints if joint.kind.is_floating}
+    owners = {joint.child: joint.name for joint in model.joints
+              if joint.kind.is_floating or joint.kind.name == "ball"}
     limits = {}
     for body in model.bodies:
         if body.roll_limit is None:
