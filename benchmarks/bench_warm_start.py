@@ -11,6 +11,7 @@ and its multipliers with ``warm_start_init_point``):
 
     python benchmarks/bench_warm_start.py generated/monoped3d --change 0.9 0.99 1.01 1.1
     python benchmarks/bench_warm_start.py generated/monoped3d --settings default
+    python benchmarks/bench_warm_start.py generated/monoped3d_relative --source-from generated/monoped3d_absolute
 """
 
 from __future__ import annotations
@@ -29,10 +30,15 @@ SETTINGS: dict[str, tuple[dict[str, Any], bool | None]] = {
     "primal-dual, pushes 1e-9": (dict.fromkeys(PUSH, 1e-9), True),
     "primal-dual, pushes 1e-3": (dict.fromkeys(PUSH, 1e-3), True),
     "primal": ({}, False),
+    "primal, multipliers 1": ({"bound_mult_init_method": "constant", "mu_init": 0.1}, False),
+    "primal, bound_push 1e-5": ({"bound_push": 1e-5, "bound_frac": 1e-5}, False),
+    "primal, mu-based, mu_init 1e-4": ({"bound_mult_init_method": "mu-based", "mu_init": 1e-4}, False),
 }
 """name → (options over absgen's, warm_start argument of Solver.solve: None is absgen's default
-for a Result: runtime.options.primal_only_warm_start and NEIGHBOUR_WARM_START_OPTIONS). Every
-start gets the model's barrier (the adaptive one for a spatial model) under these."""
+for a Result: runtime.warm's policy). Every start gets the model's barrier (the adaptive one for a
+spatial model) under these. "primal" (x alone) gets runtime.options.PRIMAL_WARM_START_OPTIONS
+(bound multipliers mu-based from mu_init 1e-3); "primal, multipliers 1" is x alone with Ipopt's
+defaults (the default for a spatial neighbour before 2026-12-22 13:00)."""
 
 
 def main() -> None:
@@ -43,10 +49,16 @@ def main() -> None:
     parser.add_argument("--change", type=float, nargs="+", default=[0.9, 0.99, 1.01, 1.1])
     parser.add_argument("--settings", nargs="+", default=list(SETTINGS), choices=list(SETTINGS))
     parser.add_argument("--max-iter", type=int, default=3000)
+    parser.add_argument("--source-from", help="solve this folder (the other formulation) first and start "
+                        "each source solve from its result carried over (guess_from): a source that converged")
     args = parser.parse_args()
     for folder in args.folders:
         solver = absgen.load(folder)
-        source = solver.solve(options={"max_iter": args.max_iter})
+        guess = None
+        if args.source_from:
+            other = absgen.load(args.source_from)
+            guess = solver.guess_from(other.solve(options={"max_iter": args.max_iter}))
+        source = solver.solve(guess=guess, options={"max_iter": args.max_iter})
         print(f"\n{solver.name} ({solver.formulation}): source {source.iterations} iterations, {source.status_name}")
         ratios: dict[str, list[float]] = {name: [] for name in args.settings}
         for change in args.change:

@@ -1,9 +1,10 @@
 """Warm starts of a spatial model (runtime.options.primal_only_warm_start), on the monoped's drop test.
 
-- After a change of the drop height, the default warm start from the previous Result is the
-  start from its x alone (the same iterations and bits as warm_start=False), and it needs fewer
-  iterations than the cold start of the changed problem (measured: 31 against 96 at +10 %);
-  the primal-dual start is still there when asked for.
+- After a change of the drop height, the default warm start from the previous Result tries its
+  multipliers for DUAL_BUDGET iterations and then starts from its x alone (the same bits as
+  warm_start=False, DUAL_BUDGET iterations more): after +1 % the multipliers converge (measured:
+  6 iterations against 79 cold), after +10 % they do not within the budget and x alone does
+  (10 + 31 against 126 cold); the primal-dual start without a budget is still there when asked for.
 - With the same parameters the multipliers are kept: the default is the primal-dual start,
   which converges in a few iterations.
 """
@@ -19,6 +20,8 @@ import pytest
 from absgen.build.pipeline import build
 from absgen.model import load_model
 from absgen.runtime import load
+from absgen.runtime.options import WARM_START_OPTIONS
+from absgen.runtime.warm import DUAL_BUDGET
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "monoped3d.yaml"
 OPTIONS = {"max_iter": 1000}
@@ -46,10 +49,26 @@ def test_after_a_parameter_change_the_default_warm_start_is_primal_and_beats_col
     warm = solver.solve(params=params, guess=source, options=OPTIONS)
     primal = solver.solve(params=params, guess=source, warm_start=False, options=OPTIONS)
     assert warm.success and cold.success
-    assert warm.iterations == primal.iterations and np.array_equal(warm.x, primal.x)
-    assert warm.iterations < cold.iterations
+    assert warm.iterations == primal.iterations + DUAL_BUDGET and np.array_equal(warm.x, primal.x)
+    assert warm.iterations <= 0.5 * cold.iterations  # issue 19's target for a 10 % change
     dual = solver.solve(params=params, guess=source, warm_start=True, options=OPTIONS)
-    assert dual.iterations != warm.iterations  # the multipliers were passed: another path
+    assert dual.iterations > DUAL_BUDGET  # the multipliers alone take longer: another path
+
+
+@pytest.mark.slow
+@pytest.mark.solve
+def test_after_a_small_change_the_multipliers_converge_within_their_budget(drop: dict[str, Any]) -> None:
+    """+1 % drop height: the default warm start is the primal-dual one (the same bits as
+    warm_start=True with pushes of 1e-9), within DUAL_BUDGET iterations and at most 0.2x the
+    cold start's (issue 19's target for a 1 % change)."""
+    solver, source = drop["solver"], drop["source"]
+    params = _higher(solver, 1.01)
+    cold = solver.solve(params=params, options=OPTIONS)
+    warm = solver.solve(params=params, guess=source, options=OPTIONS)
+    dual = solver.solve(params=params, guess=source, warm_start=True, options={**OPTIONS, **WARM_START_OPTIONS})
+    assert warm.success and cold.success
+    assert warm.iterations == dual.iterations < DUAL_BUDGET and np.array_equal(warm.x, dual.x)
+    assert warm.iterations <= 0.2 * cold.iterations
 
 
 @pytest.mark.slow

@@ -50,6 +50,16 @@ the same iterations on the pendulum (6-16 against 46-62 cold for ±1-10 % of its
 starts from x alone (primal_only_warm_start)."""
 
 
+PRIMAL_WARM_START_OPTIONS: dict[str, Any] = {"bound_mult_init_method": "mu-based", "mu_init": 1e-3}
+"""Ipopt options, over the cold-start ones, for a start from a solution's x alone (a Result or
+Start guess without its multipliers: a spatial neighbour's default, or warm_start=False): the
+bound multipliers start as mu_init / slack for mu_init = 1e-3, near the complementarity of a
+solution, instead of 1 (Ipopt's default, which the adaptive barrier answers by starting again
+far from it). On the monoped's drop test after a change of the drop height: 31-50 iterations
+against 39-269 from x with the default multipliers, 79-126 cold (docs/benchmarks.md, "Warm
+starts that try the multipliers first")."""
+
+
 def primal_only_warm_start(layout: Mapping[str, Any], same_params: bool) -> bool:
     """Whether a warm start from a Result keeps only its x (Ipopt then starts as from any guess):
     for a spatial model (dimension 3) whose parameters changed. Its contact problems made the

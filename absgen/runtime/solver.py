@@ -219,20 +219,19 @@ class Solver(Guesses):
         """Solve once.
 
         guess: None (straight line), a Result of this same problem (warm start from its primal
-        and dual solution unless warm_start=False; by default, absgen.runtime.warm: from x alone
-        for a spatial model whose parameters differ from the result's, and from the straight
-        line after all if that warm start has not converged in as many iterations as the
-        result's own solve took, both solves counted in the Result), a Start from
+        and dual solution unless warm_start=False; by default the policy of absgen.runtime.warm:
+        a spatial model whose parameters differ from the result's tries the multipliers briefly,
+        then x alone, then the straight line; every solve counted in the Result), a Start from
         ``guess_from`` (another formulation's result carried over) or ``shifted``, a dict of
-        per-node blocks (others from the straight line), or a full x vector (n_x). options: Ipopt options (name → str, int, float or bool;
-        True/False mean "yes"/"no"), checked against the linked Ipopt's own option list,
-        over the task's own (layout "ipopt": the model file's task.ipopt, and on a cold start of
-        a spatial model the adaptive barrier, SPATIAL_OPTIONS) over DEFAULT_OPTIONS.
-        progress: called with an ``Iteration`` after every Ipopt iteration (iteration 0 too);
-        returning False stops the solve (status User_Requested_Stop); an exception raised in it
-        stops the solve and is re-raised here. The first solve of the process tunes it for speed
-        and reproducibility unless ABSGEN_TUNE=0 (absgen.runtime.tuning: one BLAS thread, glibc malloc
-        keeping MUMPS's work arrays; ``tuning`` says what was done).
+        per-node blocks (others from the straight line), or a full x vector (n_x). options: Ipopt
+        options (name → str, int, float or bool; True/False mean "yes"/"no"), checked against the
+        linked Ipopt's own option list, over the task's own (layout "ipopt": the model file's
+        task.ipopt, and on a cold start of a spatial model the adaptive barrier, SPATIAL_OPTIONS)
+        over DEFAULT_OPTIONS. progress: called with an ``Iteration`` after every Ipopt iteration
+        (iteration 0 too); returning False stops the solve (status User_Requested_Stop); an
+        exception raised in it stops the solve and is re-raised here. The first solve of the
+        process tunes it unless ABSGEN_TUNE=0 (absgen.runtime.tuning: one BLAS thread, glibc
+        malloc keeping MUMPS's work arrays; ``tuning`` says what was done).
         """
         _tuning.ensure_tuned()
         if warm_start not in (None, True, False):
@@ -247,9 +246,15 @@ class Solver(Guesses):
         asked = {**self.task_options(), **(options or {})}
         start = _warm.start_options(self._cold_options(), self._warm_options(), guess, p, lam_g0 is not None)
         limit = _warm.max_iter_of({**start, **asked})
+        dual = _warm.dual_first(self.layout, self._warm_options(), guess, p, warm_start, limit)  # a spatial
+        tried = None if dual is None else self._run(  # neighbour's multipliers, briefly, before x alone
+            x0, *self._multipliers(guess), p, {**dual, **asked, "max_iter": _warm.DUAL_BUDGET}, progress)
+        if tried is not None and tried.status in _warm.SUCCESS:
+            return tried
+        limit -= 0 if tried is None else tried.iterations
         budget = _warm.fallback_budget(guess, p, warm_start, limit)
-        first = self._run(x0, lam_g0, lam_x0, p, {**start, **asked, **({"max_iter": budget} if budget else {})},
-                          progress)
+        first = self._run(x0, lam_g0, lam_x0, p, {**start, **asked, "max_iter": budget or limit}, progress)
+        first = first if tried is None else _warm.combined(tried, first)
         if budget is None or first.status != _warm.MAX_ITERATIONS_EXCEEDED:
             return first
         again = self._run(self._straight_line(p), None, None, p,
@@ -267,18 +272,16 @@ class Solver(Guesses):
         return self._result(p, iterated=watch.reported > 0)
 
     def _warm_options(self) -> dict[str, Any]:
-        """Defaults of a start from this problem's own primal-dual solution: the layout's "ipopt"
-        "warm_start" options (the model's barrier and WARM_START_OPTIONS; the same in the C
-        driver), or for a layout written before that entry the cold-start ones and WARM_START_OPTIONS."""
+        """Defaults of a start with multipliers: layout "ipopt" "warm_start" (the model's barrier and
+        WARM_START_OPTIONS, as in the C driver; before that entry: cold-start ones and those)."""
         entry = self.layout.get("ipopt", {}).get("warm_start")
         if entry is None:
             return {**self._cold_options(), **WARM_START_OPTIONS}
         return {o["name"]: o["value"] for o in entry}
 
     def _cold_options(self) -> dict[str, Any]:
-        """Defaults of a start without multipliers: the layout's "ipopt" "cold_start" options
-        (SPATIAL_OPTIONS for a spatial model, unless its task sets them itself; a layout written
-        before that entry existed: SPATIAL_OPTIONS by dimension)."""
+        """Defaults of a start without multipliers: layout "ipopt" "cold_start" (SPATIAL_OPTIONS for a
+        spatial model unless its task sets them; a layout before that entry: by dimension)."""
         if "ipopt" not in self.layout:
             return dict(SPATIAL_OPTIONS) if self.layout.get("dimension") == 3 else {}
         return {o["name"]: o["value"] for o in self.layout["ipopt"]["cold_start"]}
@@ -334,9 +337,7 @@ class Solver(Guesses):
     # ---------------------------------------------------------------- internals
 
     def _set_params(self, p: np.ndarray) -> None:
-        p = vector(p, self.layout["n_p"], "params")
-        rc = self._fn["set_params"](self._handle, self._in(p))
-        if rc:
+        if rc := self._fn["set_params"](self._handle, self._in(vector(p, self.layout["n_p"], "params"))):
             raise ValueError(f"{self._prefix}_set_params refused the parameters (code {rc}): "
                              "a value outside its range (see layout.json)")
 
@@ -356,19 +357,23 @@ class Solver(Guesses):
                ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
         """(x0, lam_g0, lam_x0) of ``solve``'s guess under the parameter vector ``p``; the
         multipliers are None unless a Result or Start warm-starts the solve."""
-        n_x, n_g = self.layout["n_x"], self.layout["n_g"]
+        n_x = self.layout["n_x"]
         if is_result(guess) or is_start(guess):
             self._check_same_problem(guess)
             x = vector(guess.x, n_x, "guess.x", locate=self._x_place)
             if not _warm.keeps_multipliers(self.layout, guess, p, warm_start):
                 return x, None, None
-            return (x, vector(guess.lam_g, n_g, "guess.lam_g", locate=self._g_place),
-                    vector(guess.lam_x, n_x, "guess.lam_x", locate=self._x_place))
+            return (x, *self._multipliers(guess))
         if guess is None:
             return self._straight_line(p), None, None
         if isinstance(guess, Mapping):
             return self._guess_from_blocks(guess, p), None, None
         return vector(guess, n_x, "guess", locate=self._x_place), None, None
+
+    def _multipliers(self, guess: Any) -> tuple[np.ndarray, np.ndarray]:
+        """(lam_g, lam_x) of a Result or Start guess, checked."""
+        return (vector(guess.lam_g, self.layout["n_g"], "guess.lam_g", locate=self._g_place),
+                vector(guess.lam_x, self.layout["n_x"], "guess.lam_x", locate=self._x_place))
 
     def _check_same_problem(self, guess: Any) -> None:
         """A Result (or Start) must come from this very problem for its vectors to mean anything."""

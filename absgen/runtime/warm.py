@@ -4,8 +4,12 @@ tests, the pendulum and the planar legged models (docs/benchmarks.md, "Warm star
 - The solution of this same problem (a Result solved with the same parameters, or a Start
   carried over between formulations) keeps its multipliers, with pushes of 1e-9.
 - A neighbour's (a Result solved with other parameters, a shifted Start) keeps them with pushes of
-  1e-3 in the plane, and is used by its x alone in space (options.primal_only_warm_start).
-- Every start keeps the model's barrier (the cold-start options).
+  1e-3 in the plane. In space (options.primal_only_warm_start) a default warm start from a
+  neighbour's Result first tries its multipliers with pushes of 1e-9 for DUAL_BUDGET iterations
+  (after a 1 % change of the drop height they converge in 3-8), and if that has not converged
+  starts again from its x alone, the bound multipliers set from a small barrier parameter
+  (options.PRIMAL_WARM_START_OPTIONS); every iteration is counted in the Result.
+- Every start keeps the model's barrier strategy (the cold-start options).
 - A default warm start from a neighbour that has not converged after as many iterations as that
   neighbour's own solve took starts again from the straight line (the rest of max_iter): the
   pendulum's swing to 1.1π from its swing to π took 1,414 iterations warm, 78 cold.
@@ -19,8 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from .options import NEIGHBOUR_WARM_START_OPTIONS, primal_only_warm_start
-from .result import Result, is_start
+from .options import NEIGHBOUR_WARM_START_OPTIONS, PRIMAL_WARM_START_OPTIONS, WARM_START_OPTIONS, primal_only_warm_start
+from .result import Result, is_result, is_start
 
 MAX_ITERATIONS_EXCEEDED = -1
 """Ipopt's status Maximum_Iterations_Exceeded."""
@@ -28,6 +32,13 @@ IPOPT_MAX_ITER = 3000
 """Ipopt's default max_iter."""
 MIN_BUDGET = 20
 """The fewest iterations a warm start gets before the straight line is tried."""
+DUAL_BUDGET = 10
+"""The iterations a spatial neighbour's multipliers get before its x alone is tried (dual_first):
+on the monoped's drop test they converge in 3-8 after a 1 % change of the drop height, and
+not within 40 after a 10 % one (docs/benchmarks.md, "Warm starts that try the multipliers
+first")."""
+SUCCESS = (0, 1)
+"""Ipopt's Solve_Succeeded and Solved_To_Acceptable_Level."""
 
 
 def same_params(guess: Any, p: np.ndarray) -> bool:
@@ -49,13 +60,28 @@ def keeps_multipliers(layout: Mapping[str, Any], guess: Any, p: np.ndarray, warm
 def start_options(cold: Mapping[str, Any], warm: Mapping[str, Any], guess: Any, p: np.ndarray,
                   multipliers: bool) -> dict[str, Any]:
     """absgen's options for this start: without multipliers ``cold`` (the layout's cold-start
-    options: a spatial model's barrier); with them ``warm`` (the layout's warm-start options: the
-    same barrier, which a spatial model needs warm as well as cold, the monotone one from mu = 0.1
+    options: a spatial model's barrier), with PRIMAL_WARM_START_OPTIONS when x is a solution's
+    (a Result or Start guess); with them ``warm`` (the layout's warm-start options: the same
+    barrier, which a spatial model needs warm as well as cold, the monotone one from mu = 0.1
     lost its way, and WARM_START_OPTIONS), with NEIGHBOUR_WARM_START_OPTIONS' pushes for a
     neighbour's solution."""
     if not multipliers:
-        return dict(cold)
+        return {**cold, **(PRIMAL_WARM_START_OPTIONS if is_result(guess) or is_start(guess) else {})}
     return {**warm, **({} if same_params(guess, p) else NEIGHBOUR_WARM_START_OPTIONS)}
+
+
+def dual_first(layout: Mapping[str, Any], warm: Mapping[str, Any], guess: Any, p: np.ndarray,
+               warm_start: bool | None, max_iter: int) -> dict[str, Any] | None:
+    """absgen's options (``warm``, the layout's warm-start ones, with WARM_START_OPTIONS' pushes
+    of 1e-9; the caller's go over them, and max_iter DUAL_BUDGET over those) for a first try with
+    a neighbour's multipliers, before the default start from its x alone: for a default warm
+    start (warm_start None) of a spatial model from a Result with other parameters that has
+    multipliers, when DUAL_BUDGET leaves room within ``max_iter``; else None."""
+    if warm_start is not None or not is_result(guess) or DUAL_BUDGET >= max_iter:
+        return None
+    if not primal_only_warm_start(layout, same_params(guess, p)) or getattr(guess, "lam_g", None) is None:
+        return None
+    return {**warm, **WARM_START_OPTIONS}
 
 
 def fallback_budget(guess: Any, p: np.ndarray, warm_start: bool | None, max_iter: int) -> int | None:
@@ -76,8 +102,9 @@ def max_iter_of(options: Mapping[str, Any]) -> int:
 
 
 def combined(warm: Result, cold: Result) -> Result:
-    """The straight-line solve after a warm start gave up, counting both: its solution and status,
-    the iterations, times and evaluations of the two."""
+    """The solve after a warm start gave up (the straight line, or x alone after a neighbour's
+    multipliers), counting both: its solution and status, the iterations, times and evaluations
+    of the two."""
     evaluations = {k: warm.evaluations.get(k, 0) + cold.evaluations.get(k, 0) for k in cold.evaluations}
     return dataclasses.replace(cold, iterations=warm.iterations + cold.iterations,
                                solve_time=warm.solve_time + cold.solve_time,
