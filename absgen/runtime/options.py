@@ -67,7 +67,8 @@ def primal_only_warm_start(layout: Mapping[str, Any], same_params: bool) -> bool
     of the drop height took 5-728 iterations with them, erratically (225 at +10 %, 456 at -1 %,
     one failure), against 69-114 cold, and 25-52 from x alone, never more than cold
     (docs/benchmarks.md, "Warm starts"). With the same parameters the multipliers are the ones
-    the solve converges to, and are kept."""
+    the solve converges to, and are kept. A default warm start from a Result tries the
+    neighbour's multipliers for a few iterations before this x-alone start (runtime.warm.dual_first)."""
     return layout.get("dimension") == 3 and not same_params
 
 
