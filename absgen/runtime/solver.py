@@ -244,6 +244,7 @@ class Solver(Guesses):
             raise TypeError(f"options: expected a mapping of Ipopt option name to value, e.g. "
                             f"{{'max_iter': 100}}, got {describe(options)}")
         asked = {**self.task_options(), **(options or {})}
+        self._checked_options(asked)  # refused here, before a warm start's budget reads max_iter
         start = _warm.start_options(self._cold_options(), self._warm_options(), guess, p, lam_g0 is not None)
         limit = _warm.max_iter_of({**start, **asked})
         dual = _warm.dual_first(self.layout, self._warm_options(), guess, p, warm_start, limit)  # a spatial
