@@ -20,8 +20,8 @@ contacts:   # the foot frames (fixed links below the shanks), mu = 1
   lh: {link: LH_FOOT}
   rh: {link: RH_FOOT}
 
-# Coordinates (18): base.x, base.y, base.z, base.yaw, base.roll, base.pitch, then LF_HAA, RF_HAA,
-# LH_HAA, RH_HAA, LF_HFE, LF_KFE, RF_HFE, RF_KFE, LH_HFE, LH_KFE, RH_HFE, RH_KFE.
+# Coordinates (18): base.x, base.y, base.z, base.yaw, base.roll, base.pitch, then LF_HAA, LF_HFE,
+# LF_KFE, RF_HAA, RF_HFE, RF_KFE, LH_HAA, LH_HFE, LH_KFE, RH_HAA, RH_HFE, RH_KFE (leg by leg).
 task:
   nodes: 20
   time_step: 0.05263157894736842   # 1.0 s over 19 intervals ...

@@ -2,10 +2,11 @@
 #
 # Solo-12 from its URDF in the example-robot-data package (see solo12_drop.yaml for the robot and
 # its motor limits), on the chapter's travel task at a quadruped's scale: from standing at rest
-# on its four feet it must end at least 0.5 m further in +x, level, with the least effort (plus
-# 1000 x the contact penalty). The gait is free: the optimiser picks a trot, a bound or a shuffle.
-# As in examples/quadruped3d_sprint.yaml the floating base's range keeps the motion a walk: the
-# base at least 0.12 m up, roll, pitch and yaw within 0.5 rad, y within 0.2 m of the start line.
+# on its four feet it must walk at least 0.5 m in +x and stop, standing again at rest (the
+# start's joint angles, the base level), with the least effort (plus 1000 x the contact
+# penalty). The gait is free: the optimiser picks a trot, a bound or a shuffle. As in
+# examples/quadruped3d_sprint.yaml the floating base's range keeps the motion a walk: the base
+# at least 0.12 m up, roll, pitch and yaw within 0.5 rad, y within 0.2 m of the start line.
 
 name: solo12_forward
 formulation: relative
@@ -50,6 +51,9 @@ task:
     q: [0, 0, 0.22294615, 0, 0, 0,  0, 0, 0, 0,  0.8, -1.6, 0.8, -1.6, -0.8, 1.6, -0.8, 1.6]
     v: rest
   final:
-    q: [free, free, free, free, 0, 0,  free, free, free, free,  free, free, free, free, free, free, free, free]
-    v: free
+    # Standing again, 0.5 m on (distance), at rest: the joints back at the start's angles, the
+    # base level at the start's height (so the feet are on the ground), y and yaw free
+    # within the range.
+    q: [free, free, 0.22294615, free, 0, 0,  0, 0, 0, 0,  0.8, -1.6, 0.8, -1.6, -0.8, 1.6, -0.8, 1.6]
+    v: rest
   objective: {effort: 1.0, time: 0.0, penalty: 1000.0}
