@@ -14,6 +14,7 @@ CI, so what is checked here is what a solve relies on and nobody here computed:
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 from pathlib import Path
 
@@ -41,10 +42,14 @@ def test_every_example_is_listed():
     assert sorted(p.stem for p in EXAMPLES.glob("*.yaml")) == sorted(FILES)
 
 
+@functools.cache
+def _pinocchio(robot: str):
+    return pin.buildModelFromUrdf(str(robot_path(robot)), pin.JointModelFreeFlyer())
+
+
 def _feet(robot: str, model, q0: np.ndarray) -> np.ndarray:
     """Pinocchio's world positions (rows) of the robot's feet at absgen's joint coordinates q0."""
-    path = robot_path(robot)
-    pm = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
+    pm = _pinocchio(robot)
     data = pm.createData()
     q = pin.neutral(pm)
     names = model.coordinate_names

@@ -62,6 +62,8 @@ def main() -> None:
     parser.add_argument("--guess-solver", type=Path, help="the folder of the solver that wrote --guess")
     parser.add_argument("--save", type=Path)
     parser.add_argument("--solver", type=Path, help="a folder already built from MODEL (no build)")
+    parser.add_argument("--penalty", type=float,
+                        help="the last stage's penalty weight instead of the model file's")
     parser.add_argument("--x-alone", action="store_true",
                         help="warm-start the penalty stages from the previous x alone too (default: with its multipliers)")
     parser.add_argument("--stages-to", type=Path, help="save every stage's result in this folder")
@@ -73,6 +75,8 @@ def main() -> None:
     solver = load(args.solver)
     defaults = solver.default_params()
     distance, penalty = float(defaults["distance"][0]), float(defaults["penalty_weight"][0])
+    if args.penalty is not None:
+        penalty = args.penalty
     plan = stages(distance, penalty, [float(d) for d in args.distances.split(",") if d],
                   [float(p) for p in args.penalties.split(",") if p])
     options = {"max_iter": args.max_iter, "print_level": 0}
