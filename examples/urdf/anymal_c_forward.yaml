@@ -6,7 +6,9 @@
 # +x and stop, standing again at rest (the start's joint angles, the base level), with the
 # least effort (plus 1000 x the contact penalty). The gait is free. The floating base's range keeps the motion a walk: the base at least 0.35 m up, roll,
 # pitch and yaw within 0.5 rad, y within 0.2 m of the start line. Solved by continuation on
-# the distance and the penalty weight (examples/urdf/forward.py; docs/urdf.md has the numbers).
+# the distance and the penalty weight (examples/urdf/forward.py; docs/urdf.md has the numbers):
+# relative Solve_Succeeded, a trot, 2451 iterations and 80 s of CPU over the 11 stages,
+# objective 751.443, the audit failing on this mesh; absolute not finished (2026-12-22).
 
 name: anymal_c_forward
 formulation: relative

@@ -10,7 +10,7 @@ penalty so the feet may slide (the problem is then nearly smooth) and step the d
 the task's, each stage from the previous x alone (as absgen warm-starts a spatial model's
 neighbour), then raise the penalty back to the model file's, the last stage being the task
 itself, each from the previous primal and dual solution (``--x-alone``: from x alone too; on
-Solo-12 that took 2677 iterations from penalty 3 to 10 and failed in 3000 from 100 to 300,
+an earlier Solo-12 task that took 2677 iterations from penalty 3 to 10 and failed in 3000 from 100 to 300,
 where the multipliers took 150). Each stage's status, iterations and CPU seconds are printed; the last stage's result
 is saved (``--save``) and audited.
 

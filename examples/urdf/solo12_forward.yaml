@@ -7,6 +7,11 @@
 # penalty). The gait is free: the optimiser picks a trot, a bound or a shuffle. As in
 # examples/quadruped3d_sprint.yaml the floating base's range keeps the motion a walk: the base
 # at least 0.12 m up, roll, pitch and yaw within 0.5 rad, y within 0.2 m of the start line.
+#
+# Status (2026-12-22, docs/urdf.md "Real robots solved: walking 0.5 m"): NOT solved at the
+# penalty weight 1000 below. examples/urdf/forward.py converges through weight 30 (3343
+# iterations, 111 s of CPU, objective 0.624454, an odd walk failing the audit), then stops at
+# 3000 iterations at 100 and at 300.
 
 name: solo12_forward
 formulation: relative
