@@ -40,6 +40,7 @@ import numpy as np
 
 from absgen.analysis.consistency import euler_rolls
 from absgen.build.pipeline import build
+from absgen.cli.solve import parse_option
 from absgen.model import load_model
 from absgen.runtime import Solver, load
 
@@ -100,16 +101,6 @@ def run_one(solver: Solver, seeds: int, max_iter: int, first: int = 0, start: st
             "median_cpu_s": statistics.median(r["cpu_s"] for r in runs) if runs else None}
 
 
-def _number(text: str) -> Any:
-    """An option's value as Ipopt takes it: an int, a float, or the string itself."""
-    for kind in (int, float):
-        try:
-            return kind(text)
-        except ValueError:
-            pass
-    return text
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("/tmp/bench_convergence"))
@@ -126,7 +117,7 @@ def main() -> None:
                         help="an Ipopt option for every solve (repeatable), e.g. bound_relax_factor=0")
     parser.add_argument("--json", type=Path, help="also write every number here")
     args = parser.parse_args()
-    options = {k: _number(v) for k, v in (item.split("=", 1) for item in args.option)}
+    options = {k: parse_option(v) for k, v in (item.split("=", 1) for item in args.option)}
     record: dict[str, Any] = {"seeds": args.seeds, "max_iter": args.max_iter, "roll_bound": args.roll_bound,
                               "start": args.start, "options": options, "results": {}}
     for name in args.models:

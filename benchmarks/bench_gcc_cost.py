@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import statistics
 import sys
 import tempfile
@@ -34,21 +33,10 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-MODELS = {
-    "monoped3d": REPO / "examples" / "monoped3d.yaml",
-    "quadruped3d": REPO / "examples" / "quadruped3d.yaml",
-    "solo12": REPO / "examples" / "urdf" / "solo12_drop.yaml",
-    "anymal_c": REPO / "examples" / "urdf" / "anymal_c_drop.yaml",
-    "bolt": REPO / "examples" / "urdf" / "bolt_drop.yaml",
-}
+import bench_rnea  # noqa: E402  (the same models and CPU clock as the Newton–Euler benchmark)
+
+MODELS = {**bench_rnea.MODELS, "bolt": REPO / "examples" / "urdf" / "bolt_drop.yaml"}
 RULES = ("locals", "rule")
-
-
-def cpu_times() -> tuple[float, float]:
-    """(CPU seconds of this process, of its finished children) so far."""
-    own = resource.getrusage(resource.RUSAGE_SELF)
-    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return own.ru_utime + own.ru_stime, kids.ru_utime + kids.ru_stime
 
 
 def shape(paths: list[str]) -> None:
@@ -73,11 +61,11 @@ def build_and_solve(name: str, formulation: str, rule: str, out: Path, solve: bo
         gcc_cost.WORK_VECTOR_MIN_STATEMENTS = 1 << 62
     try:
         model = load_model(MODELS[name])
-        own0, kids0 = cpu_times()
+        own0, kids0 = bench_rnea.cpu_times()
         start = time.perf_counter()
         report = build(model, formulation=formulation, out=out / rule, name=f"{name}_{formulation[:3]}", force=True)
         wall = time.perf_counter() - start
-        own1, kids1 = cpu_times()
+        own1, kids1 = bench_rnea.cpu_times()
     finally:
         gcc_cost.WORK_VECTOR_MIN_STATEMENTS = saved
     work = sorted(p.name for p in report.path.glob("*_kernels*.c") if "\n  w[" in p.read_text())

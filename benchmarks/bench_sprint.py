@@ -18,23 +18,13 @@ import argparse
 import json
 import time
 from pathlib import Path
-from typing import Any
 
 from absgen.build.pipeline import build
+from absgen.cli.solve import parse_option
 from absgen.model import load_model
 from absgen.runtime import load
 
 SPRINT = Path(__file__).resolve().parent.parent / "examples" / "quadruped3d_sprint.yaml"
-
-
-def option_value(text: str) -> Any:
-    """'1e-3' → 0.001, '20' → 20, anything else as text."""
-    for kind in (int, float):
-        try:
-            return kind(text)
-        except ValueError:
-            pass
-    return text
 
 
 def main() -> None:
@@ -46,7 +36,7 @@ def main() -> None:
     parser.add_argument("--max-iter", type=int, default=20000)
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
-    options = {k: option_value(v) for k, _, v in (o.partition("=") for o in args.option)}
+    options = {k: parse_option(v) for k, _, v in (o.partition("=") for o in args.option)}
     report = build(load_model(SPRINT), formulation=args.formulation, out=args.out,
                    name=f"quadruped3d_sprint_{args.formulation}")
     solver = load(report.path)
