@@ -53,7 +53,6 @@ def build_and_solve(name: str, formulation: str, rule: str, out: Path, solve: bo
     from absgen.build.pipeline import build
     from absgen.codegen import gcc_cost
     from absgen.model import load_model
-    from absgen.runtime import load
 
     os.environ["ABSGEN_OBJECT_CACHE"] = "0"
     saved = gcc_cost.WORK_VECTOR_MIN_STATEMENTS
@@ -74,13 +73,7 @@ def build_and_solve(name: str, formulation: str, rule: str, out: Path, solve: bo
            "build_wall_s": wall,
            "kernel_bytes": sum(s for n, s in report.sizes.items() if "_kernels" in n)}
     if solve:
-        solver = load(report.path)
-        cpu = time.process_time()
-        res = solver.solve()
-        row["solve_cpu_s"] = time.process_time() - cpu
-        row.update(status=res.status_name, iterations=res.iterations, objective=res.objective,
-                   solve_s=res.solve_time, eval_s=res.eval_time,
-                   eval_share=res.eval_time / res.solve_time if res.solve_time > 0 else float("nan"))
+        row.update(bench_rnea.solve_row(report.path)[0])
     return row
 
 

@@ -78,7 +78,6 @@ def build_and_solve(name: str, method: str, out: Path, solve: bool) -> dict:
     """One cold build (the object cache off: every file compiled) and solve of ``name``."""
     from absgen.build.pipeline import build
     from absgen.model import load_model
-    from absgen.runtime import load
 
     os.environ["ABSGEN_INVERSE_DYNAMICS"] = method
     os.environ["ABSGEN_OBJECT_CACHE"] = "0"  # a cold build: no object reused from an earlier one
@@ -93,15 +92,23 @@ def build_and_solve(name: str, method: str, out: Path, solve: bool) -> dict:
     row["build_cpu_s"] = row["python_cpu_s"] + row["gcc_cpu_s"]
     row["kernel_bytes"] = sum(s for n, s in report.sizes.items() if "_kernels" in n)
     if solve:
-        solver = load(report.path)
-        cpu = time.process_time()
-        res = solver.solve()
-        row["solve_cpu_s"] = time.process_time() - cpu
-        row.update(status=res.status_name, iterations=res.iterations, objective=res.objective,
-                   solve_s=res.solve_time, eval_s=res.eval_time,
-                   eval_share=res.eval_time / res.solve_time if res.solve_time > 0 else float("nan"))
-        row["q"] = joint_trajectory(solver.layout, np.asarray(res.x))
+        solved, res, layout = solve_row(report.path)
+        row.update(solved, q=joint_trajectory(layout, np.asarray(res.x)))
     return row
+
+
+def solve_row(folder: Path) -> tuple[dict, object, dict]:
+    """(the numbers of one default solve of the build in ``folder``: status, iterations, CPU
+    seconds, the share in function evaluations; the Result; the layout)."""
+    from absgen.runtime import load
+
+    solver = load(folder)
+    cpu = time.process_time()
+    res = solver.solve()
+    row = {"solve_cpu_s": time.process_time() - cpu, "status": res.status_name, "iterations": res.iterations,
+           "objective": res.objective, "solve_s": res.solve_time, "eval_s": res.eval_time,
+           "eval_share": res.eval_time / res.solve_time if res.solve_time > 0 else float("nan")}
+    return row, res, solver.layout
 
 
 def joint_trajectory(layout: dict, x: np.ndarray) -> np.ndarray:
