@@ -189,8 +189,7 @@ def roll_limits(dyn: Dynamics) -> dict[int, float]:
     if model.dimension != 3:
         return {}
     triples = euler_triples(dyn.coords.names)
-    owners = {joint.child: joint.name for joint in model.joints
-              if joint.kind.is_floating or joint.kind.name == "ball"}
+    owners = {joint.child: joint.name for joint in model.joints}  # a triple's owner: a floating base or ball
     limits = {}
     for body in model.bodies:
         if body.roll_limit is None:

@@ -250,7 +250,7 @@ class Solver(Guesses):
         dual = _warm.dual_first(self.layout, self._warm_options(), guess, p, warm_start, limit)  # a spatial
         tried = None if dual is None else self._run(  # neighbour's multipliers, briefly, before x alone
             x0, *self._multipliers(guess), p, {**dual, **asked, "max_iter": _warm.DUAL_BUDGET}, progress)
-        if tried is not None and tried.status in _warm.SUCCESS:
+        if tried is not None and tried.success:
             return tried
         limit -= 0 if tried is None else tried.iterations
         budget = _warm.fallback_budget(guess, p, warm_start, limit)

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from .options import NEIGHBOUR_WARM_START_OPTIONS, PRIMAL_WARM_START_OPTIONS, WARM_START_OPTIONS, primal_only_warm_start
+from .options import NEIGHBOUR_WARM_START_OPTIONS, PRIMAL_WARM_START_OPTIONS, primal_only_warm_start
 from .result import Result, is_result, is_start
 
 MAX_ITERATIONS_EXCEEDED = -1
@@ -37,8 +37,6 @@ DUAL_BUDGET = 10
 on the monoped's drop test they converge in 3-8 after a 1 % change of the drop height, and
 not within 40 after a 10 % one (docs/benchmarks.md, "Warm starts that try the multipliers
 first")."""
-SUCCESS = (0, 1)
-"""Ipopt's Solve_Succeeded and Solved_To_Acceptable_Level."""
 
 
 def same_params(guess: Any, p: np.ndarray) -> bool:
@@ -72,16 +70,16 @@ def start_options(cold: Mapping[str, Any], warm: Mapping[str, Any], guess: Any, 
 
 def dual_first(layout: Mapping[str, Any], warm: Mapping[str, Any], guess: Any, p: np.ndarray,
                warm_start: bool | None, max_iter: int) -> dict[str, Any] | None:
-    """absgen's options (``warm``, the layout's warm-start ones, with WARM_START_OPTIONS' pushes
-    of 1e-9; the caller's go over them, and max_iter DUAL_BUDGET over those) for a first try with
-    a neighbour's multipliers, before the default start from its x alone: for a default warm
-    start (warm_start None) of a spatial model from a Result with other parameters that has
-    multipliers, when DUAL_BUDGET leaves room within ``max_iter``; else None."""
+    """absgen's options (``warm``, the layout's warm-start ones: the model's barrier and
+    WARM_START_OPTIONS' pushes of 1e-9; the caller's go over them, and max_iter DUAL_BUDGET over
+    those) for a first try with a neighbour's multipliers, before the default start from its x
+    alone: for a default warm start (warm_start None) of a spatial model from a Result with other
+    parameters that has multipliers, when DUAL_BUDGET leaves room within ``max_iter``; else None."""
     if warm_start is not None or not is_result(guess) or DUAL_BUDGET >= max_iter:
         return None
     if not primal_only_warm_start(layout, same_params(guess, p)) or getattr(guess, "lam_g", None) is None:
         return None
-    return {**warm, **WARM_START_OPTIONS}
+    return dict(warm)
 
 
 def fallback_budget(guess: Any, p: np.ndarray, warm_start: bool | None, max_iter: int) -> int | None:

@@ -33,6 +33,7 @@ sys.path.insert(0, str(REPO))
 
 from absgen.analysis.consistency import consistency, format_report  # noqa: E402
 from absgen.build.pipeline import build  # noqa: E402
+from absgen.cli.solve import parse_option  # noqa: E402
 from absgen.runtime import Result, load  # noqa: E402
 
 
@@ -82,7 +83,7 @@ def main() -> None:
     options = {"max_iter": args.max_iter, "print_level": 0}
     for item in args.option:
         key, _, value = item.partition("=")
-        options[key] = int(value) if value.lstrip("-").isdigit() else value
+        options[key] = parse_option(value)
     guess = None
     if args.guess is not None:
         source = load(args.guess_solver) if args.guess_solver else None
