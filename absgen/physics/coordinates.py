@@ -10,6 +10,9 @@ Two orientation formulations of the same model (seed §3.2):
 In both, positions are built recursively from the base: a child's origin is its parent's
 attachment point minus the child's own attachment point, both rotated into the world frame.
 So links stay joined without positional constraints; only orientation changes representation.
+A third formulation, ``maximal`` (spatial models only), gives every body its own pose and ties
+the bodies by joint constraints: ``absgen.physics.maximal`` builds it, ``build_coordinates`` and
+``q_of_joints`` dispatch to it.
 
 Planar prismatic joints (``type: prismatic``, ``_slider_frame``): the joint owns one
 translation d (m) along a unit axis a in the x–z plane (default +x, or ``Joint.axes[0]``),
@@ -47,113 +50,25 @@ compose by adding angles.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import casadi as ca
 
-from absgen.physics import joint_kinematics
+from absgen.physics import joint_kinematics, maximal
 from absgen.physics import rotations
 from absgen.model.joints import JointCoordinate
-from absgen.model.types import FORMULATIONS, WORLD, Joint, Model, Vec3
+from absgen.model.types import FORMULATIONS, WORLD, Joint, Model
+from absgen.physics.frames import MAXIMAL, BodyFrame, Coordinates, Orientation
+from absgen.physics.frames import owned as _owned
+from absgen.physics.frames import slice_in as _slice_in
+from absgen.physics.frames import stacked as _stacked
 from absgen.physics.rotations import EulerSequence
 
+__all__ = ["DERIVED_FORMULATIONS", "BodyFrame", "Coordinates", "Orientation", "build_coordinates",
+           "coordinate_names", "q_of_joints"]
 
-@dataclass(frozen=True)
-class Orientation:
-    """A body's world orientation as expressions in q.
-
-    sequence: the Euler sequence of ``angles`` (``rotations.PLANAR`` for a planar model).
-    angles: k × 1 world Euler angles of the body in that sequence (the planar pitch θ; in
-    relative spatial coordinates atan2/asin expressions of ``matrix``, for reading only).
-    matrix: 3 × 3 world-from-body rotation R(angles) (``rotation_y(θ)`` in the plane).
-    omega_jacobian: 3 × nq, the world angular velocity ω = J_ω q̇ (ω = E(angles) ∂angles/∂q q̇;
-    in the plane (0, θ̇, 0), so only its y row is non-zero).
-    body_jacobian: 3 × nq, the same angular velocity in the body's own frame, ω_b = Rᵀ ω, built
-    directly where that is cheaper than Rᵀ J_ω (spatial models: E_body of the world angles in
-    absolute coordinates, the recursion ω_b = R_relᵀ (orientationᵀ ω_b,parent + E_rel θ̇) in
-    relative ones); None for Rᵀ J_ω (``body_omega_jacobian``).
-    """
-
-    sequence: EulerSequence
-    angles: ca.SX
-    matrix: ca.SX
-    omega_jacobian: ca.SX
-    body_jacobian: ca.SX | None = None
-
-    @property
-    def body_omega_jacobian(self) -> ca.SX:
-        """J_b with ω_b = J_b q̇ in the body frame (3 × nq)."""
-        return self.matrix.T @ self.omega_jacobian if self.body_jacobian is None else self.body_jacobian
-
-
-@dataclass(frozen=True)
-class BodyFrame:
-    """A body's world pose as expressions in q.
-
-    orientation: its world rotation and angular-velocity map (``Orientation``).
-    origin: 3×1 world position of the body-frame origin (its parent joint).
-    """
-
-    name: str
-    orientation: Orientation
-    origin: ca.SX
-
-    @property
-    def rotation(self) -> ca.SX:
-        """3×3 world-from-body rotation."""
-        return self.orientation.matrix
-
-    def point(self, local: Vec3) -> ca.SX:
-        """World position (3×1) of a point given in this body's frame."""
-        return self.origin + self.rotation @ ca.DM(local)
-
-
-@dataclass(frozen=True)
-class Coordinates:
-    """Generalised coordinates q (nq × 1) of one model in one formulation.
-
-    Joint i owns ``joints[i].dofs`` consecutive coordinates (one for a revolute or prismatic
-    joint, three for a planar floating base) in joint space; in absolute coordinates it owns
-    ``kind.absolute_coordinates`` (its translations and its child's world angles: one in the
-    plane, three in space; so a planar prismatic joint owns two).
-    joint_angle is the vector of joint-space coordinates (``model.n_coordinates`` × 1, in
-    ``model.coordinate_names`` order) as a function of q: for a revolute joint its angle (child
-    minus parent world angle), for a prismatic joint its translation, for a floating base its
-    child's world x, z and pitch. In the plane it is linear in q: the identity for ``relative``,
-    a difference and selection matrix for ``absolute``; in
-    space it is the identity for ``relative`` and, for ``absolute``, atan2 expressions of the
-    joints' relative rotations (``joint_kinematics.rotation_coordinates``; angles in (−π, π]).
-    joint_rates: J_θ (model.n_coordinates × nq), the joint-space rates θ̇ = J_θ q̇: ∂joint_angle/∂q,
-    except for absolute spatial revolute and Hooke's joints, whose rows are the relative angular
-    velocity about their axes (``joint_kinematics.rotation_rates``; equal on the constraint
-    manifold φ = 0, and much smaller than the derivative of atan2). The actuation map B is the
-    actuated rows of J_θ transposed (virtual work).
-    constraints: φ(q) (nc × 1), the absolute formulation's orientation constraints (the spatial
-    joints' rules; in the plane one same-angle row per prismatic joint), one name per row in
-    constraint_names (``<joint>.<k>``, k from 0 in the rule's order); empty otherwise (always
-    in the relative formulation).
-    """
-
-    model: Model
-    formulation: str
-    q: ca.SX
-    names: tuple[str, ...]
-    frames: dict[str, BodyFrame]
-    joint_angle: ca.SX
-    joint_rates: ca.SX
-    constraints: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
-    constraint_names: tuple[str, ...] = ()
-
-    @property
-    def nq(self) -> int:
-        return self.q.numel()
-
-    def coordinate_slice(self, joint_name: str) -> slice:
-        """The entries of q that joint ``joint_name`` owns in this formulation (its joint-space
-        slice, ``Model.coordinate_slice``, except in absolute coordinates, where it owns its
-        translations and its child's world angles: these differ for a planar prismatic joint and
-        every spatial joint but the floating base); KeyError if there is no such joint."""
-        return _slice_in(self.model, self.formulation, joint_name)
+DERIVED_FORMULATIONS: tuple[str, ...] = (*FORMULATIONS, MAXIMAL)
+"""Every formulation ``build_coordinates`` and ``absgen.physics.dynamics.derive`` accept: the two a
+model file names (``FORMULATIONS``) and maximal coordinates (spatial models; not wired into the
+transcription and the build yet)."""
 
 
 def coordinate_names(model: Model, formulation: str) -> tuple[str, ...]:
@@ -167,14 +82,18 @@ def coordinate_names(model: Model, formulation: str) -> tuple[str, ...]:
     """
     if formulation == "relative":
         return model.coordinate_names
+    if formulation == MAXIMAL:
+        return maximal.coordinate_names(model)
     return tuple(name for joint in model.joints for name in joint.kind.absolute_coordinate_names(
         joint.name, joint.child, model.body_angle_names(joint.child) if model.dimension == 3 else None))
 
 
 def build_coordinates(model: Model, formulation: str) -> Coordinates:
     """The world pose of every body of ``model`` as functions of q in ``formulation``."""
-    if formulation not in FORMULATIONS:
-        raise ValueError(f"formulation must be one of {FORMULATIONS}, got {formulation!r}")
+    if formulation not in DERIVED_FORMULATIONS:
+        raise ValueError(f"formulation must be one of {DERIVED_FORMULATIONS}, got {formulation!r}")
+    if formulation == MAXIMAL:
+        return maximal.build(model)
     if model.dimension == 3:
         return _build_spatial(model, formulation)
     if model.dimension != 2:
@@ -380,29 +299,6 @@ def _spatial_child(joint: Joint, own: ca.SX, frames: dict[str, BodyFrame], absol
     return BodyFrame(joint.child, orientation, origin), joint_coordinates, joint_rates, phi
 
 
-def _slice_in(model: Model, formulation: str, joint_name: str) -> slice:
-    """``Coordinates.coordinate_slice`` before the Coordinates exist."""
-    start = 0
-    for joint in model.joints:
-        if joint.name == joint_name:
-            return slice(start, start + _owned(formulation, joint))
-        start += _owned(formulation, joint)
-    raise KeyError(joint_name)
-
-
-def _owned(formulation: str, joint: Joint) -> int:
-    """How many entries of q ``joint`` owns: its joint-space dofs (relative), or the joint table's
-    ``absolute_coordinates`` (absolute: its translations plus its child's world angles, one in the
-    plane (the dofs again, but for a prismatic joint's two) and three in space)."""
-    return joint.kind.absolute_coordinates if formulation == "absolute" else joint.dofs
-
-
-def _stacked(parts: list[ca.SX]) -> ca.SX:
-    """The column of ``parts`` (0 × 1 if there are none or all are empty)."""
-    parts = [p for p in parts if p.numel()]
-    return ca.vertcat(*parts) if parts else ca.SX(0, 1)
-
-
 def q_of_joints(model: Model, formulation: str) -> ca.Function:
     """The map from joint space to ``formulation``'s q and q̇: inputs ``joints`` and
     ``joint_rates`` (model.n_coordinates each, ``model.coordinate_names`` order), outputs ``q``
@@ -411,13 +307,16 @@ def q_of_joints(model: Model, formulation: str) -> ca.Function:
     Relative: the identity. Absolute: each joint's translations, then its child's world angles
     read off the relative formulation's world rotation (the planar angle, a prismatic child's
     being its parent's; ``rotations.euler_angles`` in the child's sequence in space, valid away
-    from its middle angle ±π/2);
+    from its middle angle ±π/2). Maximal: every body's centre of mass where the relative
+    formulation puts it and its quaternion composed along the chain (``maximal.pose_of_joints``);
     v = ∂q/∂joints · joint_rates.
     """
     relative = build_coordinates(model, "relative")
     joints, rates = relative.q, ca.SX.sym("joint_rates", relative.nq)
     if formulation == "relative":
         q = joints
+    elif formulation == MAXIMAL:
+        q = maximal.pose_of_joints(model, relative)
     else:
         parts = []
         for joint in model.joints:

@@ -168,7 +168,9 @@ def inverse_dynamics_method(model: Model, formulation: str, inverse: str | None 
 
 
 def derive(model: Model, formulation: str, inverse: str | None = None) -> Dynamics:
-    """Derive M, C q̇, G and B for ``model`` in ``formulation`` (``absolute`` or ``relative``);
+    """Derive M, C q̇, G and B for ``model`` in ``formulation`` (``absolute``, ``relative`` or, for
+    a spatial model, ``maximal``: ``absgen.physics.maximal``, whose body terms are each body's
+    Newton–Euler equations about its COM and whose φ holds the joints and the quaternions' norms);
     ``inverse`` picks how M q̈ + C q̇ + G is built (``INVERSE_DYNAMICS``, ``inverse_dynamics_method``)."""
     method = inverse_dynamics_method(model, formulation, inverse)
     coords = build_coordinates(model, formulation)
@@ -237,11 +239,13 @@ def _planar_angular_jacobian(frame: BodyFrame) -> ca.SX:
 def _spatial_rotation(body: Body, frame: BodyFrame, v: ca.SX, q: ca.SX) -> BodyTerm:
     """The rotational term of a spatial body in its own frame: ω_b = Rᵀ J_ω q̇ = J_b q̇, with the
     constant body-frame tensor I, so T_rot = ½ ω_bᵀ I ω_b and Euler's equation I ω̇_b + ω_b × I ω_b
-    gives the generalised force J_bᵀ(I (J_b q̈ + J̇_b q̇) + ω_b × I ω_b)."""
+    gives the generalised force J_bᵀ(I (J_b q̈ + J̇_b q̇) + ω_b × I ω_b); J̇_b q̇ is structurally
+    zero where the orientation says it vanishes (``Orientation.rate_free``: maximal coordinates)."""
     Jb = frame.orientation.body_omega_jacobian
     inertia = ca.DM(body.inertia_matrix)
     omega = Jb @ v
-    return BodyTerm(1.0, Jb, ca.jtimes(omega, q, v), inertia, ca.cross(omega, inertia @ omega))
+    rate = ca.SX(3, 1) if frame.orientation.rate_free else ca.jtimes(omega, q, v)
+    return BodyTerm(1.0, Jb, rate, inertia, ca.cross(omega, inertia @ omega))
 
 
 def _body_jacobians(coords: Coordinates, v: ca.SX) -> list[BodyTerm]:
