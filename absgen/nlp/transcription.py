@@ -16,10 +16,11 @@ import casadi as ca
 
 from absgen.model.joints import euler_triples
 from absgen.model.types import Joint, Model, State
-from absgen.nlp import collocation, schemes
+from absgen.nlp import collocation, maximal_rows, schemes
 from absgen.nlp.problem import Block, ConstraintBlock, CostBlock, ParamBlock, Problem
 from absgen.nlp.schemes import Scheme
 from absgen.physics.dynamics import Dynamics, derive
+from absgen.physics.frames import MAXIMAL
 
 
 def transcribe(model: Model, formulation: str | None = None, nodes: int | None = None,
@@ -240,6 +241,9 @@ def constraint_torque_limits(dyn: Dynamics) -> tuple[float, ...]:
     constraint torque can always carry every body below the joint and a landing on it; finite
     and never 0 (positive masses and lengths)."""
     model = dyn.coords.model
+    if dyn.formulation == MAXIMAL:
+        return maximal_rows.constraint_limits(model, {j.name: CONSTRAINT_TORQUE_WEIGHTS * model.force_scale *
+                                                      subtree_length(model, j.child) for j in model.joints}, dyn.nc)
     limits = []
     for joint in model.joints:
         rows = sum(1 for name in dyn.coords.constraint_names if name.rsplit(".", 1)[0] == joint.name)
@@ -389,6 +393,8 @@ def _path_specs(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, N: int) -> list[
     ranged = [(model.coordinate_slice(j.name).start + i, limits)
               for j in model.joints if dyn.formulation not in j.kind.range_as_bounds
               for i, limits in enumerate(j.coordinate_ranges) if limits is not None]
+    if dyn.formulation == MAXIMAL:
+        ranged = maximal_rows.with_roll_ranges(model, ranged)
     if ranged:
         kernel = collocation.range_kernel(dyn, sizes, p, [row for row, _ in ranged])
         specs.append(ConstraintBlock("range_of_motion", kernel, 1, 0, N, 0,

@@ -6,8 +6,9 @@ position of the body's **centre of mass** and its orientation as a **unit quater
 p = (w, x, y, z) (``MAXIMAL_POSE``: ``thigh.x``, ``thigh.y``, ``thigh.z``, ``thigh.qw``, …,
 ``thigh.qz``), with the Hamilton product and R(p) the world-from-body rotation
 
-    R(p) = I + 2 w [v]× + 2 [v]×²,   v = (x, y, z),
+    R(p) = ((w² − |v|²) I + 2 v vᵀ + 2 w [v]×) / |p|²,   v = (x, y, z),
 
+normalised by |p|² (``quaternion_matrix``: a rotation for any p ≠ 0, independent of |p|),
 and v = q̇ as in the other formulations, so the transcription (defects q_k = q_{k−1} + h q̇_k,
 the node layout, the kernels) needs no change. The angular velocity is linear in ṗ:
 
@@ -76,11 +77,17 @@ def _parts(p: Any) -> tuple[Any, Any, Any, Any, bool]:
 
 
 def quaternion_matrix(p: Any) -> Any:
-    """R(p) = I + 2w[v]× + 2[v]×², world from body, of a unit quaternion (w, x, y, z) (CasADi or numpy)."""
+    """R(p) = ((w² − |v|²) I + 2 v vᵀ + 2 w [v]×) / |p|², world from body (CasADi or numpy): the
+    rotation of the unit quaternion p / |p| for any p ≠ 0, so the kinematics never leave SO(3)
+    (no asin of an entry beyond ±1 between an iterate's nodes) and do not depend on |p| at all:
+    the scale is only the norm row's concern."""
     w, x, y, z, casadi = _parts(p)
-    return _rows([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                  [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                  [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]], casadi)
+    ww, xx, yy, zz = w * w, x * x, y * y, z * z
+    n = ww + xx + yy + zz
+    rows = [[ww + xx - yy - zz, 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), ww - xx + yy - zz, 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), ww - xx - yy + zz]]
+    return _rows([[entry / n for entry in row] for row in rows], casadi)
 
 
 def body_map(p: Any) -> Any:
@@ -237,6 +244,25 @@ class _Geometry:
         rows.append(turning)
         names += [f"{joint.name}.{k}" for k in range(turning.numel())]
         return stacked(rows), names
+
+
+RowKind = str
+"""What a row of φ holds (``row_kinds``): ``norm`` (a quaternion's |p|² − 1; its multiplier is no
+force), ``force`` (a point-coincidence row: its T_c is a force in N) or ``torque`` (a rotational
+rule: a torque in N·m, as in the absolute formulation)."""
+
+
+def row_kinds(model: Model) -> tuple[tuple[str, RowKind], ...]:
+    """(joint name, kind) of every row of the maximal φ of ``model``, in ``build``'s order: per
+    joint its child's norm row, its point rows (none for the floating base, 2 for a joint with a
+    translation, else 3) and the joint table's ``absolute_constraints`` rotational rows."""
+    kinds: list[tuple[str, RowKind]] = []
+    for joint in model.joints:
+        kind = joint.kind
+        points = 0 if kind.is_floating else 2 if kind.translations else 3
+        kinds += [(joint.name, "norm")] + [(joint.name, "force")] * points + \
+            [(joint.name, "torque")] * kind.absolute_constraints
+    return tuple(kinds)
 
 
 def pose_of_joints(model: Model, relative: Coordinates) -> ca.SX:
