@@ -1,5 +1,5 @@
-"""Maximal coordinates transcribed and solved (issue 22, third step, Python API only: model
-files, the CLI and compare do not offer ``maximal`` yet).
+"""Maximal coordinates transcribed and solved (issue 22, third step: the Python API and
+``absgen build|solve -f maximal``; model files and ``absgen compare`` do not offer it yet).
 
 - the transcription's additions (``absgen.nlp.maximal_rows``), by hand: norm multipliers
   unbounded, joint forces within 2 weights plus every contact's cap, rotational torques as in the
@@ -9,7 +9,9 @@ files, the CLI and compare do not offer ``maximal`` yet).
   formulation's optimum on a small spatial arm: implicit Euler's optima of the two converge to one
   another at first order (the gap halves with the step), so they are discretisations of one
   optimum;
-- the generated C solver (``absgen.build``) against nlpsol on the identical NLP.
+- the generated C solver (``absgen.build``) against nlpsol on the identical NLP;
+- the CLI: ``-f maximal`` refused for a planar model; ``absgen solve -f maximal --save`` and the
+  result loaded back.
 """
 
 from __future__ import annotations
@@ -122,3 +124,41 @@ def test_the_generated_solver_reaches_nlpsols_optimum(tmp_path) -> None:
     assert result.objective == pytest.approx(reference.objective, rel=1e-7)
     np.testing.assert_allclose(result["q"], reference["q"], atol=1e-5)
     np.testing.assert_allclose(result.joint_angles[-1], [0.3, 0.5, 0.4], atol=1e-8)
+
+
+def _cli(*args: str):
+    from click.testing import CliRunner
+
+    from absgen.cli.main import main
+
+    return CliRunner().invoke(main, list(args), catch_exceptions=False)
+
+
+def test_the_cli_refuses_maximal_for_a_planar_model(tmp_path) -> None:
+    from conftest import EXAMPLES
+
+    result = _cli("build", str(EXAMPLES / "pendulum2.yaml"), "-f", "maximal", "--out", str(tmp_path))
+    assert result.exit_code != 0
+    assert "maximal coordinates are written for 3D models" in result.output
+    assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.slow
+@pytest.mark.compile
+@pytest.mark.solve
+def test_absgen_solve_f_maximal_saves_a_result_that_loads(tmp_path) -> None:
+    """``absgen solve MODEL -f maximal --save`` on the arm: solved, saved, loaded back with its
+    solver, joint angles at the final pose. About 10 s (one small build)."""
+    import absgen
+    from absgen.runtime import Result
+
+    model_file = tmp_path / "arm3d.yaml"
+    model_file.write_text(ARM.replace("NODES", "21").replace("STEP", "0.05"))
+    saved = tmp_path / "arm.npz"
+    result = _cli("solve", str(model_file), "-f", "maximal", "--out", str(tmp_path / "out"), "--save", str(saved))
+    assert result.exit_code == 0, result.output
+    solver = absgen.load(tmp_path / "out" / "arm3d")
+    assert solver.formulation == "maximal"
+    loaded = Result.load(saved, solver=solver)
+    assert loaded.success
+    np.testing.assert_allclose(loaded.joint_angles[-1], [0.3, 0.5, 0.4], atol=1e-8)

@@ -16,11 +16,13 @@ from rich.markup import escape
 from absgen.cli.common import UsageProblem, build_errors, err, load_model_file, refuse_inputs_as_outputs
 from absgen.nlp.schemes import SCHEMES
 
-FORMULATION_CHOICES = ("absolute", "relative", "both")
+FORMULATION_CHOICES = ("absolute", "relative", "maximal", "both")
 
 FORMULATION = click.option("--formulation", "-f", type=click.Choice(FORMULATION_CHOICES),
                            help="Orientation coordinates (default: the model file's). "
-                                "'both' builds <name>_absolute and <name>_relative.")
+                                "'both' builds <name>_absolute and <name>_relative; 'maximal' (3D "
+                                "models only, a first version: docs/architecture.md, \"Maximal "
+                                "coordinates\") gives every body a position and a quaternion.")
 OUT = click.option("--out", "-o", "out_dir", default="generated", show_default=True,
                    type=click.Path(file_okay=False), help="Folder that receives <name>/.")
 NODES = click.option("--nodes", "-n", type=int, help="Collocation nodes (default: the model file's).")
@@ -69,6 +71,10 @@ def build_all(model_path: str, formulation: str | None, out_dir: str, nodes: int
     model = load_model_file(model_path)
     if nodes is not None and nodes < 2:
         raise UsageProblem(f"--nodes: expected an integer >= 2, got {nodes}")
+    if formulation == "maximal" and model.dimension != 3:
+        raise UsageProblem(f"--formulation maximal: {model_path} is a planar model (dimension "
+                           f"{model.dimension}); maximal coordinates are written for 3D models: use "
+                           "absolute or relative, or write the model with dimension: 3")
     reports = []
     for form, folder in targets(model, formulation, name):
         refuse_inputs_as_outputs({}, {"MODEL": model_path}, folders={"--out": Path(out_dir) / folder})

@@ -123,8 +123,8 @@ def checked_result_layout(layout: dict[str, Any]) -> dict[str, Any]:
     for key in ("name", "model"):
         if not isinstance(layout.get(key), str):
             raise ResultFileError(f"layout {key}: expected a text, got {describe(layout.get(key))}")
-    if layout.get("formulation") not in ("absolute", "relative"):
-        raise ResultFileError(f"layout formulation: expected 'absolute' or 'relative', got "
+    if layout.get("formulation") not in ("absolute", "relative", "maximal"):
+        raise ResultFileError(f"layout formulation: expected 'absolute', 'relative' or 'maximal', got "
                               f"{describe(layout.get('formulation'))}")
     _check_blocks(layout, "node", ("offset", "size"), layout["nz"])
     _check_blocks(layout, "params", ("offset", "size"), layout["n_p"])
