@@ -148,7 +148,7 @@ def test_the_cli_refuses_maximal_for_a_planar_model(tmp_path) -> None:
 @pytest.mark.solve
 def test_absgen_solve_f_maximal_saves_a_result_that_loads(tmp_path) -> None:
     """``absgen solve MODEL -f maximal --save`` on the arm: solved, saved, loaded back with its
-    solver, joint angles at the final pose. About 10 s (one small build)."""
+    solver, joint angles at the final pose, audited. About 12 s (one small build)."""
     import absgen
     from absgen.runtime import Result
 
@@ -162,3 +162,9 @@ def test_absgen_solve_f_maximal_saves_a_result_that_loads(tmp_path) -> None:
     loaded = Result.load(saved, solver=solver)
     assert loaded.success
     np.testing.assert_allclose(loaded.joint_angles[-1], [0.3, 0.5, 0.4], atol=1e-8)
+    # The audit re-simulates every interval (its start projection solves the KKT system: the
+    # maximal M is singular along each quaternion) and the joints and norms hold along it.
+    audit = loaded.audit()
+    assert audit.resolved.all()
+    assert np.abs(audit.simulation_residual).max() < 1e-6
+    assert audit.constraint_drift.max() < 1e-3  # measured 5.5e-5: index-reduced, unstabilised

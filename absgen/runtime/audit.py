@@ -342,16 +342,20 @@ def _energy(terms: Mapping[str, Any]) -> float:
 
 
 def _project_rates(solver: Any, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, float]:
-    """q̇ with its J_c q̇ part removed by the ideal constraints' impulse, M-weighted:
-    q̇ − M⁻¹J_cᵀ(J_c M⁻¹ J_cᵀ)⁻¹ J_c q̇; and |J_c q̇| before. Unchanged without constraints."""
+    """q̇ with its J_c q̇ part removed by the ideal constraints' impulse, M-weighted: q̇ + Δ with
+    [[M, J_cᵀ], [J_c, 0]] [Δ; μ] = [0; −J_c q̇] (q̇ − M⁻¹J_cᵀ(J_c M⁻¹ J_cᵀ)⁻¹ J_c q̇ where M is
+    invertible; the KKT form also where M is definite only on J_c's null space, as maximal
+    coordinates' is); and |J_c q̇| before. Unchanged without constraints."""
     terms = solver._terms_unchecked(q, v)
     Jc = terms["Jc"]
     if Jc.shape[0] == 0:
         return v, 0.0
     rate = Jc @ v
-    MinvJt = np.linalg.solve(terms["M"], Jc.T)
-    impulse = np.linalg.solve(Jc @ MinvJt, rate)
-    return v - MinvJt @ impulse, float(np.max(np.abs(rate)))
+    nq, nc = v.size, Jc.shape[0]
+    K = np.zeros((nq + nc, nq + nc))
+    K[:nq, :nq], K[:nq, nq:], K[nq:, :nq] = terms["M"], Jc.T, Jc
+    step = np.linalg.solve(K, np.concatenate([np.zeros(nq), -rate]))[:nq]
+    return v + step, float(np.max(np.abs(rate)))
 
 
 def _acceleration(terms: Mapping[str, Any], u: np.ndarray, lam: np.ndarray) -> np.ndarray:
