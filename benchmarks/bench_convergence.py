@@ -25,6 +25,7 @@ ten seeds").
     PYTHONPATH=. python benchmarks/bench_convergence.py --out /tmp/conv --models monoped3d
     PYTHONPATH=. python benchmarks/bench_convergence.py --models monoped3d --roll-bound 1.2 --formulations absolute
     PYTHONPATH=. python benchmarks/bench_convergence.py --models monoped3d --start white --first-seed 10
+    PYTHONPATH=. python benchmarks/bench_convergence.py --straight-line --option min_hessian_perturbation=1e-4
 """
 
 from __future__ import annotations
@@ -101,6 +102,16 @@ def run_one(solver: Solver, seeds: int, max_iter: int, first: int = 0, start: st
             "median_cpu_s": statistics.median(r["cpu_s"] for r in runs) if runs else None}
 
 
+def run_line(solver: Solver, max_iter: int, options: dict[str, Any] | None = None) -> dict[str, Any]:
+    """One solve from the default (straight-line) start, with ``options`` on top of the runtime's."""
+    t0 = time.process_time()
+    res = solver.solve(options={**(options or {}), "max_iter": max_iter, "print_level": 0})
+    cpu = time.process_time() - t0
+    print(f"  straight line: {res.status_name} {res.iterations} it {cpu:.1f} s CPU f={res.objective:.4g}",
+          flush=True)
+    return {"status": res.status_name, "iterations": res.iterations, "cpu_s": cpu, "objective": res.objective}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("/tmp/bench_convergence"))
@@ -115,6 +126,8 @@ def main() -> None:
                         help="the random start: default (random_guess's own), smooth or white")
     parser.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                         help="an Ipopt option for every solve (repeatable), e.g. bound_relax_factor=0")
+    parser.add_argument("--straight-line", action="store_true",
+                        help="also solve from the default (straight-line) start, before the seeds")
     parser.add_argument("--json", type=Path, help="also write every number here")
     args = parser.parse_args()
     options = {k: parse_option(v) for k, v in (item.split("=", 1) for item in args.option)}
@@ -128,8 +141,10 @@ def main() -> None:
             if args.roll_bound is not None:
                 roll_bounds(solver, None if args.roll_bound == "none" else float(args.roll_bound))
             print(f"{name} {form}:", flush=True)
+            line = run_line(solver, args.max_iter, options) if args.straight_line else None
             record["results"][f"{name} {form}"] = run_one(solver, args.seeds, args.max_iter, args.first_seed,
                                                                  args.start, options)
+            record["results"][f"{name} {form}"]["straight_line"] = line
     print(f"\nseeds {args.first_seed}..{args.first_seed + args.seeds - 1}, max_iter {args.max_iter}, roll bound "
           f"{'default' if args.roll_bound is None else args.roll_bound}, start {args.start}, options {options}")
     print(f"{'model, formulation':<24} {'converged':>9} {'median it':>9} {'IQR':>11} {'range':>10} "
@@ -139,7 +154,9 @@ def main() -> None:
         conv = r["median_iterations_converged"]
         print(f"{key:<24} {r['converged']:>4}/{r['seeds']:<4} {r['median_iterations']:>9.0f} "
               f"{f'{q1:.0f}-{q3:.0f}':>11} {f'{lo}-{hi}':>10} "
-              f"{'-' if conv is None else f'{conv:.0f}':>17} {r['median_cpu_s']:>12.1f}")
+              f"{'-' if conv is None else f'{conv:.0f}':>17} {r['median_cpu_s']:>12.1f}"
+              + ("" if r["straight_line"] is None else
+                 f"   line: {r['straight_line']['status']} {r['straight_line']['iterations']}"))
     if args.json:
         args.json.write_text(json.dumps(record, indent=1, default=str))
 

@@ -10,8 +10,10 @@
 # Reference: docs/model-format.md ("3D models").
 # The objective is degenerate: every landing without contact penalty scores 0 (the seed's task,
 # kept as it is). absgen solves spatial models from a cold start with Ipopt's adaptive barrier
-# (absgen.runtime.solver.SPATIAL_OPTIONS): 87 iterations (absolute) and 184 (relative) from the default
-# straight-line guess with the default roll limits (docs/benchmarks.md, "Drop tests from ten seeds, issue 19").
+# (absgen.runtime.options.SPATIAL_OPTIONS) and, for an objective of penalties alone like this one,
+# a floor of 1e-4 on Ipopt's Hessian regularisation (PENALTY_ONLY_OPTIONS): 116 iterations in either
+# formulation from the default straight-line guess (docs/benchmarks.md, "A floor on the Hessian's
+# regularisation, and the final roll in relative coordinates").
 #
 # Conventions: z up, gravity along -z. A body's orientation is the ZXY Euler sequence
 # R = Rz(yaw) Rx(roll) Ry(pitch) (singular only at roll = +-pi/2). A positive pitch turns +z

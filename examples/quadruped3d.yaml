@@ -9,9 +9,12 @@
 # pitch) and rotary knees. mu = 1.3.
 # examples/quadruped3d_sprint.yaml is the same robot on the chapter's 5 m sprint.
 # Both formulations solve it from the straight-line guess with the spatial default options
-# (adaptive barrier: absolute 246 iterations, relative 265; with Ipopt's monotone barrier 360
-# and 1103; docs/results.md section 9). From ten seeded random starts each (300 s cap per solve)
-# relative converges from 10 and absolute from none:
+# (adaptive barrier and, for this penalty-only objective, a floor of 1e-4 on Ipopt's Hessian
+# regularisation: absolute 69 iterations, relative 100, docs/benchmarks.md, "A floor on the
+# Hessian's regularisation, and the final roll in relative coordinates"; at first, adaptive
+# alone: 246 and 265, Ipopt's monotone barrier 360 and 1103, docs/results.md section 9). From ten
+# seeded random starts each (300 s cap per solve, before issue 19) relative converged from 10
+# and absolute from none:
 #   python benchmarks/bench_quadruped.py solve FOLDER --seeds 0-9 --max-wall-time 300
 # (docs/benchmarks.md, "Spatial quadruped", "Ten seeded starts, capped"). The task does not
 # forbid landing on the side: from some random starts the optimum lies on its side with

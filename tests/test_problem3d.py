@@ -109,7 +109,9 @@ def test_monoped_sizes_from_the_model() -> None:
         blocks = {c.name: c for c in problem.constraints}
         assert blocks["contact"].rows == 8 + 4
         assert blocks["dynamics"].rows == nq and blocks["defect"].rows == 2 * nq
-        assert blocks["final_bounds"].rows == 3 and blocks["final_bounds"].first == 29
+        # base.z and two world pitches; relative adds the thigh's and shank's sine of world roll
+        rows = 3 if formulation == "absolute" else 5
+        assert blocks["final_bounds"].rows == rows and blocks["final_bounds"].first == 29
         assert ("joint_constraint" in blocks) == bool(nc)
     assert transcribe(monoped("absolute")).nz - transcribe(monoped("relative")).nz == 4 + 8
 
@@ -205,11 +207,14 @@ def test_final_bounds_read_joint_coordinates_and_world_angles() -> None:
     for formulation in ("absolute", "relative"):
         problem = transcribe(monoped(formulation))
         block = next(c for c in problem.constraints if c.name == "final_bounds")
-        assert block.row_names == ("q.base.z", "thigh.pitch", "shank.pitch")
-        assert block.lower == (0.2, 0.01, -INF) and block.upper == (INF, INF, -0.01)
+        rolls = ("thigh.sin_roll", "shank.sin_roll") if formulation == "relative" else ()
+        s = math.sin(1.3)
+        assert block.row_names == ("q.base.z", "thigh.pitch", "shank.pitch", *rolls)
+        assert block.lower == (0.2, 0.01, -INF, *(-s for _ in rolls))
+        assert block.upper == (INF, INF, -0.01, *(s for _ in rolls))
         q, v = joint_posture(problem.model, formulation, JOINTS)
         np.testing.assert_allclose(block_at(problem, "final_bounds", node_vector(problem, q, v)),
-                                   [0.9, 0.3, 0.7], atol=1e-12)
+                                   [0.9, 0.3, 0.7, *(math.sin(0.25) for _ in rolls)], atol=1e-12)
 
 
 def test_planar_final_bounds_and_no_block_without_them() -> None:

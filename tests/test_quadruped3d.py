@@ -168,7 +168,9 @@ def test_drop_final_bounds_are_rows_with_the_hind_signs_flipped(drop: dict[str, 
     for problem in drop.values():
         rows = block(problem, "final_bounds")
         assert rows.first == 19 and rows.count == 1
-        assert dict(zip(rows.row_names, zip(rows.lower, rows.upper))) == DROP_FINAL_BOUNDS
+        rolls = {} if problem.formulation == "absolute" else {  # the bounded legs' sine of world roll
+            f"{body}.sin_roll": (-math.sin(1.3), math.sin(1.3)) for body, *_ in problem.model.task.final_body_bounds}
+        assert dict(zip(rows.row_names, zip(rows.lower, rows.upper))) == {**DROP_FINAL_BOUNDS, **rolls}
 
 
 def test_final_bounds_read_world_pitch(drop: dict[str, Problem]) -> None:

@@ -171,3 +171,29 @@ def test_the_absolute_random_start_is_the_relative_one_on_the_constraints(quadru
     unbalanced[:, tc["offset"]:tc["offset"] + tc["size"]] = 0.0
     _, g0 = solver.evaluate(unbalanced.ravel())
     assert np.linalg.norm(_block(solver, g, "dynamics")) < np.linalg.norm(_block(solver, g0, "dynamics"))
+
+
+@pytest.mark.slow
+@pytest.mark.compile
+@pytest.mark.solve
+@pytest.mark.parametrize("seed", [None, 8])
+def test_the_relative_drop_test_lands_with_every_world_roll_bounded(monoped: Solver, seed: int | None) -> None:
+    """The relative monoped's drop test from the straight line (Restoration_Failed after 1,172
+    iterations before the Hessian's floor, PENALTY_ONLY_OPTIONS, and the final roll rows) and
+    from seed 8 (Infeasible_Problem_Detected at 95 before, the thigh rolled past −π/2 at the last
+    node and its world pitch read as −2.8): Solve_Succeeded to the clean landing, and the last
+    node's world rolls within the default 1.3 rad by Pinocchio's kinematics (asin R21 of each
+    body's placement; docs/benchmarks.md, "A floor on the Hessian's regularisation, and the final
+    roll in relative coordinates")."""
+    guess = None if seed is None else monoped.random_guess(seed)
+    res = monoped.solve(guess=guess, options={"max_iter": 1000})
+    assert res.status_name == "Solve_Succeeded", (res.status_name, res.iterations)
+    assert abs(res.objective) < 1e-3                     # 1000 × penalties of ~0: a clean landing
+    model = load_model(EXAMPLES / "monoped3d.yaml")
+    built = pinocchio_model(model)
+    data = built.model.createData()
+    qp = np.zeros(built.model.nq)
+    qp[built.index] = monoped.joints_of_q(res["q"])[-1]
+    pin.forwardKinematics(built.model, data, qp)
+    rolls = [np.arcsin(data.oMi[built.model.getJointId(j.name)].rotation[2, 1]) for j in model.joints]
+    assert np.abs(rolls).max() <= 1.3 + 1e-6

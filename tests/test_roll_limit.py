@@ -146,3 +146,69 @@ def test_the_consistency_report_counts_rolls_on_bound() -> None:
 
     report = consistency(Res(layout, nodes))
     assert report["rolls_on_bound"] == 2.0 and report["min_abs_cos_roll"] == pytest.approx(math.cos(1.3))
+
+
+def _block(problem, name: str):
+    return next((c for c in problem.constraints if c.name == name), None)
+
+
+def _sin_rows(problem) -> dict[str, tuple[float, float]]:
+    """The final_bounds rows on a body's sine of world roll: name → (lower, upper)."""
+    block = _block(problem, "final_bounds")
+    return {n: (lo, hi) for n, lo, hi in zip(block.row_names, block.lower, block.upper) if ".sin_" in n}
+
+
+def test_relative_coordinates_bound_the_final_roll_of_a_body_whose_world_pitch_is_bounded() -> None:
+    # the drop test bounds the thigh's and shank's world pitch at the last node; in relative
+    # coordinates those are atan2 expressions that jump by π where the roll passes ±π/2, so the
+    # same node bounds their sine of roll by ±sin(roll_limit); absolute ones are variables
+    monoped = load_model(EXAMPLES / "monoped3d.yaml")
+    assert _sin_rows(transcribe(monoped, "absolute")) == {}
+    relative = transcribe(monoped, "relative")
+    assert _block(relative, "final_bounds").row_names == (
+        "q.base.z", "thigh.pitch", "shank.pitch", "thigh.sin_roll", "shank.sin_roll")
+    s = math.sin(1.3)
+    assert _sin_rows(relative) == {"thigh.sin_roll": (-s, s), "shank.sin_roll": (-s, s)}
+    # the quadruped: its eight leg bodies with a final pitch bound, not the trunk or tail
+    quadruped = load_model(EXAMPLES / "quadruped3d.yaml")
+    bounded = sorted(f"{body}.sin_roll" for body, *_ in quadruped.task.final_body_bounds)
+    assert sorted(_sin_rows(transcribe(quadruped, "relative"))) == bounded and len(bounded) == 8
+    # no final body bounds, no rows (the sprints, the ball pendulum)
+    for name in ("monoped3d_sprint", "quadruped3d_sprint", "pendulum_ball3d"):
+        problem = transcribe(load_model(EXAMPLES / f"{name}.yaml"), "relative")
+        assert _block(problem, "final_bounds") is None or _sin_rows(problem) == {}, name
+    # roll_limit per body: 0.9 on the thigh, null on the shank (no row)
+    text = MONOPED.replace("thigh: {mass: 0.6, length: 0.25, radius: 0.01}",
+                           "thigh: {mass: 0.6, length: 0.25, radius: 0.01, roll_limit: 0.9}")
+    text = text.replace("shank: {mass: 0.4, length: 0.25, radius: 0.01}",
+                        "shank: {mass: 0.4, length: 0.25, radius: 0.01, roll_limit: null}")
+    assert _sin_rows(transcribe(parse_model(text), "relative")) == {
+        "thigh.sin_roll": (-math.sin(0.9), math.sin(0.9))}
+
+
+def test_a_final_roll_row_is_the_sine_of_pinocchios_world_roll() -> None:
+    # the oracle: Pinocchio's placement of each body, its ZXY roll asin(R21) (R = Rz Rx Ry)
+    pin = pytest.importorskip("pinocchio")
+    from pinocchio_models import pinocchio_model
+    model = load_model(EXAMPLES / "quadruped3d.yaml")
+    problem = transcribe(model, "relative")
+    block = _block(problem, "final_bounds")
+    built = pinocchio_model(model)
+    data = built.model.createData()
+    parent = {j.child: j for j in model.joints}
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        joints = rng.normal(0.0, 0.6, model.n_coordinates)
+        z = np.zeros(problem.nz)
+        z[problem.node_block("q").slice] = joints
+        rows = np.array(block.kernel(z, problem.param_defaults())).ravel()
+        qp = np.zeros(built.model.nq)
+        qp[built.index] = joints
+        pin.forwardKinematics(built.model, data, qp)
+        checked = 0
+        for name, value in zip(block.row_names, rows):
+            if ".sin_" in name:
+                R = data.oMi[built.model.getJointId(parent[name.removesuffix(".sin_roll")].name)].rotation
+                assert value == pytest.approx(R[2, 1], abs=1e-12), name
+                checked += 1
+        assert checked == 8

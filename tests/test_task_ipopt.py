@@ -170,3 +170,27 @@ def test_a_preset_table_of_every_value_type_compiles_strictly_and_holds_the_valu
                            capture_output=True, text=True)
     assert built.returncode == 0, built.stderr
     assert subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout == "mu_strategy monotone 77 tol 2.5e-07"
+
+
+def test_a_spatial_task_of_penalties_alone_gets_the_hessian_floor_on_both_starts() -> None:
+    """PENALTY_ONLY_OPTIONS (min_hessian_perturbation 1e-4) joins the adaptive barrier for the
+    drop tests (effort and time weights 0: a degenerate optimum), on the cold and the warm start;
+    a spatial task with an effort term (the ball pendulum) and a planar one keep their defaults."""
+    from absgen.model import load_model
+    from absgen.nlp.layout import ipopt_entry
+
+    floor = {"name": "min_hessian_perturbation", "type": "num", "value": 1e-4}
+    adaptive = {"name": "mu_strategy", "type": "str", "value": "adaptive"}
+    for name in ("monoped3d", "quadruped3d"):
+        for form in ("absolute", "relative"):
+            entry = ipopt_entry(transcribe(load_model(ROOT / "examples" / f"{name}.yaml"), form))["ipopt"]
+            assert entry["cold_start"] == [adaptive, floor] and entry["warm_start"] == [adaptive, floor, *WARM_PRESETS]
+    ball = ipopt_entry(transcribe(load_model(ROOT / "examples" / "pendulum_ball3d.yaml")))["ipopt"]
+    assert ball["cold_start"] == [adaptive]
+    assert ipopt_entry(transcribe(parse_model(PENDULUM2)))["ipopt"]["cold_start"] == []
+    # the task's own value wins, as for any preset
+    text = (ROOT / "examples" / "monoped3d.yaml").read_text(encoding="utf-8")
+    own = parse_model(_with_task_options(text, "    min_hessian_perturbation: 1.0e-8\n"))
+    entry = ipopt_entry(transcribe(own))["ipopt"]
+    assert entry["cold_start"] == [adaptive] and {"name": "min_hessian_perturbation", "type": "num",
+                                                   "value": 1e-8} in entry["task"]

@@ -115,7 +115,8 @@ inside their bounds up to its bound relaxation (1e-8 relative), far below this."
 def rolls_on_bound(res: Any, tol: float = ROLL_BOUND_TOLERANCE) -> list[tuple[str, np.ndarray, float]]:
     """(owner, nodes, bound) of every Euler triple (``euler_rolls``) whose roll rests on a finite
     variable bound of ``res``'s layout (the model's ``roll_limit``, ``DEFAULT_ROLL_LIMIT`` by
-    default, or a floating base's range on roll) at some node: the optimum is then the best
+    default, or a floating base's range on roll) at some node, then of every body whose
+    final-node ``<body>.sin_roll`` row (relative coordinates) rests on ±sin(roll_limit): the optimum is then the best
     motion *with* that bound, and raising the body's ``roll_limit`` in the model file (or setting
     it to null) may find a better one. [] in the plane and when no roll is bounded."""
     q = res["q"]
@@ -129,6 +130,29 @@ def rolls_on_bound(res: Any, tol: float = ROLL_BOUND_TOLERANCE) -> list[tuple[st
         nodes = np.flatnonzero(at_lo | at_hi)
         if nodes.size:
             found.append((owner, nodes, float(q[nodes[0], i])))
+    return found + [(body, nodes, roll) for body, _, nodes, roll in _world_rolls_on_bound(res, tol)]
+
+
+def _world_rolls_on_bound(res: Any, tol: float) -> list[tuple[str, str, np.ndarray, float]]:
+    """(body, angle, nodes, roll) of every ``<body>.sin_<angle>`` row of ``final_bounds`` (a body's
+    sin θ2 at the last node in relative coordinates, bounded by ±sin(roll_limit):
+    ``nlp.transcription.final_roll_bodies``) that rests on its bound, roll = asin of its value;
+    [] without those rows or g."""
+    block = next((c for c in res.layout.get("constraints", ()) if c["name"] == "final_bounds"), None)
+    g = getattr(res, "g", None)
+    if block is None or g is None:
+        return []
+    values = np.asarray(g)[block["offset"]:block["offset"] + block["count"] * block["rows"]].reshape(
+        block["count"], block["rows"])
+    found = []
+    for j, name in enumerate(block["row_names"]):
+        body, sep, angle = name.rpartition(".sin_")
+        if not sep or block["upper"][j] is None:
+            continue
+        at = np.flatnonzero(np.abs(values[:, j]) >= abs(float(block["upper"][j])) - tol)
+        if at.size:
+            roll = float(np.arcsin(np.clip(values[at[0], j], -1.0, 1.0)))
+            found.append((body, angle, block["first"] + at, roll))
     return found
 
 
@@ -136,8 +160,9 @@ def roll_bound_warnings(res: Any, tol: float = ROLL_BOUND_TOLERANCE) -> list[str
     """One line per Euler triple whose roll rests on its bound at some node (``rolls_on_bound``)."""
     lines = []
     rolls = euler_rolls(res.layout)
+    rows = {body: angle for body, angle, _, _ in _world_rolls_on_bound(res, tol)}
     for owner, nodes, roll in rolls_on_bound(res, tol):
-        angle = _angle_name(res.layout, rolls[owner])
+        angle = _angle_name(res.layout, rolls[owner]) if owner in rolls else rows[owner]
         lines.append(f"{owner}: {angle} {roll:+.4f} rad rests on its bound at {nodes.size} node(s), first "
                      f"node {int(nodes[0])}: the optimum is limited by it (its body's roll_limit in the "
                      f"model file, default 1.3 rad, keeps it off its Euler sequence's singularity at "

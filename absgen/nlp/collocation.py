@@ -41,6 +41,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from absgen.physics.dynamics import Dynamics
+from absgen.physics.rotations import middle_angle_sine
 from absgen.nlp.schemes import DEFAULT_SCHEME, SCHEMES, Scheme, control_weights
 
 MAX_NORMAL_FORCE = 10.0
@@ -332,15 +333,18 @@ def joint_constraint_rate_kernel(dyn: Dynamics, sizes: dict[str, int], p: ca.SX)
 
 
 def final_bounds_kernel(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, joint_rows: list[int],
-                        body_angles: list[tuple[str, int]]) -> ca.Function:
+                        body_angles: list[tuple[str, int]], rolled: list[str] | None = None) -> ca.Function:
     """At one node (the last): the joint-space coordinates ``joint_rows`` (``joint_angle``
     rows), then the world Euler angle ``index`` of each (body, index) in ``body_angles``
     (``Orientation.angles``: q entries in absolute coordinates, expressions of q in relative
-    ones), to be bounded."""
+    ones), then sin θ2 of the middle angle (world roll for ZXY) of each body in ``rolled``
+    (``rotations.middle_angle_sine`` of its world rotation: an entry of R, smooth everywhere), to
+    be bounded."""
     k = node_symbols(sizes, "")
     frames = dyn.coords.frames
     parts = [dyn.coords.joint_angle[i] for i in joint_rows]
     parts += [frames[body].orientation.angles[i] for body, i in body_angles]
+    parts += [middle_angle_sine(frames[b].orientation.sequence, frames[b].orientation.matrix) for b in rolled or ()]
     return kernel("final_bounds", [k], p, _at(dyn, ca.vertcat(*parts), k))
 
 

@@ -21,6 +21,7 @@ from absgen.model.ipopt_options import casadi_ipopt_options, iter_kinds
 from absgen.nlp.problem import ConstraintBlock, CostBlock, Problem
 from absgen.physics.joint_kinematics import constraint_meanings
 from absgen.runtime import SPATIAL_OPTIONS, WARM_START_OPTIONS, checked_model_option
+from absgen.runtime.options import PENALTY_ONLY_OPTIONS, penalty_only
 from absgen.nlp.schemes import DEFAULT_SCHEME
 
 LAYOUT_FORMAT = 2
@@ -172,7 +173,8 @@ def ipopt_entry(problem: Problem) -> dict[str, Any]:
     """``{"ipopt": {"cold_start": [...], "warm_start": [...], "task": [...]}}``, each a list of
     {"name", "type" ("str", "int", "num"), "value"}: the default Ipopt options the Python module
     and the C driver apply, those of a start without multipliers (cold_start: the runtime's
-    SPATIAL_OPTIONS, spatial models only; why: its docstring) or with them (warm_start: the same
+    SPATIAL_OPTIONS, spatial models only, and PENALTY_ONLY_OPTIONS for a spatial task whose
+    objective is its contact penalties alone; why: their docstrings) or with them (warm_start: the same
     barrier, and the runtime's WARM_START_OPTIONS: from this problem's own solution, kept where
     it is), under the task's (``Task.ipopt_options``, every solve), all under the caller's. An
     option the task sets is not repeated as a start one.
@@ -186,12 +188,13 @@ def ipopt_entry(problem: Problem) -> dict[str, Any]:
     task = [{"name": n, "type": k, "value": v} for n, k, v in iter_kinds(allowed_task_options(problem))]
     given = {o["name"] for o in task}
     barrier = tuple(SPATIAL_OPTIONS.items()) if problem.model.dimension == 3 else ()
+    floor = tuple(PENALTY_ONLY_OPTIONS.items()) if barrier and penalty_only(problem.model.task) else ()
 
     def presets(options: tuple[tuple[str, Any], ...]) -> list[dict[str, Any]]:
         return [{"name": n, "type": k, "value": v} for n, k, v in iter_kinds(options) if n not in given]
 
-    return {"ipopt": {"cold_start": presets(barrier),
-                      "warm_start": presets((*barrier, *WARM_START_OPTIONS.items())), "task": task}}
+    return {"ipopt": {"cold_start": presets((*barrier, *floor)),
+                      "warm_start": presets((*barrier, *floor, *WARM_START_OPTIONS.items())), "task": task}}
 
 
 def allowed_task_options(problem: Problem) -> tuple[tuple[str, str | int | float], ...]:

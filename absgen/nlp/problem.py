@@ -25,7 +25,8 @@ and the node block Tc holds the constraint torques, bounded by ``constraint_torq
 (N·m, unscaled). u has one entry per coordinate of every actuated joint
 (``actuated_coordinates``); torque limits, torque–speed rows and ranges of motion are per
 joint-space coordinate. A task with final bounds (``Task.final_joint_bounds`` /
-``final_body_bounds``) adds the block ``final_bounds`` at the last node.
+``final_body_bounds``) adds the block ``final_bounds`` at the last node (in relative spatial
+coordinates with the sine of each such body's world roll, ``transcription.final_roll_bodies``).
 
 This module holds the NLP's data: ``Problem`` and its blocks (``Block`` of the node vector,
 ``ParamBlock`` of p, ``ConstraintBlock`` of g, ``CostBlock`` of the objective).

@@ -10,12 +10,13 @@ from ``collocation``; the layout of x, p and g is described in ``absgen.nlp.prob
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import casadi as ca
 
 from absgen.model.joints import euler_triples
-from absgen.model.types import Joint, Model, State
+from absgen.model.types import DEFAULT_EULER, IDENTITY, Body, Joint, Model, State
 from absgen.nlp import collocation, schemes
 from absgen.nlp.problem import Block, ConstraintBlock, CostBlock, ParamBlock, Problem
 from absgen.nlp.schemes import Scheme
@@ -200,6 +201,29 @@ def roll_limits(dyn: Dynamics) -> dict[int, float]:
     return limits
 
 
+def final_roll_bodies(dyn: Dynamics) -> list[Body]:
+    """The bodies whose world roll (the middle angle of their ``euler`` sequence) the task's final
+    bounds also bound, |sin θ2| ≤ sin(roll_limit) at the last node, rows ``<body>.sin_roll``: in the
+    relative formulation of a spatial model, every body with a ``roll_limit`` whose world angles
+    a final body bound reads (``Task.final_body_bounds``) and are not coordinates (not the
+    floating base's child, nor a ball's child on the world, whose rolls ``roll_limits`` bounds).
+    There a body's world angles are atan2 expressions of its rotation (``Orientation.angles``),
+    which jump by π where its roll passes ±π/2, so a bound on its world pitch is discontinuous
+    there: the relative monoped's drop test from seeds 6 and 8 ended Infeasible_Problem_Detected
+    with the thigh rolled past −π/2 at the last node and its world pitch read as −2.5 against
+    ≥ 0.01 (docs/benchmarks.md, "A floor on the Hessian's regularisation, and the final roll in
+    relative coordinates"). The absolute formulation bounds every body's world roll as a
+    variable at every node, so its final bounds are continuous already. [] otherwise."""
+    model = dyn.coords.model
+    if model.dimension != 3 or dyn.formulation != "relative":
+        return []
+    covered = {j.child for j in model.joints if j.kind.is_floating or (
+        j.parent == "world" and j.kind.name == "ball" and j.orientation == IDENTITY
+        and model.body(j.child).euler == DEFAULT_EULER)}  # a ball's own ZXY roll is its child's world roll
+    bounded = {body for body, *_ in model.task.final_body_bounds}
+    return [b for b in model.bodies if b.name in bounded and b.roll_limit is not None and b.name not in covered]
+
+
 def _q_bounds(joint: Joint, formulation: str) -> tuple[tuple[float, float] | None, ...]:
     """(lower, upper) or None for each of ``joint``'s own coordinates as variable bounds, in the
     formulations where the joint table says its q is its joint coordinate (a floating base's
@@ -339,7 +363,8 @@ JOINT_CONSTRAINT = "joint_constraint"
 def _final_bounds(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, N: int) -> ConstraintBlock:
     """The task's final-node inequalities (``Task.final_joint_bounds`` then ``final_body_bounds``)
     at the last node: rows ``q.<coordinate>`` on joint-space coordinates and ``<body>.<angle>``
-    on bodies' world Euler angles, each with its own (lower, upper), ±inf for an open side."""
+    on bodies' world Euler angles, each with its own (lower, upper), ±inf for an open side; then,
+    in relative coordinates, ``<body>.sin_roll`` for each of those bodies (``final_roll_bodies``)."""
     model = dyn.coords.model
     task = model.task
     joint_space, angle_names = model.coordinate_names, model.world_angle_names
@@ -353,11 +378,14 @@ def _final_bounds(dyn: Dynamics, sizes: dict[str, int], p: ca.SX, N: int) -> Con
                              f"{', '.join(angle_names)}")
     joint_rows = [joint_space.index(name) for name, _, _ in task.final_joint_bounds]
     body_angles = [(body, model.body_angle_names(body).index(angle)) for body, angle, _, _ in task.final_body_bounds]
-    kernel = collocation.final_bounds_kernel(dyn, sizes, p, joint_rows, body_angles)
+    rolled = final_roll_bodies(dyn)
+    kernel = collocation.final_bounds_kernel(dyn, sizes, p, joint_rows, body_angles, [b.name for b in rolled])
+    sines = [math.sin(float(b.roll_limit)) for b in rolled]  # type: ignore[arg-type]
     bounds = [(lo, hi) for _, lo, hi in task.final_joint_bounds] + \
-        [(lo, hi) for _, _, lo, hi in task.final_body_bounds]
+        [(lo, hi) for _, _, lo, hi in task.final_body_bounds] + [(-v, v) for v in sines]
     names = (*(f"q.{name}" for name, _, _ in task.final_joint_bounds),
-             *(f"{body}.{angle}" for body, angle, _, _ in task.final_body_bounds))
+             *(f"{body}.{angle}" for body, angle, _, _ in task.final_body_bounds),
+             *(f"{b.name}.sin_{model.body_angle_names(b.name)[1]}" for b in rolled))
     return ConstraintBlock("final_bounds", kernel, 1, N - 1, 1, 0, tuple(float(lo) for lo, _ in bounds),
                            tuple(float(hi) for _, hi in bounds), names)
 

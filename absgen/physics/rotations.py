@@ -206,6 +206,14 @@ def euler_angles(sequence: EulerSequence, R: Any) -> Any:
     return ca.vertcat(*angles) if casadi else np.array(angles, dtype=float)
 
 
+def middle_angle_sine(sequence: EulerSequence, R: Any) -> Any:
+    """sin θ2 of a Tait–Bryan ``sequence``'s middle angle with R(θ) = R: ε R_ac (``euler_angles``'
+    asin argument), an entry of R, smooth everywhere, where asin's derivative is not at θ2 = ±π/2.
+    ZXY: sin(roll) = R21."""
+    a, b, c = sequence.axes
+    return R[a, c] if (b - a) % 3 == 1 else -R[a, c]
+
+
 def skew(s: Any) -> Any:
     """[s]×, the matrix of s × · (the inverse of ``vee``)."""
     rows = [[0, -s[2], s[1]], [s[2], 0, -s[0]], [-s[1], s[0], 0]]

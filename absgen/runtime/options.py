@@ -82,6 +82,35 @@ about 100 in either (docs/benchmarks.md, "Spatial monoped"). 2D models keep the 
 default, on which their recorded results rest."""
 
 
+PENALTY_ONLY_OPTIONS: dict[str, Any] = {"min_hessian_perturbation": 1e-4}
+"""Ipopt options, over SPATIAL_OPTIONS, of every start (layout.json "ipopt" "cold_start" and
+"warm_start", absgen.nlp.layout.ipopt_entry) of a spatial model whose task's objective is its
+contact penalties alone (effort and time weights 0: the drop tests). Such an optimum
+is degenerate: every landing without contact penalty scores 0, so the Hessian of the Lagrangian
+is singular along a manifold of optima, Ipopt's inertia correction δ_w decays to its floor
+(min_hessian_perturbation, Ipopt's default 1e-20) and the steps along the flat directions blow
+up: the relative monoped from the straight line reached the clean landing at iteration 154 and
+wandered on until Restoration_Failed at 1,172. A floor of 1e-4 on δ_w acts as a proximal term on
+those steps. On the drop tests (docs/benchmarks.md, "A floor on the Hessian's regularisation,
+and the final roll in relative coordinates"): relative monoped from the straight line 228 → 116
+iterations, seeds 0-9 10/10 either way with median 266 → 190 iterations and every one
+Solve_Succeeded (two Solved_To_Acceptable_Level without it); absolute monoped 8/10 either way
+(128 → 116 from the straight line). 1e-3 lost seeds (absolute 5/10); 1e-5 and 1e-6 converged
+as often on the NLP before the final roll rows, with less saved from the straight line
+(absolute 120 and 125). On warm starts too: after a 1-10 % change of the drop height the default warm start
+took 0.05-0.36x the cold iterations (absolute) with the floor on both starts, 0.10-0.55x with it
+on cold starts only, and the relative one 0.33-0.75x, never more than cold, against up to 1.38x
+without the floor. Not for an objective with an effort or time term, whose optimum is
+isolated: on the ball pendulum's swing-up (effort only) the same floor took the straight line from 38 to 787
+iterations (absolute) and 33 to 165 (relative), and seeds from 10/10 to 6/10 in both."""
+
+
+def penalty_only(task: Any) -> bool:
+    """Whether a task's objective is its contact penalties alone (effort and time weights 0), the
+    degenerate optimum PENALTY_ONLY_OPTIONS is for."""
+    return float(task.effort_weight) == 0.0 and float(task.time_weight) == 0.0
+
+
 _OPTION_TABLES: dict[str, dict[str, dict[str, Any]] | None] = {}
 
 
