@@ -19,7 +19,8 @@ formulations, against checks written here rather than taken from the code under 
   each formulation.
 
 All optima come from CasADi's own nlpsol on ``Problem.flat_nlp`` (no compiler), with the
-generated solver's spatial default (adaptive barrier), wrapped in a Result with the problem's
+generated solver's spatial defaults for this penalty-only task (adaptive barrier, the Hessian
+floor of PENALTY_ONLY_OPTIONS), wrapped in a Result with the problem's
 own layout so that the consistency report reads rows by name exactly as for a generated
 solver's result. About 40 s for the two solves, plus one absolute build (15–45 s).
 """
@@ -42,6 +43,7 @@ from absgen.model import load_model
 from absgen.nlp.problem import Problem
 from absgen.nlp.transcription import transcribe
 from absgen.runtime import SPATIAL_OPTIONS, Result, load
+from absgen.runtime.options import PENALTY_ONLY_OPTIONS
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "monoped3d.yaml"
 LEG = 0.25
@@ -84,7 +86,7 @@ def nlpsol_result(problem: Problem) -> Result:
     lbx, ubx, lbg, ubg = problem.bounds()
     params = problem.param_defaults()
     options = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False, "ipopt.max_iter": 1000,
-               **{f"ipopt.{k}": v for k, v in SPATIAL_OPTIONS.items()}}
+               **{f"ipopt.{k}": v for k, v in {**SPATIAL_OPTIONS, **PENALTY_ONLY_OPTIONS}.items()}}
     solver = ca.nlpsol("drop", "ipopt", {"x": x, "p": p, "f": f, "g": g}, options)
     t0 = time.perf_counter()
     sol = solver(x0=np.tile(z, problem.N), p=params, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)

@@ -2,9 +2,10 @@
 
 - After a change of the drop height, the default warm start from the previous Result tries its
   multipliers for DUAL_BUDGET iterations and then starts from its x alone (the same bits as
-  warm_start=False, DUAL_BUDGET iterations more): after +1 % the multipliers converge (measured:
-  6 iterations against 79 cold), after +10 % they do not within the budget and x alone does
-  (10 + 31 against 126 cold); the primal-dual start without a budget is still there when asked for.
+  warm_start=False, DUAL_BUDGET iterations more). With the drop test's Hessian floor
+  (runtime.options.PENALTY_ONLY_OPTIONS) the multipliers converge within the budget after +1 %
+  (5 iterations against 74 cold) and after +10 % too (7 against 73; before the floor 10 + 31
+  against 126, via x alone), the same bits as the primal-dual start; x alone converges as well.
 - With the same parameters the multipliers are kept: the default is the primal-dual start,
   which converges in a few iterations.
 """
@@ -41,18 +42,21 @@ def _higher(solver: Any, factor: float) -> dict[str, np.ndarray]:
 
 @pytest.mark.slow
 @pytest.mark.solve
-def test_after_a_parameter_change_the_default_warm_start_is_primal_and_beats_cold(drop: dict[str, Any]) -> None:
+def test_after_a_10_percent_change_the_default_warm_start_beats_cold(drop: dict[str, Any]) -> None:
     solver, source = drop["solver"], drop["source"]
     assert source.success
     params = _higher(solver, 1.1)
     cold = solver.solve(params=params, options=OPTIONS)
     warm = solver.solve(params=params, guess=source, options=OPTIONS)
     primal = solver.solve(params=params, guess=source, warm_start=False, options=OPTIONS)
-    assert warm.success and cold.success
-    assert warm.iterations == primal.iterations + DUAL_BUDGET and np.array_equal(warm.x, primal.x)
+    assert warm.success and cold.success and primal.success
+    # with PENALTY_ONLY_OPTIONS' Hessian floor the multipliers' try converges within its budget
+    # even after 10 % (7 iterations against 73 cold; without the floor 10 + 30 via x alone)
+    dual = solver.solve(params=params, guess=source, options={**OPTIONS, **WARM_START_OPTIONS},
+                        warm_start=True)
+    assert warm.iterations == dual.iterations < DUAL_BUDGET and np.array_equal(warm.x, dual.x)
     assert warm.iterations <= 0.5 * cold.iterations  # issue 19's target for a 10 % change
-    dual = solver.solve(params=params, guess=source, warm_start=True, options=OPTIONS)
-    assert dual.iterations > DUAL_BUDGET  # the multipliers alone take longer: another path
+    assert primal.iterations <= cold.iterations       # x alone, the chain's next try, pays as well
 
 
 @pytest.mark.slow

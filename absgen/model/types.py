@@ -80,7 +80,9 @@ class Body:
     roll_limit: float | None = DEFAULT_ROLL_LIMIT
     """|θ2| ≤ roll_limit (rad) on the middle angle θ2 of the body's ``euler`` sequence (its world
     roll for the default ZXY) wherever that angle is a variable of a spatial NLP (every body in
-    absolute coordinates; the floating base's in both, unless its joint's range gives one); None:
+    absolute coordinates; the floating base's in both, unless its joint's range gives one; in
+    relative ones also at the last node where the task's final bounds read the body's world
+    angles, ``nlp.transcription.final_roll_bodies``); None:
     unbounded, the body may reach its Euler singularity at θ2 = ±π/2. Unused in the plane."""
     euler: str = DEFAULT_EULER
     """The Tait–Bryan sequence of the body's world angles in a spatial model (``joints.EULER_SEQUENCES``):
