@@ -212,3 +212,21 @@ def test_a_final_roll_row_is_the_sine_of_pinocchios_world_roll() -> None:
                 assert value == pytest.approx(R[2, 1], abs=1e-12), name
                 checked += 1
         assert checked == 8
+
+
+def test_the_consistency_check_names_a_final_roll_row_on_its_bound() -> None:
+    layout = _layout(transcribe(load_model(EXAMPLES / "monoped3d.yaml"), "relative"))
+    block = next(c for c in layout["constraints"] if c["name"] == "final_bounds")
+    g = np.zeros(layout["n_g"])
+    g[block["offset"] + block["row_names"].index("thigh.sin_roll")] = -math.sin(1.3)   # on the bound
+    g[block["offset"] + block["row_names"].index("shank.sin_roll")] = math.sin(1.2)    # inside it
+
+    class Res(QResult):
+        pass
+
+    res = Res(layout, np.zeros((layout["N"], layout["nq"])))
+    res.g = g
+    ((owner, nodes, roll),) = rolls_on_bound(res)
+    assert (owner, list(nodes), roll) == ("thigh", [layout["N"] - 1], pytest.approx(-1.3))
+    (line,) = roll_bound_warnings(res)
+    assert line.startswith("thigh: roll -1.3000 rad rests on its bound at 1 node(s), first node 29")
