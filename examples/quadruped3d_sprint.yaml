@@ -32,6 +32,16 @@
 # to objective 46.88 with none), and the absolute one turns both tail links to world roll
 # +pi/2, their Euler singularity, at node 48 (the consistency report warns). Numbers, pictures
 # and what they answer: docs/results.md section 9 and docs/benchmarks.md ("Sprint, solved").
+#
+# On the tree of 2026-12-22 (CPU seconds of the process, bench_sprint.py): relative
+# Solve_Succeeded after 3194 iterations, 311 s, objective 55.75; absolute not converged at the
+# 600 s cap (3288 iterations). Issue 19's target (120 s in one formulation, both within 600 s)
+# is not met. A floor on Ipopt's Hessian regularisation (min_hessian_perturbation, the drop
+# tests' fix) is not the lever here: at 1e-4 the relative solve is slower (4840 iterations at a
+# 400 s cap, unconverged), at 1e-6 as before; it takes absolute to objective 24.3 at the 600 s
+# cap (from 1.4e5; 33.9 with the adaptive barrier) but not to a solution. So task.ipopt below
+# keeps only the monotone barrier (docs/benchmarks.md, "Sprint: a floor on the Hessian
+# regularisation").
 
 # Conventions: z up, gravity along -z, +x forward, +y to the left. A body's orientation is the
 # ZXY Euler sequence R = Rz(yaw) Rx(roll) Ry(pitch) (singular only at roll = +-pi/2). A positive
