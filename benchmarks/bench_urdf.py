@@ -16,11 +16,14 @@ With ``--seeds K`` it instead measures convergence from seeded random starts (is
 the drop tests converge from >= 8 of 10): each model file of ``--models`` (default the drop
 tests of examples/urdf/) is built in each of ``--formulations`` (an unchanged build is reused)
 and solved from ``Solver.random_guess(seed)`` for seeds 0 … K−1 by bench_convergence.run_one
-(the same table: converged, iterations, CPU seconds), with ``--intervals M`` on M uniform
-intervals instead of the build's (``Solver.with_mesh``):
+(the same table: converged, iterations, CPU seconds). Each model and formulation is
+first solved from the default start (the straight-line guess, as ``absgen solve`` does);
+``--option KEY=VALUE`` (repeatable) adds an Ipopt option to every solve, e.g. the floor on
+Ipopt's Hessian perturbation that the degenerate drop optimum needs (docs/benchmarks.md, "URDF
+drop tests with a floor on the Hessian perturbation"):
 
     PYTHONPATH=. python benchmarks/bench_urdf.py --seeds 10 --models examples/urdf/solo12_drop.yaml \
-        --formulations relative --out /tmp/urdf_seeds
+        --formulations relative --out /tmp/urdf_seeds --option min_hessian_perturbation=1e-4
 """
 
 from __future__ import annotations
@@ -50,18 +53,26 @@ def convergence(args: argparse.Namespace) -> None:
     from bench_convergence import run_one
 
     from absgen.build.pipeline import build
+    from absgen.cli.solve import parse_option
     from absgen.runtime import load
 
+    options = {k: parse_option(v) for k, v in (item.split("=", 1) for item in args.option)}
     rows = []
     for path in args.models:
         for form in args.formulations:
             solver = load(build(path, formulation=form, out=args.out, name=f"{path.stem}_{form}").path)
-            print(f"{path.stem} {form}:", flush=True)
-            rows.append((f"{path.stem} {form}", run_one(solver, args.seeds, args.max_iter)))
-    print(f"\n{'model, formulation':<28} {'converged':>9} {'median it':>9} {'range':>10} {'median CPU s':>12}")
-    for key, r in rows:
+            print(f"{path.stem} {form} {options}:", flush=True)
+            started = time.process_time()
+            res = solver.solve(options={**options, "max_iter": args.max_iter, "print_level": 0})
+            default = f"{res.status_name} {res.iterations} it {time.process_time() - started:.1f} s"
+            print(f"  default start: {default} f={res.objective:.6g}", flush=True)
+            rows.append((f"{path.stem} {form}", default,
+                         run_one(solver, args.seeds, args.max_iter, options=options)))
+    print(f"\n{'model, formulation':<28} {'default start':>36} {'converged':>9} {'median it':>9} {'range':>10} "
+          f"{'median CPU s':>12}")
+    for key, default, r in rows:
         lo, hi = r["range"]
-        print(f"{key:<28} {r['converged']:>4}/{r['seeds']:<4} {r['median_iterations']:>9.0f} "
+        print(f"{key:<28} {default:>36} {r['converged']:>4}/{r['seeds']:<4} {r['median_iterations']:>9.0f} "
               f"{f'{lo}-{hi}':>10} {r['median_cpu_s']:>12.1f}")
 
 
@@ -75,6 +86,8 @@ def main() -> None:
     parser.add_argument("--formulations", nargs="+", default=["relative", "absolute"])
     parser.add_argument("--max-iter", type=int, default=1000)
     parser.add_argument("--out", type=Path, default=Path("/tmp/bench_urdf"))
+    parser.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                        help="an Ipopt option for every solve of --seeds (repeatable)")
     args = parser.parse_args()
     if args.seeds:
         convergence(args)

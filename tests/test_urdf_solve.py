@@ -104,3 +104,12 @@ def test_continuation_ends_with_the_task():
                     {"distance": 0.5, "penalty_weight": 100.0}, {"distance": 0.5, "penalty_weight": 1000.0}]
     assert stages(0.5, 1000.0, [], [])[-1] == {"distance": 0.5, "penalty_weight": 1000.0}
     assert stages(0.5, 1000.0, [0.5], [1000.0]) == [{"distance": 0.5, "penalty_weight": 1000.0}]
+
+
+def test_bolt_drop_floors_the_hessian_perturbation():
+    """bolt_drop.yaml's task sets the floor on Ipopt's inertia correction that its seeded starts
+    need (10 of 10 with it, 0 of 10 without: docs/urdf.md, "Drop tests from ten seeds"); loading
+    checks the option against the linked Ipopt's own option table. The other drop tests do not."""
+    assert dict(load_model(EXAMPLES / "bolt_drop.yaml").task.ipopt_options) == {"min_hessian_perturbation": 1e-4}
+    for stem in ("solo12_drop", "anymal_c_drop"):
+        assert "min_hessian_perturbation" not in dict(load_model(EXAMPLES / f"{stem}.yaml").task.ipopt_options)

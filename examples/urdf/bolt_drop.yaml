@@ -8,6 +8,13 @@
 # it can (1000 x the contact penalty, a small effort term). The URDF's limits are placeholders
 # (effort 1000 N m, velocity 1000 rad/s), so every joint is given its actuator's 2.7 N m (the
 # ODRI module also used in Solo-12) with no speed limit.
+#
+# task.ipopt floors Ipopt's Hessian perturbation at 1e-4 (Ipopt's default 1e-20): every landing
+# that touches the ground cleanly is (nearly) optimal, so the optimum is degenerate and without
+# a floor the inertia correction decays to 1e-20 and the steps along the flat directions blow up.
+# From seeds 0-9 (benchmarks/bench_urdf.py --seeds 10) it converged from 10 of 10 in both
+# formulations with the floor, 0 of 10 (relative) without; docs/benchmarks.md, "URDF drop tests
+# with a floor on the Hessian perturbation".
 
 name: bolt_drop
 formulation: relative
@@ -42,3 +49,4 @@ task:
   final_bounds:
     joints: {base.z: [0.3, .inf], base.roll: [-0.1, 0.1], base.pitch: [-0.1, 0.1]}
   objective: {effort: 0.001, time: 0.0, penalty: 1000.0}
+  ipopt: {min_hessian_perturbation: 1.0e-4}
