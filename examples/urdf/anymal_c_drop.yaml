@@ -7,6 +7,11 @@
 # base at least 0.36 m up (half its start), touching the ground as cleanly as it can (1000 x the
 # contact penalty, a small effort term). The URDF's limits are used as they are: 80 N m and
 # 7.5 rad/s (absgen's motor line u <= 80 (1 - w / 7.5)) on every joint, HAA within [-0.72, 0.49].
+#
+# From seeded random starts (benchmarks/bench_urdf.py --seeds 10) this task does not meet issue
+# 20's >= 8 of 10: relative 0 of 10 with --option min_hessian_perturbation=1e-4 (the floor
+# bolt_drop.yaml sets), every seed at the 1000-iteration cap (docs/urdf.md, "Drop tests from ten
+# seeds"); the absolute formulation's seeds were not run.
 
 name: anymal_c_drop
 formulation: relative

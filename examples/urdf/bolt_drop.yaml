@@ -13,8 +13,9 @@
 # that touches the ground cleanly is (nearly) optimal, so the optimum is degenerate and without
 # a floor the inertia correction decays to 1e-20 and the steps along the flat directions blow up.
 # From seeds 0-9 (benchmarks/bench_urdf.py --seeds 10) it converged from 10 of 10 in both
-# formulations with the floor, 0 of 10 (relative) without; docs/benchmarks.md, "URDF drop tests
-# with a floor on the Hessian perturbation".
+# formulations with the floor; without it 0 of 10 (relative) and 0 of 3 (absolute, whose
+# default start ran to the cap too); docs/benchmarks.md, "URDF drop tests with a floor on the
+# Hessian perturbation".
 
 name: bolt_drop
 formulation: relative

@@ -9,6 +9,11 @@
 # The URDF's limits are placeholders (effort 1000 N m, velocity 1000 rad/s, range +-10 rad); the
 # real robot's motors give about 2.7 N m (ODRI: 0.025 N m/A x 12 A x gear 9), so every joint is
 # overridden to that with no speed limit.
+#
+# From seeded random starts (benchmarks/bench_urdf.py --seeds 10) this task does not yet meet
+# issue 20's >= 8 of 10: relative 0 of 10 with Ipopt's defaults, 3 of 10 with
+# --option min_hessian_perturbation=1e-4 (the floor bolt_drop.yaml sets); the free end lets a
+# seed's motion crawl along a flat valley (docs/urdf.md, "Drop tests from ten seeds").
 
 name: solo12_drop
 formulation: relative
