@@ -11,9 +11,10 @@
 # overridden to that with no speed limit.
 #
 # From seeded random starts (benchmarks/bench_urdf.py --seeds 10) this task does not yet meet
-# issue 20's >= 8 of 10: relative 0 of 10 with Ipopt's defaults, 3 of 10 with
-# --option min_hessian_perturbation=1e-4 (the floor bolt_drop.yaml sets); the free end lets a
-# seed's motion crawl along a flat valley (docs/urdf.md, "Drop tests from ten seeds").
+# issue 20's >= 8 of 10 within 1000 iterations: relative 0 of 10 with Ipopt's defaults, 3 of 10
+# with --option min_hessian_perturbation=1e-4 (the floor bolt_drop.yaml sets), 10 of 10 with it
+# within 2000 (--option max_iter=2000): the free end lets a seed's motion crawl along a flat
+# valley (docs/urdf.md, "Drop tests from ten seeds").
 
 name: solo12_drop
 formulation: relative
