@@ -41,7 +41,7 @@ BAD_CASES: dict[str, tuple[int | None, str, int]] = {
     "bad_syntax": (23, "invalid YAML: expected ',' or ']'", 1),
     "bad_name": (2, "name: expected a name of ASCII letters and digits", 1),
     "keyword_name": (2, "got 'double' (a C or Python keyword)", 1),
-    "bad_formulation": (4, "formulation: unknown value 'polar' (allowed: absolute, relative)", 1),
+    "bad_formulation": (4, "formulation: unknown value 'polar' (allowed: absolute, relative, maximal)", 1),
     "missing_task": (None, "task: missing required field 'task'", 1),
     "dimension3": (6, "bodies.thigh: a 3D body needs its inertia: give inertia: [Ixx, Iyy, Izz]", 2),
     "zero_time_step": (21, "task.time_step: expected a number >= 1e-06, got 0 (allowed: >= 1e-06 and <= 10)", 1),

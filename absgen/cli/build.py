@@ -16,13 +16,17 @@ from rich.markup import escape
 from absgen.cli.common import UsageProblem, build_errors, err, load_model_file, refuse_inputs_as_outputs
 from absgen.nlp.schemes import SCHEMES
 
-FORMULATION_CHOICES = ("absolute", "relative", "maximal", "both")
+FORMULATION_CHOICES = ("absolute", "relative", "maximal", "both", "all")
 
 FORMULATION = click.option("--formulation", "-f", type=click.Choice(FORMULATION_CHOICES),
                            help="Orientation coordinates (default: the model file's). "
                                 "'both' builds <name>_absolute and <name>_relative; 'maximal' (3D "
-                                "models only, a first version: docs/architecture.md, \"Maximal "
-                                "coordinates\") gives every body a position and a quaternion.")
+                                "models only: docs/architecture.md, \"Maximal coordinates\") gives "
+                                "every body a position and a quaternion; 'all' builds every "
+                                "formulation the model can take (<name>_<formulation>: three in 3D, "
+                                "the two of 'both' in the plane).")
+SEVERAL = ("both", "all")
+"""--formulation values that build more than one folder."""
 OUT = click.option("--out", "-o", "out_dir", default="generated", show_default=True,
                    type=click.Path(file_okay=False), help="Folder that receives <name>/.")
 NODES = click.option("--nodes", "-n", type=int, help="Collocation nodes (default: the model file's).")
@@ -56,10 +60,14 @@ def checked_name(name: str | None) -> str | None:
 
 
 def targets(model: Any, formulation: str | None, name: str | None) -> list[tuple[str, str]]:
-    """(formulation, folder name) pairs to build: ``both`` gives <name>_absolute and <name>_relative."""
+    """(formulation, folder name) pairs to build: ``both`` gives <name>_absolute and <name>_relative,
+    ``all`` one <name>_<formulation> per formulation the model's dimension allows."""
+    from absgen.model.types import PAIR, formulations_for
+
     base = name or model.name
-    if formulation == "both":
-        return [("absolute", f"{base}_absolute"), ("relative", f"{base}_relative")]
+    if formulation in SEVERAL:
+        forms = PAIR if formulation == "both" else formulations_for(model.dimension)
+        return [(form, f"{base}_{form}") for form in forms]
     return [(formulation or model.formulation, base)]
 
 

@@ -16,7 +16,8 @@ from typing import Any
 import click
 from rich.table import Table
 
-from absgen.cli.build import FORMULATION, NAME, NODES, OUT, SCHEME, build_all
+from absgen.model.types import FORMULATIONS, PAIR
+from absgen.cli.build import FORMULATION, NAME, NODES, OUT, SCHEME, SEVERAL, build_all
 from absgen.cli.common import (
     EXIT_NOT_CONVERGED,
     UsageProblem,
@@ -136,7 +137,7 @@ def _folders(target: str, formulation: str | None, out_dir: str, nodes: int | No
                    "ground_height).")
 @click.option("--option", "options", multiple=True, metavar="KEY=VALUE",
               help="An Ipopt option, e.g. --option tol=1e-10 --option max_iter=200.")
-@click.option("--save", type=click.Path(dir_okay=False), help="Write the result (.npz); with 'both', "
+@click.option("--save", type=click.Path(dir_okay=False), help="Write the result (.npz); with 'both' or 'all', "
               "the formulation is appended to the file name. Checked writable before solving.")
 @click.option("--guess", "guess_file", type=click.Path(dir_okay=False), metavar="RESULT.npz",
               help="Warm start from a saved result (--save) of the same solver: primal and dual "
@@ -199,8 +200,8 @@ def solve(target: str, formulation: str | None, out_dir: str, nodes: int | None,
     ipopt = {k: parse_option(v) for k, v in parse_assignments(options, "--option").items()}
     if verbose:
         ipopt.setdefault("print_level", 5)
-    several = not Path(target).is_dir() and formulation == "both"
-    saves = save_paths(save, several, ["absolute", "relative"] if several else ["*"])
+    several = not Path(target).is_dir() and formulation in SEVERAL
+    saves = save_paths(save, several, (PAIR if formulation == "both" else FORMULATIONS) if several else ["*"])
     refuse_inputs_as_outputs({"--save" if form == "*" else f"--save ({form})": path for form, path in saves.items()},
                              {"TARGET": target, "--guess": guess_file})
     guess = load_result_file(guess_file, "--guess") if guess_file else None

@@ -22,6 +22,7 @@ from .names import name_problem
 from .raw import (
     _allowed,
     _body_names,
+    _dimension,
     _floating_joints,
     _joint_specs,
     _kind,
@@ -35,14 +36,14 @@ from .task_checks import (
     _state_range_issues,
     _task_issues,
 )
-from .types import WORLD
+from .types import SPATIAL_ONLY, WORLD, formulations_for
 
 
 def semantic_issues(data: Any) -> Iterator[Issue]:
     """Mistakes the schema cannot see; each check skips values of the wrong type."""
     if not isinstance(data, dict) or _too_many_entries(data):
         return  # the schema reports a non-mapping and too many entries
-    for check in (_name_issues, _link_issues, _parent_count_issues, _cycle_issues,
+    for check in (_formulation_issues, _name_issues, _link_issues, _parent_count_issues, _cycle_issues,
                   _field_issues, _floating_issues, _max_speed_issues, _contact_issues, _range_issues,
                   _task_issues, _state_length_issues, _state_range_issues):
         yield from check(data)
@@ -53,6 +54,16 @@ def _too_many_entries(data: dict[str, Any]) -> bool:
     """More bodies, joints or contacts than allowed: the checks below would cost O(n^2)."""
     limits = {"bodies": MAX_BODIES, "joints": MAX_BODIES, "contacts": MAX_CONTACTS}
     return any(isinstance(data.get(key), dict) and len(data[key]) > limit for key, limit in limits.items())
+
+
+def _formulation_issues(data: dict[str, Any]) -> Iterator[Issue]:
+    """A formulation written for spatial models only (``maximal``) in a planar file."""
+    form = data.get("formulation")
+    if isinstance(form, str) and form in SPATIAL_ONLY and _dimension(data) != 3:
+        yield ("formulation",), (
+            f"{form!r} coordinates are written for 3D models (a position and a unit quaternion "
+            f"per body); this model is planar: use {' or '.join(formulations_for(2))}, or write "
+            "the model with dimension: 3")
 
 
 def _name_issues(data: dict[str, Any]) -> Iterator[Issue]:

@@ -45,7 +45,7 @@ MAX_MEMORY_BYTES = 24 * 2**30
 # kernel of the audit (absgen.nlp.kernels; 7–11 kB for the planar examples, growing with S), and the
 # driver (about 43 kB since it places its blocks at a run-time mesh and carries NAME_tune_process),
 # and about 10 kB for the first node's start_point kernel (issue 19: 9.5 kB on chain4, 10 kB on hop2d).
-C_BYTES_BASE = {"absolute": 106_000, "relative": 106_000}
+C_BYTES_BASE = {"absolute": 106_000, "relative": 106_000, "maximal": 106_000}
 C_BYTES_PER_LINK = {"absolute": 12_000, "relative": 20_000}
 C_BYTES_PER_CONTACT = 20_000
 C_BYTES_PER_COUPLING = {"absolute": 2_000, "relative": 5_500}
@@ -84,6 +84,13 @@ COMPILE_SECONDS_PER_BYTE_SPATIAL = 8e-6
 # (1.06x the monoped, 1.2x the quadruped, 1.4x ANYmal C, 2x Solo-12). The closed form
 # (ABSGEN_INVERSE_DYNAMICS=lagrange, the value physics.dynamics reads) keeps its 300 kB.
 C_BYTES_PER_COUPLING_SPATIAL = {"absolute": 95_000, "relative": 90_000}
+# Maximal coordinates (spatial only): each body's dynamics and each joint's rows involve that
+# body and its parent alone, so the C grows with the bodies, not with S. Measured (every generated
+# .c and .h, 2026-12-22): monoped3d 1.97 MB (3 bodies, 1 contact), quadruped3d 8.06 MB (12 bodies,
+# 4 contacts); with 60 kB per contact that is 656 kB per body, rounded up to 680 kB (the estimate
+# is then 1.12x the monoped's, 1.06x the quadruped's).
+C_BYTES_PER_BODY_MAXIMAL = 680_000
+MAXIMAL = "maximal"
 C_BYTES_PER_COUPLING_SPATIAL_CLOSED_FORM = 300_000
 C_BYTES_PER_CONTACT_SPATIAL = 60_000
 FRICTION_DIRECTIONS = {2: 2, 3: 8}
@@ -132,14 +139,25 @@ def variables_per_node(model: Model, formulation: str | None = None) -> int:
     """nz, about: q, v, a per coordinate of ``formulation`` (default the model's; a spatial
     absolute model has its joints' translations and three world angles per body), u per actuated
     coordinate, a constraint torque per joint-constraint row (spatial absolute), 6 + K per
-    contact (K friction directions: 8 in 2D, 14 in 3D) and 1 for time scaling."""
-    absolute = (formulation if formulation in C_BYTES_BASE else model.formulation) == "absolute"
+    contact (K friction directions: 8 in 2D, 14 in 3D) and 1 for time scaling. Maximal
+    coordinates: 7 per body and a multiplier per constraint row (``maximal_rows``)."""
+    form = formulation if formulation in C_BYTES_BASE else model.formulation
+    absolute = form == "absolute"
     spatial = model.dimension == 3
     nq = sum(j.kind.absolute_coordinates for j in model.joints) if absolute and spatial else model.n_coordinates
     torques = sum(j.kind.constraint_torques for j in model.joints) if absolute and spatial else 0
+    if form == MAXIMAL:
+        nq, torques = 7 * len(model.bodies), maximal_rows(model)
     nu = sum(len(j.coordinate_torque_limits) for j in model.joints)
     per_contact = 6 + FRICTION_DIRECTIONS.get(model.dimension, 2)
     return 3 * nq + nu + torques + per_contact * len(model.contacts) + 1
+
+
+def maximal_rows(model: Model) -> int:
+    """nc of maximal coordinates: per body its quaternion's norm row, per joint 6 − its absolute
+    coordinates point rows (3; a prismatic joint 2; a floating base 0) and its rotational rows."""
+    return len(model.bodies) + sum(6 - j.kind.absolute_coordinates + j.kind.constraint_torques
+                                   for j in model.joints)
 
 
 def estimate_build(model: Model, nodes: int | None = None, formulation: str | None = None) -> BuildEstimate:
@@ -148,12 +166,16 @@ def estimate_build(model: Model, nodes: int | None = None, formulation: str | No
     form = formulation if formulation in C_BYTES_BASE else model.formulation
     n_nodes = model.task.nodes if nodes is None else nodes
     spatial = model.dimension == 3
-    per_coupling = (C_BYTES_PER_COUPLING_SPATIAL if spatial else C_BYTES_PER_COUPLING)[form]
+    per_coupling = (C_BYTES_PER_COUPLING_SPATIAL if spatial else C_BYTES_PER_COUPLING).get(form, 0)
     if spatial and form == "relative" and os.environ.get("ABSGEN_INVERSE_DYNAMICS") == "lagrange":
         per_coupling = C_BYTES_PER_COUPLING_SPATIAL_CLOSED_FORM
     per_contact = C_BYTES_PER_CONTACT_SPATIAL if spatial else C_BYTES_PER_CONTACT
-    c_bytes = (C_BYTES_BASE[form] + C_BYTES_PER_LINK[form] * len(model.bodies)
-               + per_contact * len(model.contacts) + per_coupling * coupling(model))
+    if form == MAXIMAL:
+        c_bytes = (C_BYTES_BASE[form] + C_BYTES_PER_BODY_MAXIMAL * len(model.bodies)
+                   + per_contact * len(model.contacts))
+    else:
+        c_bytes = (C_BYTES_BASE[form] + C_BYTES_PER_LINK[form] * len(model.bodies)
+                   + per_contact * len(model.contacts) + per_coupling * coupling(model))
     compile_seconds = (COMPILE_SECONDS_PER_BYTE_SPATIAL * c_bytes if spatial
                        else COMPILE_RATE * c_bytes * (c_bytes / C_REF) ** COMPILE_GROWTH)
     build_memory = BASE_MEMORY_BYTES + (COMPILE_BYTES_PER_BYTE + DERIVE_BYTES_PER_BYTE) * c_bytes

@@ -38,8 +38,21 @@ _TOLERANCE = 1e-9
 WORLD = "world"
 """Name of the fixed world frame, usable as a joint parent."""
 
-Formulation = Literal["absolute", "relative"]
-FORMULATIONS: tuple[str, ...] = ("absolute", "relative")
+Formulation = Literal["absolute", "relative", "maximal"]
+FORMULATIONS: tuple[str, ...] = ("absolute", "relative", "maximal")
+"""Every formulation a model file's ``formulation`` may name; ``maximal`` (a position and a unit
+quaternion per body, docs/architecture.md, "Maximal coordinates") only in a spatial model."""
+PAIR: tuple[str, ...] = ("absolute", "relative")
+"""The seed chapter's two formulations: what ``--formulation both`` builds and ``absgen compare``
+compares unless asked for all three."""
+SPATIAL_ONLY: tuple[str, ...] = ("maximal",)
+"""Formulations written for spatial models only (a planar model is refused)."""
+
+
+def formulations_for(dimension: int) -> tuple[str, ...]:
+    """The formulations a model of ``dimension`` can be built in (``--formulation all``)."""
+    return FORMULATIONS if dimension == 3 else tuple(f for f in FORMULATIONS if f not in SPATIAL_ONLY)
+
 
 STANDARD_GRAVITY = 9.81
 """m/s², the format's default gravity and the acceleration in ``Model.force_scale``."""
@@ -355,6 +368,9 @@ class Model:
         angles are its body's ``euler`` sequence."""
         if any(j.dimension != self.dimension for j in self.joints):
             raise ValueError(f"model {self.name}: every joint must have dimension {self.dimension}")
+        if self.formulation not in formulations_for(self.dimension):
+            raise ValueError(f"model {self.name}: formulation {self.formulation!r} is not one of "
+                             f"{formulations_for(self.dimension)} (dimension {self.dimension})")
         if self.dimension == 3:
             for body in self.bodies:
                 if min(_symmetric_eigenvalues(body.inertia_matrix)) <= 0.0:
