@@ -33,6 +33,7 @@ from absgen._version import __version__
 from absgen.codegen import escape
 from absgen.codegen.gcc_cost import kernel_shape, uses_work_vector
 from absgen.codegen.template_cache import template_cache
+from absgen.model.types import FORMULATIONS
 from absgen.nlp.kernels import (
     JOINT_MAP_ROLES,
     dynamics_terms_function,
@@ -339,6 +340,7 @@ def render_context(problem: Problem, functions: dict[str, dict[str, ca.Function]
         "strided": "collocation" in layout,
         "mesh_stride": problem.scheme.stride,
         "build_intervals": problem.intervals,
+        "formulations": FORMULATIONS,
         "kernels_header": f"{problem.name}_kernels.h",
         "kernels_source": f"{problem.name}_kernels.c",
         "units": compile_units(problem.name, sources, hot_kernels(problem, functions)),

@@ -156,7 +156,24 @@ def axis_text(axis: np.ndarray) -> str:
 def constraint_meanings(joints: tuple[Joint, ...] | list[Joint], formulation: str) -> list[str]:
     """Per constraint torque (``Coordinates.constraint_names`` order) what it holds:
     ``<joint>: about <axis>``, the axis in the joint frame (``constraint_axes``); empty in the
-    relative formulation, which has no constraint rows."""
+    relative formulation, which has no constraint rows. Maximal coordinates (rows in
+    ``absgen.physics.maximal.row_kinds``' order) add per joint ``<child>: quaternion norm`` and its
+    point rows' forces, ``<joint>: force along world x`` (y, z) or, across a translation's axis,
+    ``<joint>: force along <b>`` (the joint frame's b and c of ``triad``)."""
+    if formulation == "maximal":
+        return [text for j in joints for text in _maximal_meanings(j)]
     if formulation != "absolute":
         return []
     return [f"{j.name}: about {axis_text(a)}" for j in joints for a in constraint_axes(j)]
+
+
+def _maximal_meanings(joint: Joint) -> list[str]:
+    """One joint's maximal rows: its child's norm, its point rows, its rotational rows."""
+    texts = [f"{joint.child}: quaternion norm"]
+    if joint.kind.is_floating:
+        pass
+    elif joint.kind.translations:
+        texts += [f"{joint.name}: force along {axis_text(d)}" for d in triad(joint.joint_axes[0])[1:]]
+    else:
+        texts += [f"{joint.name}: force along world {axis}" for axis in "xyz"]
+    return texts + [f"{joint.name}: about {axis_text(a)}" for a in constraint_axes(joint)]

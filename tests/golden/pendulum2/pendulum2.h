@@ -103,6 +103,10 @@ extern "C" {
 #define PENDULUM2_N_POINTS 4
 #define PENDULUM2_POINT_DIM 2
 #define PENDULUM2_ABSOLUTE 1
+#define PENDULUM2_FORMULATION_ABSOLUTE 0
+#define PENDULUM2_FORMULATION_RELATIVE 1
+#define PENDULUM2_FORMULATION_MAXIMAL 2
+#define PENDULUM2_FORMULATION 0
 #define PENDULUM2_Q_OFFSET 0
 #define PENDULUM2_Q_SIZE 2
 #define PENDULUM2_V_OFFSET 2
@@ -225,6 +229,10 @@ int pendulum2_joint_jacobian(pendulum2_solver* s, const double* joints, double* 
 int pendulum2_tune_process(void);
 int pendulum2_dynamics_terms(pendulum2_solver* s, const double* q, const double* v, double* M, double* h,
     double* B, double* JL, double* Jc, double* Jc_dot_v, double* phi, double* energy);
+/* The build's formulation: PENDULUM2_FORMULATION is one of the PENDULUM2_FORMULATION_* values
+ * above and PENDULUM2_FORMULATION_NAME its name; PENDULUM2_ABSOLUTE is 1 for the absolute
+ * formulation only (0 for relative and maximal). */
+#define PENDULUM2_FORMULATION_NAME "absolute"
 
 #ifdef __cplusplus
 } /* extern "C" */
