@@ -16,6 +16,7 @@ from typing import Any
 
 from absgen.analysis.audits import AuditSummary
 from absgen.analysis.comparison import ORDER, Comparison
+from absgen.model.types import FORMULATIONS
 from absgen.analysis.markdown import md_table, sig
 from absgen.analysis.timing import SolveRecord, TimingStats
 from absgen.runtime.audit import ENERGY_TOLERANCE, POSITION_TOLERANCE
@@ -61,7 +62,7 @@ def section_audit(c: Comparison) -> str:
         return ""
     first = audited[0].audit
     rows = [[r.seed, r.formulation, r.status_name, r.iterations, *audit_cells(r.audit)]
-            for r in sorted(c.records, key=lambda r: (r.seed, ORDER.index(r.formulation)))]
+            for r in sorted(c.records, key=lambda r: (r.seed, FORMULATIONS.index(r.formulation)))]
     return "\n".join([
         "### The physics audit of every solve", "",
         ("Each returned motion re-simulated interval by interval with an accurate integrator of the "
@@ -77,7 +78,7 @@ def section_audit(c: Comparison) -> str:
         ("Converged solves that pass, and the median [IQR] over the converged solves of the worst "
          "position error and of the worst energy error (% of the energy scale):"), "",
         md_table(["formulation", "pass", "worst position error", "worst energy error %"],
-                 [_stats_row(f, c.timing[f]) for f in ORDER]), "",
+                 [_stats_row(f, c.timing[f]) for f in c.formulations]), "",
         md_table(["seed", "formulation", "status", "iterations", *AUDIT_HEADERS], rows), "",
     ])
 

@@ -63,6 +63,9 @@ class Comparison:
     figures: dict[str, str] = field(default_factory=dict)
     coordinates: dict[str, list[str]] = field(default_factory=dict)
     """Formulation → the names of q (q1 … qn in the figures)."""
+    formulations: tuple[str, ...] = ORDER
+    """The formulations measured: the chapter's two, or all three (``absgen compare -f all``); the
+    chapter's question (the verdict, ratios, spy figures, motions) is always absolute vs relative."""
 
 
 # ---------------------------------------------------------------------------- run information

@@ -34,9 +34,17 @@ from absgen.analysis.counts import OpCount
 from absgen.analysis.sizes import ProblemSize
 from absgen.analysis.sparsity import ContactPattern, HessianPattern, Pattern
 from absgen.analysis.timing import SolveRecord, TimingStats
+from absgen.model.types import FORMULATIONS
 
-COLORS = {"absolute": "C0", "relative": "C1"}
+COLORS = {"absolute": "C0", "relative": "C1", "maximal": "C2"}
 ORDER = ("absolute", "relative")
+"""The chapter's two formulations: the spy figures pair them; the bar and timing figures draw
+every formulation the run measured (``_order``: maximal too with ``absgen compare -f all``)."""
+
+
+def _order(values: Mapping[str, Any]) -> tuple[str, ...]:
+    """The formulations ``values`` has, in ``FORMULATIONS`` order."""
+    return tuple(f for f in FORMULATIONS if f in values)
 SPY_COLORS = ListedColormap(["white", "0.8", "black"])
 """Spy plot values: 0 zero, 1 structural but identically zero, 2 numerically non-zero."""
 
@@ -45,10 +53,11 @@ def _grouped_bars(ax: Any, labels: Sequence[str], values: Mapping[str, Sequence[
                   ylabel: str) -> None:
     """Bars per label, one per formulation side by side, each annotated with its value."""
     x = np.arange(len(labels))
-    width = 0.38
-    for k, form in enumerate(ORDER):
+    order = _order(values)
+    width = 0.38 if len(order) == 2 else 0.8 / len(order)
+    for k, form in enumerate(order):
         heights = [v if v is not None else 0 for v in values[form]]
-        bars = ax.bar(x + (k - 0.5) * width, heights, width, color=COLORS[form], label=form)
+        bars = ax.bar(x + (k - (len(order) - 1) / 2) * width, heights, width, color=COLORS[form], label=form)
         texts = ["n/a" if v is None else f"{v:g}" for v in values[form]]
         ax.bar_label(bars, texts, fontsize=7, padding=1)
     ax.set_xticks(x, labels, fontsize=8)
@@ -63,10 +72,10 @@ def operation_counts(terms: Mapping[str, list[OpCount]], kernels: Mapping[str, l
     fig = new_figure(9.0, 3.6)
     left, right = fig.subplots(1, 2, width_ratios=[7, 3])
     _grouped_bars(left, [c.key for c in terms["absolute"]],
-                  {f: [c.operations for c in terms[f]] for f in ORDER}, "operations (CSE'd SX)")
+                  {f: [c.operations for c in terms[f]] for f in _order(terms)}, "operations (CSE'd SX)")
     left.set_title("dynamics terms", fontsize=9)
     _grouped_bars(right, [c.key.split(".")[1] for c in kernels["absolute"]],
-                  {f: [c.operations for c in kernels[f]] for f in ORDER}, "operations")
+                  {f: [c.operations for c in kernels[f]] for f in _order(kernels)}, "operations")
     right.set_title("compiled dynamics kernel", fontsize=9)
     return save(fig, path)
 
@@ -297,7 +306,7 @@ def problem_sizes(sizes: Mapping[str, ProblemSize], path: Path) -> Path:
     fig = new_figure(6.0, 3.4)
     ax = fig.subplots()
     keys = ["variables", "constraints", "nnz_jac", "nnz_hess"]
-    _grouped_bars(ax, keys, {f: [sizes[f].totals()[k] for k in keys] for f in ORDER}, "count")
+    _grouped_bars(ax, keys, {f: [sizes[f].totals()[k] for k in keys] for f in _order(sizes)}, "count")
     ax.set_title(f"NLP size, N = {sizes['absolute'].N} nodes", fontsize=9)
     return save(fig, path)
 
@@ -314,17 +323,18 @@ def solve_times(stats: Mapping[str, TimingStats], records: Sequence[SolveRecord]
     fig = new_figure(6.4, 3.4)
     axes = fig.subplots(1, 2)
     jitter = np.random.default_rng(0)
-    for k, form in enumerate(ORDER):
+    order = _order(stats)
+    for k, form in enumerate(order):
         ok = [r for r in records if r.formulation == form and r.success]
         for ax, attr in zip(axes, ("solve_time", "iterations")):
             ax.plot(k + 0.15 + jitter.uniform(-0.05, 0.05, len(ok)), [getattr(r, attr) for r in ok],
                     ".", color=COLORS[form], alpha=0.35)
             _median_iqr(ax, k, getattr(stats[form], attr), COLORS[form], None)
     for ax, label in zip(axes, ("solve time [s]", "iterations")):
-        ax.set_xticks(range(len(ORDER)), [f"{f}\n{stats[f].successes}/{stats[f].solves} ok"
-                                          for f in ORDER], fontsize=8)
+        ax.set_xticks(range(len(order)), [f"{f}\n{stats[f].successes}/{stats[f].solves} ok"
+                                          for f in order], fontsize=8)
         ax.set_ylabel(label)
-        ax.set_xlim(-0.5, len(ORDER) - 0.5)
+        ax.set_xlim(-0.5, len(order) - 0.5)
     fig.suptitle("random starts: circle = median, bar = IQR, dots = single solves", fontsize=9)
     return save(fig, path)
 

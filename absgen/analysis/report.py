@@ -158,6 +158,44 @@ def section_sizes(c: Comparison) -> str:
     ])
 
 
+def section_formulations(c: Comparison) -> str:
+    """All the measured formulations side by side (``absgen compare -f all``): sizes, sparsity,
+    operation counts and, when solved, convergence, iterations and time; '' for the two."""
+    forms = c.formulations
+    if len(forms) <= 2:
+        return ""
+    def ops(counts: dict[str, list[OpCount]], form: str) -> dict[str, int | None]:
+        return {x.key: x.operations for x in counts[form]}
+
+    terms = {f: ops(c.terms, f) for f in forms}
+    kernels = {f: ops(c.kernels, f) for f in forms}
+    rows: list[list[Any]] = [["coordinates nq", *(len(c.coordinates[f]) for f in forms)]]
+    rows += [[f"NLP {k}", *(c.sizes[f].totals()[k] for f in forms)] for k in c.sizes[forms[0]].totals()]
+    rows += [["per node: variables", *(c.sizes[f].per_node().get("variables", "") for f in forms)]]
+    rows += [[f"operations of {k}", *(fmt(terms[f].get(k)) for f in forms)]
+             for k in dict.fromkeys(k for f in forms for k in terms[f])]
+    rows += [[f"operations of kernel {k}", *(fmt(kernels[f].get(k)) for f in forms)]
+             for k in dict.fromkeys(k for f in forms for k in kernels[f])]
+    rows += [["Coriolis Hessians, numeric non-zeros", *(sum(p.nnz_numeric for p in c.hessians[f])
+                                                         for f in forms)]]
+    if c.timing:
+        s = c.timing
+        rows += [["converged from the random starts", *(f"{s[f].successes}/{s[f].solves}" for f in forms)],
+                 ["iterations, median", *(count(s[f].iterations.median) for f in forms)],
+                 ["solve time ms, median", *(sig(1e3 * s[f].solve_time.median) for f in forms)],
+                 ["% in function evaluations, median", *(percent(100 * s[f].eval_fraction.median)
+                                                          for f in forms)]]
+    return "\n".join([
+        "## 3b. The formulations side by side", "",
+        f"{', '.join(forms)} (`--formulation all`; maximal coordinates: every body's centre of "
+        "mass and a unit quaternion, the joints as constraint rows). Sections 1–3, the motion "
+        "and the answer compare absolute and relative, the chapter's question; the timing "
+        "(section 4), its figure and summary.json have every formulation; n/a: the "
+        "formulation has no such term.", "",
+        md_table(["", *forms], rows), "",
+    ])
+
+
 def _stats_rows(stats: dict[str, TimingStats]) -> list[list[Any]]:
     """One row per formulation: successes, then median [q1, q3] of each statistic."""
     def iqr(q: Any, scale: float = 1.0, fmt: Any = sig) -> str:
@@ -361,7 +399,8 @@ def markdown(c: Comparison) -> str:
              f"for `{c.model.source or c.model.name}` ({len(c.model.bodies)} bodies, "
              f"{c.model.n_joints} joints), collocation `{_scheme(c)}` ({c.sizes['absolute'].N} "
              "points). Every number is also in `summary.json`; the answer is in section 8.\n")
-    sections = [title, section_counts(c), section_sparsity(c), section_sizes(c), section_timing(c),
+    sections = [title, section_counts(c), section_sparsity(c), section_sizes(c),
+                section_formulations(c), section_timing(c),
                 section_sweep(c), section_motion(c), section_run(c), section_answer(c)]
     return "\n".join(s for s in sections if s)
 

@@ -117,17 +117,17 @@ def summary(c: Comparison) -> dict[str, Any]:
         "operation_counts": {
             "method": "CasADi SX Function with {'cse': True}; n_instructions() minus "
                       "OP_INPUT, OP_OUTPUT and OP_CONST instructions",
-            **{f: [asdict(x) for x in c.terms[f]] for f in ORDER},
-            "kernels": {f: [asdict(x) for x in c.kernels[f]] for f in ORDER},
+            **{f: [asdict(x) for x in c.terms[f]] for f in c.formulations},
+            "kernels": {f: [asdict(x) for x in c.kernels[f]] for f in c.formulations},
         },
         "coriolis_hessians": {"variables": c.variables,
-                              **{f: [_pattern_dict(p) for p in c.hessians[f]] for f in ORDER}},
+                              **{f: [_pattern_dict(p) for p in c.hessians[f]] for f in c.formulations}},
         "contacts": {"note": c.contact_note,
-                     **{f: [_contact_dict(p) for p in c.contact_patterns[f]] for f in ORDER}},
-        "sizes": {**{f: _size_dict(c.sizes[f]) for f in ORDER},
+                     **{f: [_contact_dict(p) for p in c.contact_patterns[f]] for f in c.formulations}},
+        "sizes": {**{f: _size_dict(c.sizes[f]) for f in c.formulations},
                   "ratio_absolute_over_relative": ratios(c.sizes["absolute"], c.sizes["relative"])},
         "timing": None if c.timing is None else {
-            **{f: c.timing[f].as_dict() for f in ORDER}, "records": _records(c)},
+            **{f: c.timing[f].as_dict() for f in c.formulations}, "records": _records(c)},
         "sweep": None if c.sweep is None else [_sweep_dict(row) for row in c.sweep],
         "motion": None if c.motions is None else {f: m.as_dict() for f, m in c.motions.items()},
         "figures": c.figures,

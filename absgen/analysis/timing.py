@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 import multiprocessing
 import threading
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from absgen.analysis.audits import AuditSummary
-from absgen.model.types import FORMULATIONS, Model
+from absgen.model.types import PAIR, Model
 from absgen.runtime import DEFAULT_OPTIONS, SPATIAL_OPTIONS, Solver, load
 
 SWEEP_FAMILIES = ("chain",)
@@ -110,12 +110,14 @@ class TimingStats:
 
 
 def build_pair(model: Model, out: Path, nodes: int | None, stem: str,
-               progress: Callable[[str], None] = lambda _: None) -> dict[str, Path]:
-    """Build ``model`` in both formulations into ``out/<stem>_<formulation>``; return the folders."""
+               progress: Callable[[str], None] = lambda _: None,
+               formulations: Sequence[str] = PAIR) -> dict[str, Path]:
+    """Build ``model`` in ``formulations`` (default the chapter's two) into
+    ``out/<stem>_<formulation>``; return the folders."""
     from absgen.build.pipeline import build
 
     folders = {}
-    for form in FORMULATIONS:
+    for form in formulations:
         report = build(model, form, out, nodes, f"{stem}_{form}",
                        progress=lambda stage, form=form: progress(f"{stem} {form}: {stage}"))
         folders[form] = report.path
@@ -347,7 +349,7 @@ def run_sweep(models: list[tuple[int, Model]], folders: dict[int, dict[str, Path
     records = run_solves(tasks, jobs, on_done, on_event)
     points = [
         SweepPoint(n, model, folders[n],
-                   {f: summarise(records, f, folders[n][f].name) for f in FORMULATIONS})
+                   {f: summarise(records, f, folders[n][f].name) for f in PAIR})
         for n, model in models
     ]
     return points, records

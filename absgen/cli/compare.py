@@ -26,7 +26,7 @@ from typing import Any
 import click
 
 from absgen.analysis.timing import SWEEP_FAMILIES
-from absgen.model.types import FORMULATIONS, Model
+from absgen.model.types import PAIR, Model, formulations_for
 from absgen.nlp.schemes import SCHEMES
 
 
@@ -52,12 +52,18 @@ from absgen.nlp.schemes import SCHEMES
 @click.option("--no-audit", is_flag=True,
               help="Do not audit the solves (the audit re-simulates every interval of every "
                    "returned motion: Result.audit()).")
+@click.option("--formulation", "-f", "formulation", type=click.Choice(("both", "all")), default="both",
+              show_default=True,
+              help="'both': absolute and relative (the chapter's question); 'all': also maximal "
+                   "coordinates in a 3D model, side by side in the tables, the bar and timing "
+                   "figures and summary.json (the verdict, ratios, spy figures and motion pictures "
+                   "stay absolute vs relative; a planar model has only the two).")
 @click.option("--option", "ipopt", multiple=True, metavar="KEY=VALUE",
               help="An Ipopt option for every solve, over the model's own (e.g. --option "
                    "max_wall_time=300 caps each solve); checked before anything is built.")
 def compare(model: str, out_dir: str, seeds: int, jobs: int, sweep: str | None, sweep_max: int,
             nodes: int | None, scheme: str | None, skip_solve: bool, no_audit: bool,
-            ipopt: tuple[str, ...] = ()) -> None:
+            ipopt: tuple[str, ...] = (), formulation: str = "both") -> None:
     """Compare absolute and relative coordinates for MODEL; write a report into --out.
 
     \b
@@ -86,6 +92,7 @@ def compare(model: str, out_dir: str, seeds: int, jobs: int, sweep: str | None, 
       absgen compare examples/pendulum4.yaml --out reports/sweep --sweep chain --jobs 2
       absgen compare examples/pendulum2.yaml --out reports/p2 --skip-solve
       absgen compare examples/quadruped3d.yaml --out reports/q --option max_wall_time=300
+      absgen compare examples/monoped3d.yaml --out reports/m3 --formulation all
 
     Timings are wall-clock: use --jobs up to the number of idle CPUs (more, or other load on
     the machine, makes them noisier). Iteration counts and all symbolic numbers are exact.
@@ -126,6 +133,8 @@ def compare(model: str, out_dir: str, seeds: int, jobs: int, sweep: str | None, 
                            dict(loaded.task.ipopt_options), extra)
     options["collocation"] = loaded.task.collocation
     options["audit"] = not no_audit
+    if formulation == "all" and formulations_for(loaded.dimension) != PAIR:
+        options["formulations"] = list(formulations_for(loaded.dimension))  # recorded only when not the two
     with build_errors(model), staging(out) as stage:
         comparison = run_comparison(loaded, stage, options)
     err.print(f"[green]wrote[/] {escape(str(out / 'report.md'))} and {escape(str(out / 'summary.json'))}")
@@ -294,11 +303,12 @@ def measure_symbolic(model: Model, options: dict[str, Any], bar: Any) -> Any:
     from absgen.nlp.kernels import kernel_functions
     from absgen.nlp.transcription import transcribe
 
-    task = bar.add_task("symbolic measurements", total=len(FORMULATIONS))
+    forms = formulations(options)
+    task = bar.add_task("symbolic measurements", total=len(forms))
     found: dict[str, dict[str, Any]] = {
         k: {} for k in ("terms", "kernels", "hessians", "contact_patterns", "sizes", "coordinates",
                         "variables")}
-    for form in FORMULATIONS:
+    for form in forms:
         problem = transcribe(model, form, options["nodes"])
         functions = kernel_functions(problem)
         found["terms"][form] = counts.term_counts(problem.dynamics)
@@ -311,7 +321,7 @@ def measure_symbolic(model: Model, options: dict[str, Any], bar: Any) -> Any:
         bar.advance(task)
     return Comparison(
         model=model, contact_note=sparsity.contact_note(problem.dynamics),
-        run={"machine": machine(), "versions": {}, "options": options}, **found)
+        run={"machine": machine(), "versions": {}, "options": options}, formulations=forms, **found)
 
 
 def measure_solves(c: Any, build_dir: Path, options: dict[str, Any], bar: Any) -> Path:
@@ -321,19 +331,22 @@ def measure_solves(c: Any, build_dir: Path, options: dict[str, Any], bar: Any) -
     """
     from absgen.analysis import motion, timing
 
-    build_task = bar.add_task("building both solvers", total=None)
+    forms = formulations(options)
+    what = "both solvers" if forms == PAIR else f"{len(forms)} solvers"
+    build_task = bar.add_task(f"building {what}", total=None)
     folders = timing.build_pair(c.model, build_dir, options["nodes"], c.model.name,
-                                progress=lambda text: bar.update(build_task, description=text))
-    bar.update(build_task, description="built both solvers", total=1, completed=1)
+                                progress=lambda text: bar.update(build_task, description=text),
+                                formulations=forms)
+    bar.update(build_task, description=f"built {what}", total=1, completed=1)
     audit = options.get("audit", True)
     tasks = timing.solve_tasks(folders, options["seeds"], options["ipopt"], audit)
-    solve_task = bar.add_task(f"solving {options['seeds_count']} random starts × 2", total=len(tasks))
+    solve_task = bar.add_task(f"solving {options['seeds_count']} random starts × {len(forms)}", total=len(tasks))
     c.records = timing.run_solves(tasks, options["jobs"], lambda _: bar.advance(solve_task),
                                   solve_events(bar, solve_task))
-    c.timing = {f: timing.summarise(c.records, f) for f in FORMULATIONS}
-    motion_task = bar.add_task("solving the motion of each formulation", total=len(FORMULATIONS))
+    c.timing = {f: timing.summarise(c.records, f) for f in forms}
+    motion_task = bar.add_task("solving the motion of each formulation", total=len(PAIR))
     c.motions = {}
-    for form in FORMULATIONS:
+    for form in PAIR:  # the motion pictures compare the chapter's two
         key = ("motion", form)
         bar.solve_started(motion_task, key, f"motion ({form}, straight-line start)")
         c.motions[form] = motion.solve_motion(
@@ -344,6 +357,12 @@ def measure_solves(c: Any, build_dir: Path, options: dict[str, Any], bar: Any) -
                             f"{m.solve_time:.1f} s")
         bar.advance(motion_task)
     return folders["absolute"]
+
+
+def formulations(options: dict[str, Any]) -> tuple[str, ...]:
+    """The formulations this run measures: ``options["formulations"]`` (``--formulation all`` on
+    a 3D model), else the chapter's two."""
+    return tuple(options.get("formulations", PAIR))
 
 
 def measure_sweep(build_dir: Path, options: dict[str, Any], bar: Any) -> list[Any]:
@@ -373,7 +392,7 @@ def sweep_row(point: Any, nodes: int | None) -> Any:
 
     row: dict[str, dict[str, int]] = {k: {} for k in ("cv_ops", "hess_ops", "n_x", "nnz_hess",
                                                       "coriolis_nnz")}
-    for form in FORMULATIONS:
+    for form in PAIR:
         problem = transcribe(point.model, form, nodes)
         dyn, functions = problem.dynamics, kernel_functions(problem)
         row["cv_ops"][form] = counts.count_expression("Cv", [dyn.q, dyn.v], dyn.Cv)[0]
