@@ -42,6 +42,7 @@ def test_schema_lists_every_formulation() -> None:
 def test_a_spatial_model_file_may_name_maximal() -> None:
     model = parse_model(_with_formulation("monoped3d", "maximal"), source="monoped3d.yaml", base=EXAMPLES)
     assert model.formulation == "maximal"
+    assert transcribe(model, None, 5).formulation == "maximal"  # the file's formulation is the default
     assert formulations_for(3) == FORMULATIONS
 
 
