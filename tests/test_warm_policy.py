@@ -10,7 +10,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from absgen.runtime.options import PRIMAL_WARM_START_OPTIONS, WARM_START_OPTIONS
-from absgen.runtime.warm import DUAL_BUDGET, dual_first, start_options
+from absgen.runtime.warm import DUAL_BUDGET, DUAL_OPTIONS, dual_first, start_options
 
 P = np.array([1.0, 2.0])
 SPACE, PLANE = {"dimension": 3}, {"dimension": 2}
@@ -32,7 +32,8 @@ def _start(neighbour: bool) -> SimpleNamespace:
 def test_only_a_spatial_neighbours_result_tries_its_multipliers_first() -> None:
     neighbour = _result(P + 0.01)
     options = dual_first(SPACE, WARM, neighbour, P, None, 3000)
-    assert options == {**WARM, **WARM_START_OPTIONS} and options["warm_start_bound_push"] == 1e-9
+    assert options == {**WARM, **DUAL_OPTIONS} and options["warm_start_bound_push"] == 1e-6
+    assert options["adaptive_mu_globalization"] == "never-monotone-mode"
     assert dual_first(PLANE, WARM, neighbour, P, None, 3000) is None          # planar: multipliers kept anyway
     assert dual_first(SPACE, WARM, _result(P.copy()), P, None, 3000) is None  # same problem: kept anyway
     assert dual_first(SPACE, WARM, neighbour, P, False, 3000) is None         # the caller chose

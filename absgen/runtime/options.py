@@ -100,7 +100,8 @@ as often on the NLP before the final roll rows, with less saved from the straigh
 (absolute 120 and 125). On warm starts too: after a 1-10 % change of the drop height the default warm start
 took 0.05-0.36x the cold iterations (absolute) with the floor on both starts, 0.10-0.55x with it
 on cold starts only, and the relative one 0.33-0.75x, never more than cold, against up to 1.38x
-without the floor. Not for an objective with an effort or time term, whose optimum is
+without the floor (with runtime.warm.DUAL_OPTIONS since: absolute 0.06-0.08x, relative
+0.05-0.18x but 0.93x after -10 %). Not for an objective with an effort or time term, whose optimum is
 isolated: on the ball pendulum's swing-up (effort only) the same floor took the straight line from 38 to 787
 iterations (absolute) and 33 to 165 (relative), and seeds from 10/10 to 6/10 in both."""
 

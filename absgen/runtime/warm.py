@@ -5,8 +5,9 @@ tests, the pendulum and the planar legged models (docs/benchmarks.md, "Warm star
   carried over between formulations) keeps its multipliers, with pushes of 1e-9.
 - A neighbour's (a Result solved with other parameters, a shifted Start) keeps them with pushes of
   1e-3 in the plane. In space (options.primal_only_warm_start) a default warm start from a
-  neighbour's Result first tries its multipliers with pushes of 1e-9 for DUAL_BUDGET iterations
-  (after a 1 % change of the drop height they converge in 3-8), and if that has not converged
+  neighbour's Result first tries its multipliers (DUAL_OPTIONS: pushes of 1e-6, no monotone mode
+  of the barrier) for DUAL_BUDGET iterations (after a 1-10 % change of the drop height they
+  converge in 4-16, but after -10 % in relative coordinates), and if that has not converged
   starts again from its x alone, the bound multipliers set from a small barrier parameter
   (options.PRIMAL_WARM_START_OPTIONS); every iteration is counted in the Result.
 - Every start keeps the model's barrier strategy (the cold-start options).
@@ -32,11 +33,25 @@ IPOPT_MAX_ITER = 3000
 """Ipopt's default max_iter."""
 MIN_BUDGET = 20
 """The fewest iterations a warm start gets before the straight line is tried."""
-DUAL_BUDGET = 10
-"""The iterations a spatial neighbour's multipliers get before its x alone is tried (dual_first):
-on the monoped's drop test they converge in 3-8 after a 1 % change of the drop height, and
-not within 40 after a 10 % one (docs/benchmarks.md, "Warm starts that try the multipliers
-first")."""
+DUAL_BUDGET = 20
+"""The iterations a spatial neighbour's multipliers get before its x alone is tried (dual_first),
+MIN_BUDGET: on the monoped's drop test (with DUAL_OPTIONS) they converge in 5-7 after a 1-10 %
+change of the drop height in absolute coordinates, and in 4-16 after -1, +1 and +10 % in
+relative ones, where -10 % does not converge within 100 (docs/benchmarks.md, "The multipliers'
+try: pushes of 1e-6, no monotone mode")."""
+DUAL_OPTIONS: dict[str, Any] = {"adaptive_mu_globalization": "never-monotone-mode", **dict.fromkeys(
+    ("warm_start_bound_push", "warm_start_slack_bound_push", "warm_start_mult_bound_push"), 1e-6)}
+"""Ipopt options, over the layout's warm-start ones, of the multipliers' try (dual_first). From a
+neighbour's primal-dual solution with pushes of 1e-9 (the same problem's) the adaptive barrier's
+oracle starts from the solution's complementarity (mu about 1e-11), the first step overshoots
+where the optimum is degenerate (a step of norm 27 on the relative monoped after +1 %), and the
+barrier's globalization falls back to its monotone mode at a fixed mu near 1e-8, where the
+relative monoped crawled: 15-212 iterations after a 1-10 % change of the drop height. Pushes of
+1e-6 give the pairs whose contact changes room at the first step, and without the monotone mode
+(a filter on the KKT error keeps the oracle's mu) the try converges in 4-16 there (not after
+-10 %) and in 5-7 in absolute coordinates (5-11 before). The mode matters only for an adaptive
+barrier, every spatial model's default (docs/benchmarks.md, "The multipliers' try: pushes of
+1e-6, no monotone mode")."""
 
 
 def same_params(guess: Any, p: np.ndarray) -> bool:
@@ -71,15 +86,15 @@ def start_options(cold: Mapping[str, Any], warm: Mapping[str, Any], guess: Any, 
 def dual_first(layout: Mapping[str, Any], warm: Mapping[str, Any], guess: Any, p: np.ndarray,
                warm_start: bool | None, max_iter: int) -> dict[str, Any] | None:
     """absgen's options (``warm``, the layout's warm-start ones: the model's barrier and
-    WARM_START_OPTIONS' pushes of 1e-9; the caller's go over them, and max_iter DUAL_BUDGET over
-    those) for a first try with a neighbour's multipliers, before the default start from its x
+    WARM_START_OPTIONS' pushes of 1e-9, and DUAL_OPTIONS; the caller's go over them, and max_iter
+    DUAL_BUDGET over those) for a first try with a neighbour's multipliers, before the default start from its x
     alone: for a default warm start (warm_start None) of a spatial model from a Result with other
     parameters that has multipliers, when DUAL_BUDGET leaves room within ``max_iter``; else None."""
     if warm_start is not None or not is_result(guess) or DUAL_BUDGET >= max_iter:
         return None
     if not primal_only_warm_start(layout, same_params(guess, p)) or getattr(guess, "lam_g", None) is None:
         return None
-    return dict(warm)
+    return {**warm, **DUAL_OPTIONS}
 
 
 def fallback_budget(guess: Any, p: np.ndarray, warm_start: bool | None, max_iter: int) -> int | None:
