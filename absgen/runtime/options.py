@@ -108,7 +108,9 @@ iterations (absolute) and 33 to 165 (relative), and seeds from 10/10 to 6/10 in 
 
 def penalty_only(task: Any) -> bool:
     """Whether a task's objective is its contact penalties alone (effort and time weights 0), the
-    degenerate optimum PENALTY_ONLY_OPTIONS is for."""
+    degenerate optimum PENALTY_ONLY_OPTIONS is for. Read from the model file's weights at build
+    time (layout.json): a solve that sets effort_weight or time_weight at run time keeps the floor
+    unless its options set min_hessian_perturbation back to 1e-20."""
     return float(task.effort_weight) == 0.0 and float(task.time_weight) == 0.0
 
 
