@@ -37,6 +37,9 @@ def test_a_stalled_warm_start_falls_back_to_the_straight_line(build_root: Path) 
     default = solver.solve(params=params, guess=source)
     assert default.success and np.array_equal(default.x, cold.x)
     assert default.iterations == budget + cold.iterations
-    assert default.solve_time > cold.solve_time
     capped = solver.solve(params=params, guess=source, options={"max_iter": budget})
     assert capped.iterations == budget and not capped.success  # the caller's limit: no second solve
+    # both tries are counted: the stalled try (the capped solve, Ipopt is deterministic) and the
+    # straight line's, evaluation by evaluation (no wall-clock comparison: times are noise)
+    assert default.evaluations == {k: capped.evaluations[k] + cold.evaluations[k] for k in cold.evaluations}
+    assert default.solve_time > 0 and default.eval_time > 0
