@@ -229,6 +229,11 @@ def test_absgen_urdf_writes_a_model_file_that_loads(tmp_path) -> None:
     assert refused.exit_code == 1 and "which this command reads" in refused.output
     unknown = runner.invoke(main, ["urdf", str(tmp_path / "odd.urdf"), "--contacts", "hand"])
     assert unknown.exit_code == 1 and "no link 'hand'" in unknown.output
+    maximal = runner.invoke(main, ["urdf", str(tmp_path / "odd.urdf"), "--formulation", "maximal",
+                                   "--out", str(tmp_path / "maximal.yaml")])
+    assert maximal.exit_code == 0, maximal.output
+    model = load_model(tmp_path / "maximal.yaml")
+    assert model.formulation == "maximal" and derive(model, "maximal").nq == 7 * len(model.bodies)
 
 
 def _planar_text(model3) -> str:

@@ -26,6 +26,7 @@ from absgen.cli.common import (
     refuse_inputs_as_outputs,
     write_atomically,
 )
+from absgen.model.types import FORMULATIONS
 
 DROP_CLEARANCE = 0.1
 """m between the ground and the lowest link origin at the start of the written drop test."""
@@ -39,8 +40,8 @@ DROP_CLEARANCE = 0.1
               help="Model file to write (default: print it).")
 @click.option("--name", default=None, help="The model's name (default: the URDF's robot name).")
 @click.option("--fixed-base", is_flag=True, help="Weld the root link to the world (default: it floats).")
-@click.option("--formulation", type=click.Choice(["absolute", "relative"]), default="relative",
-              show_default=True, help="The formulation the file names.")
+@click.option("--formulation", type=click.Choice(list(FORMULATIONS)), default="relative",
+              show_default=True, help="The formulation the file names (a URDF model is spatial, so any of them).")
 def urdf_command(urdf: str, contacts: str, out_path: str | None, name: str | None, fixed_base: bool,
                  formulation: str) -> None:
     """Write a model file for URDF: its bodies and joints from the URDF, CONTACTS as contacts,
