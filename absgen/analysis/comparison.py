@@ -20,9 +20,9 @@ from absgen.analysis.motion import Motion
 from absgen.analysis.sizes import ProblemSize
 from absgen.analysis.sparsity import ContactPattern, HessianPattern
 from absgen.analysis.timing import SolveRecord, TimingStats
-from absgen.model.types import Model
+from absgen.model.types import PAIR, Model
 
-ORDER = ("absolute", "relative")
+ORDER = PAIR
 QUESTION = ("Will the simplified and more sparse expression of the dynamics offset this "
             "many-fold increase in problem size?")
 TIE_BAND = 0.10

@@ -119,6 +119,11 @@ def rolls_on_bound(res: Any, tol: float = ROLL_BOUND_TOLERANCE) -> list[tuple[st
     final-node ``<body>.sin_roll`` row (relative coordinates) rests on ±sin(roll_limit): the optimum is then the best
     motion *with* that bound, and raising the body's ``roll_limit`` in the model file (or setting
     it to null) may find a better one. [] in the plane and when no roll is bounded."""
+    return [(owner, nodes, roll) for owner, _, nodes, roll in _rolls_on_bound(res, tol)]
+
+
+def _rolls_on_bound(res: Any, tol: float) -> list[tuple[str, str, np.ndarray, float]]:
+    """``rolls_on_bound`` with each roll's angle name: (owner, angle, nodes, roll)."""
     q = res["q"]
     lower, upper = res.layout["bounds"]["lower"], res.layout["bounds"]["upper"]
     offset = next(b["offset"] for b in res.layout["node"] if b["name"] == "q")
@@ -129,8 +134,8 @@ def rolls_on_bound(res: Any, tol: float = ROLL_BOUND_TOLERANCE) -> list[tuple[st
         at_hi = np.zeros(len(q), bool) if hi is None else q[:, i] >= hi - tol
         nodes = np.flatnonzero(at_lo | at_hi)
         if nodes.size:
-            found.append((owner, nodes, float(q[nodes[0], i])))
-    return found + [(body, nodes, roll) for body, _, nodes, roll in _world_rolls_on_bound(res, tol)]
+            found.append((owner, _angle_name(res.layout, i), nodes, float(q[nodes[0], i])))
+    return found + _world_rolls_on_bound(res, tol)
 
 
 def _world_rolls_on_bound(res: Any, tol: float) -> list[tuple[str, str, np.ndarray, float]]:
@@ -159,10 +164,7 @@ def _world_rolls_on_bound(res: Any, tol: float) -> list[tuple[str, str, np.ndarr
 def roll_bound_warnings(res: Any, tol: float = ROLL_BOUND_TOLERANCE) -> list[str]:
     """One line per Euler triple whose roll rests on its bound at some node (``rolls_on_bound``)."""
     lines = []
-    rolls = euler_rolls(res.layout)
-    rows = {body: angle for body, angle, _, _ in _world_rolls_on_bound(res, tol)}
-    for owner, nodes, roll in rolls_on_bound(res, tol):
-        angle = _angle_name(res.layout, rolls[owner]) if owner in rolls else rows[owner]
+    for owner, angle, nodes, roll in _rolls_on_bound(res, tol):
         lines.append(f"{owner}: {angle} {roll:+.4f} rad rests on its bound at {nodes.size} node(s), first "
                      f"node {int(nodes[0])}: the optimum is limited by it (its body's roll_limit in the "
                      f"model file, default 1.3 rad, keeps it off its Euler sequence's singularity at "

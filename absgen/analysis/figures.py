@@ -34,19 +34,19 @@ from absgen.analysis.counts import OpCount
 from absgen.analysis.sizes import ProblemSize
 from absgen.analysis.sparsity import ContactPattern, HessianPattern, Pattern
 from absgen.analysis.timing import SolveRecord, TimingStats
-from absgen.model.types import FORMULATIONS
+from absgen.model.types import FORMULATIONS, PAIR
 
 COLORS = {"absolute": "C0", "relative": "C1", "maximal": "C2"}
-ORDER = ("absolute", "relative")
+ORDER = PAIR
 """The chapter's two formulations: the spy figures pair them; the bar and timing figures draw
 every formulation the run measured (``_order``: maximal too with ``absgen compare -f all``)."""
+SPY_COLORS = ListedColormap(["white", "0.8", "black"])
+"""Spy plot values: 0 zero, 1 structural but identically zero, 2 numerically non-zero."""
 
 
 def _order(values: Mapping[str, Any]) -> tuple[str, ...]:
     """The formulations ``values`` has, in ``FORMULATIONS`` order."""
     return tuple(f for f in FORMULATIONS if f in values)
-SPY_COLORS = ListedColormap(["white", "0.8", "black"])
-"""Spy plot values: 0 zero, 1 structural but identically zero, 2 numerically non-zero."""
 
 
 def _grouped_bars(ax: Any, labels: Sequence[str], values: Mapping[str, Sequence[float | None]],

@@ -14,6 +14,7 @@ import click
 from rich.markup import escape
 
 from absgen.cli.common import UsageProblem, build_errors, err, load_model_file, refuse_inputs_as_outputs
+from absgen.model.types import PAIR, formulations_for
 from absgen.nlp.schemes import SCHEMES
 
 FORMULATION_CHOICES = ("absolute", "relative", "maximal", "both", "all")
@@ -62,8 +63,6 @@ def checked_name(name: str | None) -> str | None:
 def targets(model: Any, formulation: str | None, name: str | None) -> list[tuple[str, str]]:
     """(formulation, folder name) pairs to build: ``both`` gives <name>_absolute and <name>_relative,
     ``all`` one <name>_<formulation> per formulation the model's dimension allows."""
-    from absgen.model.types import PAIR, formulations_for
-
     base = name or model.name
     if formulation in SEVERAL:
         forms = PAIR if formulation == "both" else formulations_for(model.dimension)

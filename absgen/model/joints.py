@@ -148,6 +148,12 @@ class JointType:
         return self.absolute_constraints
 
     @property
+    def point_rows(self) -> int:
+        """Point-coincidence rows of a spatial joint in maximal coordinates: 3 less one per
+        translation (a revolute joint 3, a prismatic one 2, the floating base 0)."""
+        return 3 - len(self.translations)
+
+    @property
     def suffixes(self) -> tuple[str, ...]:
         """The coordinates' suffixes in order ('' for a coordinate named after the joint)."""
         return tuple(c.suffix for c in self.coordinates)

@@ -25,7 +25,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 from .errors import Issue, ModelError, ModelProblem
-from .types import WORLD, Model
+from .types import MAXIMAL, WORLD, Model
 
 MAX_NODES = 10_000
 """Most collocation nodes (task.nodes, or the nodes a build or solve asks for)."""
@@ -90,7 +90,6 @@ C_BYTES_PER_COUPLING_SPATIAL = {"absolute": 95_000, "relative": 90_000}
 # 4 contacts); with 60 kB per contact that is 656 kB per body, rounded up to 680 kB (the estimate
 # is then 1.12x the monoped's, 1.06x the quadruped's).
 C_BYTES_PER_BODY_MAXIMAL = 680_000
-MAXIMAL = "maximal"
 C_BYTES_PER_COUPLING_SPATIAL_CLOSED_FORM = 300_000
 C_BYTES_PER_CONTACT_SPATIAL = 60_000
 FRICTION_DIRECTIONS = {2: 2, 3: 8}
@@ -156,8 +155,7 @@ def variables_per_node(model: Model, formulation: str | None = None) -> int:
 def maximal_rows(model: Model) -> int:
     """nc of maximal coordinates: per body its quaternion's norm row, per joint 6 − its absolute
     coordinates point rows (3; a prismatic joint 2; a floating base 0) and its rotational rows."""
-    return len(model.bodies) + sum(6 - j.kind.absolute_coordinates + j.kind.constraint_torques
-                                   for j in model.joints)
+    return len(model.bodies) + sum(j.kind.point_rows + j.kind.constraint_torques for j in model.joints)
 
 
 def estimate_build(model: Model, nodes: int | None = None, formulation: str | None = None) -> BuildEstimate:

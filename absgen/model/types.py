@@ -42,6 +42,8 @@ Formulation = Literal["absolute", "relative", "maximal"]
 FORMULATIONS: tuple[str, ...] = ("absolute", "relative", "maximal")
 """Every formulation a model file's ``formulation`` may name; ``maximal`` (a position and a unit
 quaternion per body, docs/architecture.md, "Maximal coordinates") only in a spatial model."""
+MAXIMAL = "maximal"
+"""The maximal-coordinate formulation's name (``absgen.physics.maximal``; spatial models only)."""
 PAIR: tuple[str, ...] = ("absolute", "relative")
 """The seed chapter's two formulations: what ``--formulation both`` builds and ``absgen compare``
 compares unless asked for all three."""

@@ -16,12 +16,11 @@ from dataclasses import replace
 import casadi as ca
 
 from absgen.model.joints import euler_triples
-from absgen.model.types import DEFAULT_EULER, IDENTITY, Body, Joint, Model, State
+from absgen.model.types import DEFAULT_EULER, IDENTITY, MAXIMAL, Body, Joint, Model, State
 from absgen.nlp import collocation, maximal_rows, schemes
 from absgen.nlp.problem import Block, ConstraintBlock, CostBlock, ParamBlock, Problem
 from absgen.nlp.schemes import Scheme
 from absgen.physics.dynamics import Dynamics, derive
-from absgen.physics.frames import MAXIMAL
 
 
 def transcribe(model: Model, formulation: str | None = None, nodes: int | None = None,

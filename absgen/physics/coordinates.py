@@ -55,21 +55,15 @@ import casadi as ca
 from absgen.physics import joint_kinematics, maximal
 from absgen.physics import rotations
 from absgen.model.joints import JointCoordinate
-from absgen.model.types import FORMULATIONS, WORLD, Joint, Model
-from absgen.physics.frames import MAXIMAL, BodyFrame, Coordinates, Orientation
+from absgen.model.types import FORMULATIONS, MAXIMAL, WORLD, Joint, Model
+from absgen.physics.frames import BodyFrame, Coordinates, Orientation
 from absgen.physics.frames import owned as _owned
 from absgen.physics.frames import slice_in as _slice_in
 from absgen.physics.frames import stacked as _stacked
 from absgen.physics.rotations import EulerSequence
 
-__all__ = ["DERIVED_FORMULATIONS", "BodyFrame", "Coordinates", "Orientation", "build_coordinates",
+__all__ = ["BodyFrame", "Coordinates", "Orientation", "build_coordinates",
            "coordinate_names", "q_of_joints"]
-
-DERIVED_FORMULATIONS: tuple[str, ...] = (*FORMULATIONS, MAXIMAL)
-"""Every formulation ``build_coordinates`` and ``absgen.physics.dynamics.derive`` accept: the two a
-model file names (``FORMULATIONS``) and maximal coordinates (spatial models; not wired into the
-transcription and the build yet)."""
-
 
 def coordinate_names(model: Model, formulation: str) -> tuple[str, ...]:
     """Names of q: joint coordinates (relative), or the world angle's body name (absolute).
@@ -90,8 +84,8 @@ def coordinate_names(model: Model, formulation: str) -> tuple[str, ...]:
 
 def build_coordinates(model: Model, formulation: str) -> Coordinates:
     """The world pose of every body of ``model`` as functions of q in ``formulation``."""
-    if formulation not in DERIVED_FORMULATIONS:
-        raise ValueError(f"formulation must be one of {DERIVED_FORMULATIONS}, got {formulation!r}")
+    if formulation not in FORMULATIONS:
+        raise ValueError(f"formulation must be one of {FORMULATIONS}, got {formulation!r}")
     if formulation == MAXIMAL:
         return maximal.build(model)
     if model.dimension == 3:

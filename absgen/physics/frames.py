@@ -13,13 +13,8 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 
-from absgen.model.types import Joint, Model, Vec3
+from absgen.model.types import MAXIMAL, Joint, Model, Vec3
 from absgen.physics.rotations import EulerSequence
-
-MAXIMAL = "maximal"
-"""The maximal-coordinate formulation's name (``absgen.physics.maximal``): derived by
-``build_coordinates`` / ``derive`` beside ``absgen.model.types.FORMULATIONS``, which lists the
-formulations a model file, the CLI and the build accept (maximal is not wired into them yet)."""
 MAXIMAL_POSE: tuple[str, ...] = ("x", "y", "z", "qw", "qx", "qy", "qz")
 """The suffixes of a body's seven maximal coordinates: the world position of its centre of mass,
 then its orientation as a unit quaternion (w, x, y, z); ``<body>.x`` … ``<body>.qz``."""

@@ -170,10 +170,8 @@ def constraint_meanings(joints: tuple[Joint, ...] | list[Joint], formulation: st
 def _maximal_meanings(joint: Joint) -> list[str]:
     """One joint's maximal rows: its child's norm, its point rows, its rotational rows."""
     texts = [f"{joint.child}: quaternion norm"]
-    if joint.kind.is_floating:
-        pass
-    elif joint.kind.translations:
-        texts += [f"{joint.name}: force along {axis_text(d)}" for d in triad(joint.joint_axes[0])[1:]]
-    else:
+    if joint.kind.point_rows == 3:
         texts += [f"{joint.name}: force along world {axis}" for axis in "xyz"]
+    elif joint.kind.point_rows == 2:
+        texts += [f"{joint.name}: force along {axis_text(d)}" for d in triad(joint.joint_axes[0])[1:]]
     return texts + [f"{joint.name}: about {axis_text(a)}" for a in constraint_axes(joint)]

@@ -55,9 +55,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from absgen.model.types import Model, Vec3
+from absgen.model.types import MAXIMAL, Model, Vec3
 from absgen.physics import joint_kinematics, rotations
-from absgen.physics.frames import MAXIMAL, MAXIMAL_POSE, BodyFrame, Coordinates, Orientation, slice_in, stacked
+from absgen.physics.frames import MAXIMAL_POSE, BodyFrame, Coordinates, Orientation, slice_in, stacked
 
 
 def coordinate_names(model: Model) -> tuple[str, ...]:
@@ -231,15 +231,13 @@ class _Geometry:
         joint, kind = self.joint, self.joint.kind
         rows, names = [ca.dot(p, p) - 1], [f"{joint.child}.norm"]
         offset = self.at - self.anchor
-        if kind.is_floating:
-            pass
-        elif self.nt:
+        if kind.point_rows == 3:
+            rows.append(offset)
+            names += [f"{joint.name}.force.{axis}" for axis in "xyz"]
+        elif kind.point_rows == 2:  # across the translation's axis a
             _, b, c = joint_kinematics.triad(joint.joint_axes[0])
             rows += [ca.dot(self.R_pj @ ca.DM(b), offset), ca.dot(self.R_pj @ ca.DM(c), offset)]
             names += [f"{joint.name}.force.0", f"{joint.name}.force.1"]
-        else:
-            rows.append(offset)
-            names += [f"{joint.name}.force.{axis}" for axis in "xyz"]
         turning = joint_kinematics.constraint_rows(joint, self.R_pj, self.child.rotation)
         rows.append(turning)
         names += [f"{joint.name}.{k}" for k in range(turning.numel())]
@@ -259,8 +257,7 @@ def row_kinds(model: Model) -> tuple[tuple[str, RowKind], ...]:
     kinds: list[tuple[str, RowKind]] = []
     for joint in model.joints:
         kind = joint.kind
-        points = 0 if kind.is_floating else 2 if kind.translations else 3
-        kinds += [(joint.name, "norm")] + [(joint.name, "force")] * points + \
+        kinds += [(joint.name, "norm")] + [(joint.name, "force")] * kind.point_rows + \
             [(joint.name, "torque")] * kind.absolute_constraints
     return tuple(kinds)
 

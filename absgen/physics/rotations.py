@@ -199,8 +199,9 @@ def euler_angles(sequence: EulerSequence, R: Any) -> Any:
     elif sequence.name in TAIT_BRYAN and sequence == TAIT_BRYAN[sequence.name]:
         a, b, c = sequence.axes
         cyclic = (b - a) % 3 == 1  # ε = +1: the signs as written, so ZXY's expressions stay as they were
-        angles = ([atan2(-R[b, c], R[c, c]), asin(R[a, c]), atan2(-R[a, b], R[a, a])] if cyclic
-                  else [atan2(R[b, c], R[c, c]), asin(-R[a, c]), atan2(R[a, b], R[a, a])])
+        middle = asin(middle_angle_sine(sequence, R))
+        angles = ([atan2(-R[b, c], R[c, c]), middle, atan2(-R[a, b], R[a, a])] if cyclic
+                  else [atan2(R[b, c], R[c, c]), middle, atan2(R[a, b], R[a, a])])
     else:
         raise ValueError(f"no inverse for the Euler sequence {sequence.name}")
     return ca.vertcat(*angles) if casadi else np.array(angles, dtype=float)
